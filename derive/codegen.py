@@ -1,0 +1,257 @@
+"""CasADi functions from the derivation: the contract's functions and the extras.
+
+Each function gets named inputs and outputs. The blocks of the derivation (S, S^T M S, its
+inverse, the bias n, Phi, Phi^-1, dPhi/dt) are converted once per function and composed in SX
+exactly as the paper composes them, so the generated graph stays small; tests check every
+composed function against the corresponding SymPy expression.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import sympy as sp
+
+from . import symbols as s
+from .dynamics import Derivation
+from .kinematics import body_kinematics, front_point_kinematics, wheel_kinematics
+from .sym2casadi import Converter
+
+#: steps per call of the generated RK4 loop (``rk4_chunk``)
+CHUNK = 500
+#: gains vector layout of the NPID, eq. (62)
+GAIN_NAMES = ("k_p1", "k_p2", "k_d1", "k_d2", "k_i1", "k_i2", "gamma1", "gamma2")
+
+
+@dataclass(frozen=True)
+class Spec:
+    """Metadata of one generated function, for the manifest."""
+
+    name: str
+    equation: str
+    doc: str
+    inputs: tuple[tuple[str, str], ...]  # (name, unit/meaning)
+    outputs: tuple[tuple[str, str], ...]
+
+
+INPUT_DOC = {
+    "q": "[x_G, y_G, phi_R, phi_L] (m, m, rad, rad), eq. (34)",
+    "qdot": "dq/dt (m/s, m/s, rad/s, rad/s)",
+    "q5": "[x_G, y_G, theta, phi_R, phi_L] (m, m, rad, rad, rad), eq. (25)",
+    "x": "[q; delta] (6), eq. (49)",
+    "delta": "[dphi_R, dphi_L] (rad/s), eq. (47)",
+    "tau": "[tau_R, tau_L] (N m)",
+    "v": "output acceleration command (m/s^2), eq. (56)",
+    "p": "parameter vector [r, L, f_G, d, m_c, m_w, m_m, I_c, I_w] (SI)",
+    "p_ctrl": "the controller's model parameters (SI), same layout as p",
+    "e": "output error y - y_d (m)",
+    "edot": "de/dt (m/s)",
+    "z": "NPID integral state, int atan(gamma e) dt (rad s)",
+    "ydd_d": "desired output acceleration (m/s^2)",
+    "gains": "[k_p1, k_p2, k_d1, k_d2, k_i1, k_i2, gamma1, gamma2] (1/s^2, 1/s^2, 1/s, 1/s, m/(rad s^3), m/(rad s^3), 1/m, 1/m)",
+    "xi": "closed-loop state [x; z] (8)",
+    "ref": "[y_d; dy_d/dt; d2y_d/dt2] (6) (m, m/s, m/s^2)",
+    "eta": "perturbation of the output acceleration, eq. (63) (m/s^2)",
+    "ref3": "ref at t, t + h/2, t + h, stacked (18)",
+    "eta3": "eta at t, t + h/2, t + h, stacked (6)",
+    "h": "step size (s)",
+    "xi0": "initial closed-loop state (8)",
+    "REF": f"ref3 for each of {CHUNK} steps (18 x {CHUNK})",
+    "ETA": f"eta3 for each of {CHUNK} steps (6 x {CHUNK})",
+}
+
+
+class _Builder:
+    """Binds the SymPy symbols to SX inputs and converts derivation blocks."""
+
+    def __init__(self, D: Derivation):
+        self.D = D
+        self.p = ca.SX.sym("p", len(D.model.params))
+
+    def conv(self, q: ca.SX, p: ca.SX, qdot: ca.SX | None = None, delta: ca.SX | None = None,
+             extra: dict | None = None) -> Converter:
+        b: dict[sp.Symbol, ca.SX] = {sym: p[i] for i, sym in enumerate(self.D.model.params)}
+        for i, sym in enumerate(s.q):
+            b[sym] = q[i]
+        c_ = p[0] / p[1]
+        b[s.theta] = c_ * (q[2] - q[3])
+        if qdot is not None:
+            for i, sym in enumerate(s.qdot):
+                b[sym] = qdot[i]
+        if delta is not None:
+            b[s.dphi_R], b[s.dphi_L] = delta[0], delta[1]
+        if extra:
+            b.update(extra)
+        return Converter(b)
+
+
+def build(D: Derivation) -> tuple[dict[str, ca.Function], dict[str, Spec]]:
+    """All generated functions of one model, with their metadata, in a fixed order."""
+    B = _Builder(D)
+    funcs: dict[str, ca.Function] = {}
+    specs: dict[str, Spec] = {}
+    opts = {"cse": True}
+
+    def add(name: str, ins: list[tuple[str, ca.SX]], outs: list[tuple[str, ca.SX, str]],
+            equation: str, doc: str) -> None:
+        f = ca.Function(name, [v for _, v in ins], [v for _, v, _ in outs],
+                        [n for n, _ in ins], [n for n, _, _ in outs], opts)
+        funcs[name] = f
+        specs[name] = Spec(name, equation, doc,
+                           tuple((n, INPUT_DOC[n]) for n, _ in ins),
+                           tuple((n, u) for n, _, u in outs))
+
+    q = ca.SX.sym("q", 4)
+    qdot = ca.SX.sym("qdot", 4)
+    p = B.p
+    x = ca.SX.sym("x", 6)
+    delta = ca.SX.sym("delta", 2)
+    tau = ca.SX.sym("tau", 2)
+    v = ca.SX.sym("v", 2)
+
+    cv = B.conv(q, p, qdot=qdot)
+    add("kinetic_energy", [("q", q), ("qdot", qdot), ("p", p)], [("K", cv(D.K), "J")],
+        "(39)", "kinetic energy K(q, qdot), eq. (39) with the cross-term offset d")
+    cv = B.conv(q, p)
+    add("mass_matrix", [("q", q), ("p", p)], [("M", cv(D.M), "SI, 4x4")],
+        "(44)", "inertia matrix M(q) = d^2 K / d qdot^2")
+    cv = B.conv(q, p, qdot=qdot)
+    add("coriolis", [("q", q), ("qdot", qdot), ("p", p)], [("C", cv(D.C), "N, N, N m, N m")],
+        "(44)", "velocity terms C(q, qdot) of the Euler-Lagrange equations")
+    cv = B.conv(q, p)
+    add("constraint_matrix", [("q", q), ("p", p)], [("A", cv(D.A), "2x4")],
+        "(38)", "reduced constraint matrix A(q), A qdot = 0, A S = 0 (corrected eq. 38)")
+    add("null_space", [("q", q), ("p", p)], [("S", cv(D.S), "4x2")],
+        "(45)", "null-space basis S(q) of A(q): qdot = S delta")
+    add("reduced_inertia", [("q", q), ("p", p)], [("SMS", cv(D.SMS), "kg m^2, 2x2")],
+        "(48)", "reduced inertia S^T M S")
+
+    def blocks(xq: ca.SX, xd: ca.SX, pp: ca.SX) -> dict[str, ca.SX]:
+        c2 = B.conv(xq, pp, delta=xd)
+        return {k: c2(getattr(D, k)) for k in ("S", "SMS", "SMS_inv", "bias", "Phi", "Phi_inv", "Phi_dot", "h")}
+
+    def fd(xx: ca.SX, tt: ca.SX, pp: ca.SX) -> ca.SX:
+        bl = blocks(xx[:4], xx[4:], pp)
+        return ca.vertcat(ca.mtimes(bl["S"], xx[4:]), ca.mtimes(bl["SMS_inv"], tt - bl["bias"]))
+
+    def torque_law(xx: ca.SX, vv: ca.SX, pp: ca.SX) -> ca.SX:
+        bl = blocks(xx[:4], xx[4:], pp)
+        u = ca.mtimes(bl["Phi_inv"], vv - ca.mtimes(bl["Phi_dot"], xx[4:]))
+        return bl["bias"] + ca.mtimes(bl["SMS"], u)
+
+    add("forward_dynamics", [("x", x), ("tau", tau), ("p", p)], [("xdot", fd(x, tau, p), "SI")],
+        "(49)-(50)", "state-space dynamics xdot = [S delta; rho + (S^T M S)^-1 tau]")
+    add("output", [("q", q), ("p", p)], [("y", cv(D.h), "m")],
+        "(51)", "front point y = h(q) = [x_F, y_F]")
+    add("decoupling_matrix", [("q", q), ("p", p)], [("Phi", cv(D.Phi), "m/rad, 2x2")],
+        "(53)", "decoupling matrix Phi = J_h S (corrected eq. 53)")
+    cvd = B.conv(q, p, delta=delta)
+    add("decoupling_matrix_dot", [("q", q), ("delta", delta), ("p", p)],
+        [("Phi_dot", cvd(D.Phi_dot), "m/(rad s), 2x2")],
+        "(54)", "dPhi/dt along qdot = S delta")
+    add("torque_law", [("x", x), ("v", v), ("p", p)], [("tau", torque_law(x, v, p), "N m")],
+        "(57), (60)", "torque that gives yddot = v: tau = n + S^T M S Phi^-1 (v - dPhi/dt delta)")
+
+    # --- extras ---------------------------------------------------------------------------
+    cvd = B.conv(q, p, delta=delta)
+    add("wheel_kinematics", [("delta", delta), ("p", p)],
+        [("V", cvd(wheel_kinematics() * s.delta), "m/s, rad/s")],
+        "(11)", "[V_G, omega] from the wheel rates (corrected eq. 11)")
+    add("body_kinematics", [("q", q), ("delta", delta), ("p", p)],
+        [("G_dot", cvd(body_kinematics() * s.delta), "m/s, m/s, rad/s")],
+        "(12)", "[dx_G, dy_G, dtheta] from the wheel rates")
+    add("front_point_kinematics", [("q", q), ("delta", delta), ("p", p)],
+        [("F_dot", cvd(front_point_kinematics() * s.delta), "m/s, m/s, rad/s")],
+        "(13)", "[dx_F, dy_F, dtheta] from the wheel rates")
+    q5 = ca.SX.sym("q5", 5)
+    c5 = Converter({**{sym: p[i] for i, sym in enumerate(D.model.params)},
+                    **{sym: q5[i] for i, sym in enumerate(s.q5_G)}})
+    add("constraint_matrix_5", [("q5", q5), ("p", p)], [("A5", c5(D.A5), "3x5")],
+        "(27)", "the three constraints (14), (22), (23) on q5 at G, A5 q5dot = 0")
+    # lambda(x, tau, ddelta) with ddelta taken from the forward dynamics
+    xdot_fd = fd(x, tau, p)
+    dd = ca.SX.sym("dd", 2)
+    cl2 = B.conv(x[:4], p, delta=x[4:], extra={s.tau_R: tau[0], s.tau_L: tau[1],
+                                                 s.ddphi_R: dd[0], s.ddphi_L: dd[1]})
+    lam_dd = cl2(D.lam)
+    lam_sx = ca.substitute(lam_dd, dd, xdot_fd[4:])
+    add("constraint_forces", [("x", x), ("tau", tau), ("p", p)], [("lambda", lam_sx, "N")],
+        "(44)", "Lagrange multipliers of M qddot + C = E tau - A^T lambda on the motion")
+
+    # NPID, eq. (62)
+    e = ca.SX.sym("e", 2)
+    edot = ca.SX.sym("edot", 2)
+    z = ca.SX.sym("z", 2)
+    ydd_d = ca.SX.sym("ydd_d", 2)
+    gains = ca.SX.sym("gains", 8)
+
+    def npid(ee: ca.SX, ed: ca.SX, zz: ca.SX, ydd: ca.SX, g: ca.SX) -> tuple[ca.SX, ca.SX]:
+        kp, kd, ki, gam = g[0:2], g[2:4], g[4:6], g[6:8]
+        vv = ydd - kp * ee - kd * ed - ki * zz
+        return vv, ca.atan(gam * ee)
+
+    vv, zd = npid(e, edot, z, ydd_d, gains)
+    add("npid", [("e", e), ("edot", edot), ("z", z), ("ydd_d", ydd_d), ("gains", gains)],
+        [("v", vv, "m/s^2"), ("zdot", zd, "rad")],
+        "(62)", "nonlinear PID: v = yddot_d - k_p e - k_d edot - k_i z, dz/dt = atan(gamma e)")
+
+    # closed loop: controller on its model p_ctrl, plant on p, perturbation eta as in (63)
+    xi = ca.SX.sym("xi", 8)
+    ref = ca.SX.sym("ref", 6)
+    eta = ca.SX.sym("eta", 2)
+    p_ctrl = ca.SX.sym("p_ctrl", len(D.model.params))
+
+    def closed_loop(xx: ca.SX, rr: ca.SX, et: ca.SX, g: ca.SX, pp: ca.SX, pc: ca.SX):
+        xs, zz = xx[:6], xx[6:]
+        bc = blocks(xs[:4], xs[4:], pc)
+        y = bc["h"]
+        ydot = ca.mtimes(bc["Phi"], xs[4:])
+        vv, zd = npid(y - rr[0:2], ydot - rr[2:4], zz, rr[4:6], g)
+        u = ca.mtimes(bc["Phi_inv"], vv - ca.mtimes(bc["Phi_dot"], xs[4:]))
+        tq = bc["bias"] + ca.mtimes(bc["SMS"], u)
+        bp = blocks(xs[:4], xs[4:], pp)
+        # eta enters as an output acceleration (63): the plant torque that adds eta to yddot
+        t_eta = ca.mtimes(bp["SMS"], ca.mtimes(bp["Phi_inv"], et))
+        dx = ca.vertcat(ca.mtimes(bp["S"], xs[4:]), ca.mtimes(bp["SMS_inv"], tq + t_eta - bp["bias"]))
+        return ca.vertcat(dx, zd), tq
+
+    xid, tq = closed_loop(xi, ref, eta, gains, p, p_ctrl)
+    add("closed_loop", [("xi", xi), ("ref", ref), ("eta", eta), ("gains", gains), ("p", p), ("p_ctrl", p_ctrl)],
+        [("xi_dot", xid, "SI"), ("tau", tq, "N m")],
+        "(49), (60)-(63)", "closed-loop right-hand side: plant (49) under the NPID (62) and torque law (60), perturbed by eta (63)")
+
+    ref3 = ca.SX.sym("ref3", 18)
+    eta3 = ca.SX.sym("eta3", 6)
+    hh = ca.SX.sym("h")
+    f_cl = funcs["closed_loop"]
+
+    def rhs(xx, k):
+        return f_cl(xx, ref3[6 * k:6 * k + 6], eta3[2 * k:2 * k + 2], gains, p, p_ctrl)[0]
+
+    k1 = rhs(xi, 0)
+    k2 = rhs(xi + hh / 2 * k1, 1)
+    k3 = rhs(xi + hh / 2 * k2, 1)
+    k4 = rhs(xi + hh * k3, 2)
+    xn = xi + hh / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    add("rk4_step", [("xi", xi), ("ref3", ref3), ("eta3", eta3), ("gains", gains), ("p", p), ("p_ctrl", p_ctrl), ("h", hh)],
+        [("xi_next", xn, "SI")],
+        "(49), (60)-(63)", "one classical RK4 step of closed_loop")
+    return funcs, specs
+
+
+def build_chunk(step: ca.Function) -> ca.Function:
+    """``rk4_chunk``: CHUNK RK4 steps in one call (a generated loop), state after each step."""
+    acc = step.mapaccum("rk4_acc", CHUNK)
+    xi0 = ca.MX.sym("xi0", 8)
+    REF = ca.MX.sym("REF", 18, CHUNK)
+    ETA = ca.MX.sym("ETA", 6, CHUNK)
+    g = ca.MX.sym("gains", 8)
+    p = ca.MX.sym("p", step.size1_in(4))
+    pc = ca.MX.sym("p_ctrl", step.size1_in(5))
+    h = ca.MX.sym("h")
+    X = acc(xi0, REF, ETA, ca.repmat(g, 1, CHUNK), ca.repmat(p, 1, CHUNK), ca.repmat(pc, 1, CHUNK),
+            ca.repmat(h, 1, CHUNK))
+    return ca.Function("rk4_chunk", [xi0, REF, ETA, g, p, pc, h], [X],
+                       ["xi0", "REF", "ETA", "gains", "p", "p_ctrl", "h"], ["XI"])
+

@@ -1,0 +1,170 @@
+"""The derivation pipeline: from a model's kinetic energy to the torque law, eqs. (29)-(61).
+
+:func:`derive` runs every step once and returns a :class:`Derivation` holding each quantity,
+named after it. Each step is a pure function citing its paper equation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import sympy as sp
+
+from . import kinematics as kin
+from .models import MODELS, Model
+from .simplify import canon, canon_matrix, nice_matrix
+from .symbols import (
+    L,
+    c,
+    ddelta,
+    ddt,
+    delta,
+    dq,
+    f_G,
+    jacobian_q,
+    lam,
+    q,
+    qddot,
+    qdot,
+    r,
+    tau,
+    v,
+)
+
+
+def inverse_2x2(A: sp.Matrix) -> sp.Matrix:
+    """Closed-form inverse of a 2x2 matrix (adjugate over determinant)."""
+    det = canon(A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0])
+    return sp.Matrix([[A[1, 1], -A[0, 1]], [-A[1, 0], A[0, 0]]]) / det
+
+
+def mass_matrix(K: sp.Expr) -> sp.Matrix:
+    """M(q) = d^2 K / d qdot^2, eq. (44): the qddot coefficients of the Euler-Lagrange equations (31)."""
+    return canon_matrix(sp.hessian(K, list(qdot)))
+
+
+def euler_lagrange(K: sp.Expr) -> sp.Matrix:
+    """d/dt dK/dqdot_i - dK/dq_i, i = 1..4, the left side of eq. (31) (theta eliminated by (33))."""
+    return sp.Matrix([ddt(sp.diff(K, qdot[i])) - dq(K, i) for i in range(4)])
+
+
+def coriolis(K: sp.Expr) -> sp.Matrix:
+    """C(q, qdot) of eq. (44): the Euler-Lagrange terms left at qddot = 0."""
+    EL = euler_lagrange(K)
+    return canon_matrix(EL.xreplace({a: 0 for a in qddot}))
+
+
+def input_matrix() -> sp.Matrix:
+    """E(q) of eq. (44): the wheel torques do virtual work tau_R dphi_R + tau_L dphi_L."""
+    return sp.Matrix([q[2], q[3]]).jacobian(q).T
+
+
+def on_constraints(expr: sp.Matrix | sp.Expr, S: sp.Matrix) -> sp.Matrix | sp.Expr:
+    """Substitute qdot = S delta, eq. (46)."""
+    qd = S * delta
+    return expr.xreplace({qdot[0]: qd[0], qdot[1]: qd[1]})
+
+
+@dataclass(frozen=True)
+class Derivation:
+    """Every derived quantity of one model (SymPy expressions in :mod:`derive.symbols`)."""
+
+    model: Model
+    K: sp.Expr  # (39)
+    M: sp.Matrix  # (44)
+    C: sp.Matrix  # (44)
+    E: sp.Matrix  # (44)
+    A5: sp.Matrix  # (27), q5 at G
+    A5_P: sp.Matrix  # (27), q5 at P
+    A: sp.Matrix  # (38)
+    S: sp.Matrix  # (45)
+    S_dot: sp.Matrix  # dS/dt along qdot = S delta
+    SMS: sp.Matrix  # S^T M S, (48)
+    SMS_inv: sp.Matrix
+    bias: sp.Matrix  # n = S^T (M Sdot delta + C), (48)/(60)
+    rho: sp.Matrix  # (50)
+    xdot: sp.Matrix  # (49), with tau
+    h: sp.Matrix  # (51)
+    J_h: sp.Matrix  # (52)
+    Phi: sp.Matrix  # (53)
+    Phi_det: sp.Expr
+    Phi_inv: sp.Matrix
+    Phi_dot: sp.Matrix  # (54)
+    u_law: sp.Matrix  # (57): u = Phi^-1 (v - Phi_dot delta)
+    torque: sp.Matrix  # (60) with (57)
+    lam: sp.Matrix  # the Lagrange multipliers eliminated from (44)
+
+    @property
+    def ydd(self) -> sp.Matrix:
+        """yddot = Phi_dot delta + Phi ddelta, eq. (54)."""
+        return self.Phi_dot * delta + self.Phi * ddelta
+
+
+def derive(model: Model | str = "paper") -> Derivation:
+    """Run the pipeline on ``model`` (a :class:`Model` or the name of one in ``MODELS``)."""
+    return _derive(MODELS[model] if isinstance(model, str) else model)
+
+
+@lru_cache(maxsize=None)
+def _derive(model: Model) -> Derivation:
+    K = model.kinetic_energy()
+    M = mass_matrix(K)
+    C = coriolis(K)
+    E = input_matrix()
+    A = kin.constraint_matrix()
+    S = kin.null_space()
+    S_dot = canon_matrix(on_constraints(ddt(S), S))
+    SMS = canon_matrix(S.T * M * S)
+    SMS_inv = canon_matrix(inverse_2x2(SMS))
+    bias = canon_matrix(on_constraints(S.T * (M * S_dot * delta + C), S))
+    rho = canon_matrix(-SMS_inv * bias)
+    xdot = sp.Matrix.vstack(S * delta, canon_matrix(rho + SMS_inv * tau))
+    h = kin.output_point()
+    J_h = jacobian_q(h)
+    Phi = canon_matrix(J_h * S)
+    Phi_det = sp.factor(canon(Phi.det()))
+    Phi_inv = canon_matrix(inverse_2x2(Phi))
+    Phi_dot = canon_matrix(on_constraints(ddt(Phi), S))
+    u_law = canon_matrix(Phi_inv * (v - Phi_dot * delta))
+    torque = canon_matrix(bias + SMS * u_law)
+    # lambda from (44): A^T lambda = E tau - M qddot - C on the constrained motion
+    qdd = S * ddelta + S_dot * delta
+    rhs = on_constraints(E * tau - M * qdd - C, S)
+    AAt_inv = inverse_2x2(canon_matrix(A * A.T))
+    lam_expr = canon_matrix(AAt_inv * A * rhs)
+    return Derivation(
+        model=model,
+        K=K,
+        M=M,
+        C=C,
+        E=E,
+        A5=kin.constraint_matrix_5(),
+        A5_P=kin.constraint_matrix_5_P(),
+        A=A,
+        S=S,
+        S_dot=S_dot,
+        SMS=SMS,
+        SMS_inv=SMS_inv,
+        bias=bias,
+        rho=rho,
+        xdot=xdot,
+        h=h,
+        J_h=J_h,
+        Phi=Phi,
+        Phi_det=Phi_det,
+        Phi_inv=Phi_inv,
+        Phi_dot=Phi_dot,
+        u_law=u_law,
+        torque=torque,
+        lam=lam_expr,
+    )
+
+
+def pretty(D: Derivation) -> dict[str, sp.Matrix]:
+    """Compact forms of the main quantities, for the docs."""
+    return {k: nice_matrix(getattr(D, k)) for k in ("M", "C", "SMS", "bias", "Phi", "Phi_dot")}
+
+
+__all__ = ["Derivation", "derive", "inverse_2x2", "mass_matrix", "coriolis", "euler_lagrange",
+           "input_matrix", "on_constraints", "lam", "L", "r", "c", "f_G"]

@@ -1,0 +1,81 @@
+"""The symbols of the derivation: coordinates, velocities, inputs and parameters.
+
+The generalised coordinates are those of the contract (paper eq. 34),
+``q = [x_G, y_G, phi_R, phi_L]``. The heading is kept as its own symbol ``theta`` so that the
+expressions read like the paper; every derivative goes through :func:`dq`, which applies the
+holonomic relation ``theta = c (phi_R - phi_L)`` of eq. (33) by the chain rule.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+# --- parameters (contract order) ------------------------------------------------------------
+r, L, f_G, d = sp.symbols("r L f_G d", positive=True)
+m_c, m_w, m_m = sp.symbols("m_c m_w m_m", positive=True)
+I_c, I_w = sp.symbols("I_c I_w", positive=True)
+PARAMS: tuple[sp.Symbol, ...] = (r, L, f_G, d, m_c, m_w, m_m, I_c, I_w)
+
+l = L / 2  # half track, l = L/2
+c = r / L  # c = r/(2l), eq. (33)
+m = m_c + 4 * m_w + m_m  # total mass (after eq. 39)
+I = I_c + 4 * I_w  # total yaw inertia, the paper's lumping (after eq. 39)
+
+# --- coordinates and their rates --------------------------------------------------------------
+x_G, y_G, phi_R, phi_L = sp.symbols("x_G y_G phi_R phi_L", real=True)
+dx_G, dy_G, dphi_R, dphi_L = sp.symbols("dx_G dy_G dphi_R dphi_L", real=True)
+ddx_G, ddy_G, ddphi_R, ddphi_L = sp.symbols("ddx_G ddy_G ddphi_R ddphi_L", real=True)
+theta = sp.Symbol("theta", real=True)
+
+q = sp.Matrix([x_G, y_G, phi_R, phi_L])
+qdot = sp.Matrix([dx_G, dy_G, dphi_R, dphi_L])
+qddot = sp.Matrix([ddx_G, ddy_G, ddphi_R, ddphi_L])
+#: delta = [dphi_R, dphi_L], eq. (47): the same symbols as the wheel rates in qdot.
+delta = sp.Matrix([dphi_R, dphi_L])
+ddelta = sp.Matrix([ddphi_R, ddphi_L])
+#: d theta / d q, from theta = c (phi_R - phi_L), eq. (33).
+dtheta_dq = sp.Matrix([0, 0, c, -c])
+#: theta as a function of q (substituted when the generated code is built).
+theta_of_q = c * (phi_R - phi_L)
+
+# --- inputs -----------------------------------------------------------------------------------
+tau_R, tau_L = sp.symbols("tau_R tau_L", real=True)
+tau = sp.Matrix([tau_R, tau_L])
+v1, v2 = sp.symbols("v1 v2", real=True)
+v = sp.Matrix([v1, v2])
+lam1, lam2 = sp.symbols("lambda1 lambda2", real=True)
+lam = sp.Matrix([lam1, lam2])
+
+# --- the five-coordinate model of eqs. (24)-(27) ------------------------------------------------
+x_P, y_P = sp.symbols("x_P y_P", real=True)
+dx_P, dy_P, dtheta = sp.symbols("dx_P dy_P dtheta", real=True)
+#: q5 at G, eq. (25), and its rates
+q5_G = sp.Matrix([x_G, y_G, theta, phi_R, phi_L])
+q5dot_G = sp.Matrix([dx_G, dy_G, dtheta, dphi_R, dphi_L])
+#: q5 at P, eq. (24), and its rates
+q5_P = sp.Matrix([x_P, y_P, theta, phi_R, phi_L])
+q5dot_P = sp.Matrix([dx_P, dy_P, dtheta, dphi_R, dphi_L])
+
+
+def dq(expr: sp.Expr, i: int) -> sp.Expr:
+    """Total partial derivative with respect to ``q[i]``, with ``theta = c (phi_R - phi_L)``."""
+    return sp.diff(expr, q[i]) + sp.diff(expr, theta) * dtheta_dq[i]
+
+
+def jacobian_q(vec: sp.Matrix) -> sp.Matrix:
+    """Jacobian of ``vec`` with respect to ``q`` (total, through ``theta``)."""
+    return sp.Matrix(vec.shape[0], 4, lambda i, j: dq(vec[i], j))
+
+
+def ddt(expr: sp.Expr | sp.Matrix) -> sp.Expr | sp.Matrix:
+    """Time derivative along a motion: d/dt = sum dq_i qdot_i + d/dqdot_i qddot_i.
+
+    ``delta`` shares its symbols with the wheel rates of ``qdot``, so expressions written in
+    ``delta`` are differentiated correctly too (``d delta / dt = ddelta``).
+    """
+    if isinstance(expr, sp.MatrixBase):
+        return expr.applyfunc(ddt)
+    out = sp.S.Zero
+    for i in range(4):
+        out += dq(expr, i) * qdot[i] + sp.diff(expr, qdot[i]) * qddot[i]
+    return out

@@ -1,0 +1,163 @@
+"""Write ``generated/``: serialized CasADi functions, one C source + header, the manifest, the docs.
+
+Everything written here is deterministic: no timestamps, no absolute paths, sorted keys, and
+a fixed order of functions. ``make derive`` twice gives byte-identical files.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+import sympy as sp
+
+from a4wd1_codegen.params import PARAM_UNITS
+
+from . import codegen
+from .dynamics import derive
+from .models import DEFAULT_MODEL, MODELS
+
+GENERATOR = "derive (python -m derive --out generated), run by `make derive`"
+BANNER_LINES = (
+    "GENERATED FILE - DO NOT EDIT BY HAND.",
+    f"Written by {GENERATOR}",
+    f"from the SymPy derivation in derive/ (sympy {sp.__version__}, casadi {ca.__version__}).",
+)
+C_NAME = "a4wd1"
+DERIVE_DIR = Path(__file__).resolve().parent
+
+
+def banner(comment: str, close: str = "") -> str:
+    body = "\n".join(f"{comment} {line}".rstrip() for line in BANNER_LINES)
+    return body + (f"\n{close}" if close else "") + "\n"
+
+
+def c_banner() -> str:
+    return "/*\n" + "\n".join(f" * {line}" for line in BANNER_LINES) + "\n */\n"
+
+
+def inputs_hash() -> str:
+    """Hash of what the derivation depends on: the sources of derive/ and the pinned versions."""
+    h = hashlib.sha256()
+    h.update(f"sympy {sp.__version__}\ncasadi {ca.__version__}\n".encode())
+    for path in sorted(DERIVE_DIR.glob("*.py")):
+        h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def sha256_file(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _sparsity_shape(f: ca.Function, i: int, out: bool) -> list[int]:
+    return [f.size1_out(i), f.size2_out(i)] if out else [f.size1_in(i), f.size2_in(i)]
+
+
+def write_model(model_name: str, out: Path, subdir: str) -> dict:
+    """Write one model's functions; returns its manifest entry (paths relative to ``out``)."""
+    D = derive(model_name)
+    funcs, specs = codegen.build(D)
+    funcs["rk4_chunk"] = codegen.build_chunk(funcs["rk4_step"])
+    specs["rk4_chunk"] = codegen.Spec(
+        "rk4_chunk", specs["rk4_step"].equation,
+        f"{codegen.CHUNK} RK4 steps of closed_loop in one call; column k of XI is the state after step k+1",
+        tuple((n, codegen.INPUT_DOC[n]) for n in ("xi0", "REF", "ETA", "gains", "p", "p_ctrl", "h")),
+        (("XI", f"closed-loop states after each step (8 x {codegen.CHUNK})"),),
+    )
+    cas_dir = out / "casadi" / subdir if subdir else out / "casadi"
+    c_dir = out / "c" / subdir if subdir else out / "c"
+    cas_dir.mkdir(parents=True, exist_ok=True)
+    c_dir.mkdir(parents=True, exist_ok=True)
+
+    entry: dict = {"model": model_name, "description": D.model.description,
+                   "params": [str(s_) for s_ in D.model.params], "functions": {}}
+    for name, f in funcs.items():
+        path = cas_dir / f"{name}.casadi"
+        f.save(str(path))
+        sp_ = specs[name]
+        entry["functions"][name] = {
+            "equation": sp_.equation,
+            "doc": sp_.doc,
+            "file": path.relative_to(out).as_posix(),
+            "inputs": [{"name": n, "shape": _sparsity_shape(f, i, False), "meaning": u}
+                       for i, (n, u) in enumerate(sp_.inputs)],
+            "outputs": [{"name": n, "shape": _sparsity_shape(f, i, True), "unit": u}
+                        for i, (n, u) in enumerate(sp_.outputs)],
+            "n_instructions": int(f.n_instructions()),
+            "n_nodes": int(f.n_nodes()),
+            "work": {"sz_arg": int(f.sz_arg()), "sz_res": int(f.sz_res()),
+                     "sz_iw": int(f.sz_iw()), "sz_w": int(f.sz_w())},
+        }
+
+    # One C source and its header for all functions of the model.
+    with tempfile.TemporaryDirectory() as tmp:
+        gen = ca.CodeGenerator(f"{C_NAME}.c", {"with_header": True})
+        for f in funcs.values():
+            gen.add(f)
+        gen.generate(tmp + os.sep)
+        for suffix in (".c", ".h"):
+            text = (Path(tmp) / f"{C_NAME}{suffix}").read_text()
+            (c_dir / f"{C_NAME}{suffix}").write_text(c_banner() + text)
+    entry["c_source"] = (c_dir / f"{C_NAME}.c").relative_to(out).as_posix()
+    entry["c_header"] = (c_dir / f"{C_NAME}.h").relative_to(out).as_posix()
+    return entry
+
+
+def write_all(out: Path) -> None:
+    """Regenerate ``out`` from scratch (it is emptied first)."""
+    out = Path(out)
+    if out.exists():
+        for child in out.iterdir():
+            if child.is_dir():
+                shutil.rmtree(child)
+            else:
+                child.unlink()
+    out.mkdir(parents=True, exist_ok=True)
+    models = {}
+    for name in MODELS:
+        models[name] = write_model(name, out, "" if name == DEFAULT_MODEL else name)
+
+    from . import docs  # the docs need the whole derivation and the printed equations
+
+    docs.write_docs(out / "docs")
+    (out / "README.md").write_text(banner("<!--", "-->") + README_TEXT)
+    # generated/ is installed as the package a4wd1_codegen._generated (package data)
+    (out / "__init__.py").write_text(banner("#") + '"""Generated functions and docs of a4wd1_codegen (package data)."""\n')
+
+    files = sorted(p for p in out.rglob("*") if p.is_file() and p.name != "manifest.json")
+    manifest = {
+        "_generated": list(BANNER_LINES),
+        "generator": GENERATOR,
+        "versions": {"sympy": sp.__version__, "casadi": ca.__version__},
+        "inputs_sha256": inputs_hash(),
+        "default_model": DEFAULT_MODEL,
+        "param_names": [str(s_) for s_ in MODELS[DEFAULT_MODEL].params],
+        "param_units": PARAM_UNITS,
+        "state": ["x_G", "y_G", "phi_R", "phi_L", "dphi_R", "dphi_L"],
+        "closed_loop_state": ["x_G", "y_G", "phi_R", "phi_L", "dphi_R", "dphi_L", "z1", "z2"],
+        "gains": list(codegen.GAIN_NAMES),
+        "chunk": codegen.CHUNK,
+        "storage": "matrix outputs are dense, column-major (CasADi's order)",
+        "models": models,
+        "files": {p.relative_to(out).as_posix(): sha256_file(p) for p in files},
+    }
+    (out / "manifest.json").write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+
+README_TEXT = """
+# generated/
+
+Everything in this folder is written by `make derive` (`python -m derive --out generated`)
+from the SymPy derivation in `derive/`. Do not edit it by hand: CI regenerates it and fails on
+any difference (`make check-generated`).
+
+* `casadi/<name>.casadi` — CasADi functions (`casadi.Function.load`), named inputs and outputs.
+* `c/a4wd1.c`, `c/a4wd1.h` — the same functions as C99 source from CasADi's code generator.
+* `manifest.json` — every function's inputs, outputs, shapes, units, paper equation, size, and
+  the SHA-256 of every file here; the runtime refuses files that do not match it.
+* `docs/equations.md`, `docs/errata.md` — the derived equations and the paper's errata.
+"""

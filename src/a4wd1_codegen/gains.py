@@ -1,0 +1,104 @@
+"""NPID gains of eq. (62) and their linearised analysis.
+
+Under the torque law the error obeys ``e'' = v - y_d'' + eta`` (61), (63). With the NPID (62),
+``v = y_d'' - k_p e - k_d e' - k_i z`` and ``z' = atan(gamma e)``, each axis obeys
+``e'' = -k_p e - k_d e' - k_i z + eta``; differentiated once,
+
+    e''' + k_d e'' + k_p e' + k_i atan(gamma e) = eta',
+
+and linearised about ``e = 0`` (``atan(gamma e) ~ gamma e``) its characteristic polynomial is
+
+    s^3 + k_d s^2 + k_p s + k_i gamma.
+
+Routh-Hurwitz: stable iff ``k_d > 0``, ``k_i gamma > 0`` and ``k_d k_p > k_i gamma``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .errors import InputError
+
+
+def _pair(name: str, value: Any) -> tuple[float, float]:
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.size == 1:
+        arr = np.repeat(arr, 2)
+    if arr.shape != (2,):
+        raise InputError(f"gain {name} = {value!r}: expected a number or one per axis (2)")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"gain {name} = {arr.tolist()}: must be finite")
+    return float(arr[0]), float(arr[1])
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Per-axis NPID gains of eq. (62): ``k_p`` [1/s^2], ``k_d`` [1/s], ``k_i`` [m/(rad s^3)], ``gamma`` [1/m].
+
+    A scalar applies to both axes.
+    """
+
+    k_p: Any = 1.0
+    k_d: Any = 1.0
+    k_i: Any = 1.0
+    gamma: Any = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("k_p", "k_d", "k_i", "gamma"):
+            object.__setattr__(self, name, _pair(name, getattr(self, name)))
+
+    def as_vector(self) -> np.ndarray:
+        """``[k_p1, k_p2, k_d1, k_d2, k_i1, k_i2, gamma1, gamma2]``, the generated functions' layout."""
+        return np.array([*self.k_p, *self.k_d, *self.k_i, *self.gamma], dtype=float)
+
+    def axis(self, i: int) -> "GainAnalysis":
+        return analyse(self.k_p[i], self.k_d[i], self.k_i[i], self.gamma[i])
+
+    def describe(self) -> str:
+        def fmt(pair: tuple[float, float]) -> str:
+            return f"{pair[0]:g}" if pair[0] == pair[1] else f"({pair[0]:g}, {pair[1]:g})"
+
+        return f"k_p={fmt(self.k_p)}, k_i={fmt(self.k_i)}, k_d={fmt(self.k_d)}, gamma={fmt(self.gamma)}"
+
+
+@dataclass(frozen=True)
+class GainAnalysis:
+    """Linearised closed-loop error dynamics of one axis."""
+
+    coefficients: tuple[float, float, float, float]  # s^3 + a2 s^2 + a1 s + a0
+    poles: tuple[complex, ...]
+    routh_first_column: tuple[float, float, float, float]
+    stable: bool  # asymptotically stable (all poles in the open left half-plane)
+    marginal: bool  # on the Routh boundary k_d k_p = k_i gamma (poles on the imaginary axis)
+    decay_rate: float  # -max Re(pole) [1/s]
+    settling_time_2pct: float  # 4 / decay_rate [s] (inf if not stable)
+
+    def verdict(self) -> str:
+        if self.stable:
+            return "stable"
+        if self.marginal:
+            return "marginally stable (poles on the imaginary axis)"
+        return "unstable"
+
+
+def analyse(k_p: float, k_d: float, k_i: float, gamma: float, tol: float = 1e-12) -> GainAnalysis:
+    """Poles and Routh-Hurwitz verdict of ``s^3 + k_d s^2 + k_p s + k_i gamma``."""
+    for name, val in (("k_p", k_p), ("k_d", k_d), ("k_i", k_i), ("gamma", gamma)):
+        if not math.isfinite(float(val)):
+            raise InputError(f"gain {name} = {val}: must be finite")
+    a2, a1, a0 = float(k_d), float(k_p), float(k_i) * float(gamma)
+    poles = tuple(sorted(np.roots([1.0, a2, a1, a0]).astype(complex), key=lambda z: (z.real, z.imag)))
+    # Routh array first column: 1, a2, (a2 a1 - a0)/a2, a0
+    b1 = (a2 * a1 - a0) / a2 if a2 != 0 else -math.inf
+    col = (1.0, a2, b1, a0)
+    stable = a2 > 0 and a0 > 0 and a2 * a1 - a0 > tol * max(1.0, abs(a0))
+    marginal = a2 > 0 and a0 > 0 and abs(a2 * a1 - a0) <= tol * max(1.0, abs(a0))
+    decay = -max(z.real for z in poles)
+    if marginal:
+        decay = 0.0
+    settle = 4.0 / decay if stable and decay > 0 else math.inf
+    return GainAnalysis((1.0, a2, a1, a0), poles, col, stable, marginal, decay, settle)

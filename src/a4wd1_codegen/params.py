@@ -1,0 +1,219 @@
+"""Robot parameters: the nine contract parameters, their units, validation and the paper preset.
+
+The order of :data:`PARAM_NAMES` is the public contract (``DESIGN.md``): every generated
+function takes ``p`` as a 9-vector in exactly this order, in SI units.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from .errors import InputError
+
+#: Contract order of the parameter vector ``p``.
+PARAM_NAMES: tuple[str, ...] = ("r", "L", "f_G", "d", "m_c", "m_w", "m_m", "I_c", "I_w")
+
+#: SI unit of each parameter.
+PARAM_UNITS: dict[str, str] = {
+    "r": "m",
+    "L": "m",
+    "f_G": "m",
+    "d": "m",
+    "m_c": "kg",
+    "m_w": "kg",
+    "m_m": "kg",
+    "I_c": "kg*m^2",
+    "I_w": "kg*m^2",
+}
+
+CM = 1e-2  # m per cm
+KG_CM2 = 1e-4  # kg*m^2 per kg*cm^2
+
+
+@dataclass(frozen=True)
+class Params:
+    """Physical parameters of the A4WD1 platform with its arm (SI units).
+
+    Attributes
+    ----------
+    r : float
+        Wheel radius [m].
+    L : float
+        Distance between the left and right wheels [m]; ``l = L/2``.
+    f_G : float
+        Distance from G ahead to the front point F, the arm base and controlled output [m].
+        ``f_G = 0`` makes the decoupling matrix singular (``det Phi = -r^2 f_G / L``).
+    d : float
+        Offset of the platform's mass centre ahead of G [m]: the coefficient of the cross
+        term of K (eq. 39 as printed omits it).
+    m_c : float
+        Platform mass without wheels and motor rotors [kg].
+    m_w : float
+        Mass of each wheel plus its motor rotor [kg].
+    m_m : float
+        Manipulator mass, lumped at F [kg].
+    I_c : float
+        Platform yaw inertia about G [kg m^2].
+    I_w : float
+        Spin inertia of each wheel plus rotor about its axle [kg m^2].
+    """
+
+    r: float
+    L: float
+    f_G: float
+    d: float
+    m_c: float
+    m_w: float
+    m_m: float
+    I_c: float
+    I_w: float
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+                raise InputError(
+                    f"parameter {f.name} = {value!r}: must be a real number "
+                    f"[{PARAM_UNITS[f.name]}], not {type(value).__name__}"
+                )
+            value = float(value)
+            object.__setattr__(self, f.name, value)
+            if not math.isfinite(value):
+                raise InputError(f"parameter {f.name} = {value}: must be finite")
+        for name in ("r", "L", "m_c", "m_w", "I_c", "I_w"):
+            if getattr(self, name) <= 0.0:
+                raise InputError(
+                    f"parameter {name} = {getattr(self, name)}: must be > 0 [{PARAM_UNITS[name]}]"
+                )
+        if self.m_m < 0.0:
+            raise InputError(f"parameter m_m = {self.m_m}: must be >= 0 [kg]")
+        if self.d < 0.0:
+            raise InputError(
+                f"parameter d = {self.d}: must be >= 0 (the mass centre lies ahead of G) [m]"
+            )
+        if self.f_G == 0.0:
+            raise InputError(
+                "parameter f_G = 0.0: makes the decoupling matrix Phi singular "
+                "(det Phi = -r^2 f_G / L); choose f_G != 0"
+            )
+        # M(q) is positive definite iff this margin is positive (tests/test_symbolic.py
+        # proves it); the parallel-axis theorem (I_c >= m_c d^2) guarantees it for a real body.
+        if self.mass_matrix_margin <= 0.0:
+            raise InputError(
+                f"parameters give an indefinite mass matrix: I + I_w/(2 c^2) = "
+                f"{self.I + self.I_w / (2 * self.c**2):.6g} must exceed m_c^2 d^2 / m = "
+                f"{self.m_c**2 * self.d**2 / self.m:.6g} [kg m^2] (lower d or raise I_c)"
+            )
+
+    # --- derived quantities (paper, after eq. 39) -------------------------------------------
+    @property
+    def m(self) -> float:
+        """Total mass ``m = m_c + 4 m_w + m_m`` [kg]."""
+        return self.m_c + 4.0 * self.m_w + self.m_m
+
+    @property
+    def I(self) -> float:  # noqa: E743 - the paper's name
+        """Total yaw inertia ``I = I_c + 4 I_w`` [kg m^2] (the paper's lumping)."""
+        return self.I_c + 4.0 * self.I_w
+
+    @property
+    def c(self) -> float:
+        """``c = r / L = r / (2 l)`` [-]: heading per wheel-angle difference, eq. (33)."""
+        return self.r / self.L
+
+    @property
+    def mass_matrix_margin(self) -> float:
+        """``I + I_w/(2c^2) - m_c^2 d^2/m`` [kg m^2]: M(q) is positive definite iff > 0."""
+        return self.I + self.I_w / (2.0 * self.c**2) - self.m_c**2 * self.d**2 / self.m
+
+    # --- conversions --------------------------------------------------------------------------
+    def as_vector(self) -> np.ndarray:
+        """The parameter vector ``p`` in the contract's order (SI)."""
+        return np.array([getattr(self, n) for n in PARAM_NAMES], dtype=float)
+
+    def as_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+    def replace(self, **changes: float) -> "Params":
+        unknown = sorted(set(changes) - set(PARAM_NAMES))
+        if unknown:
+            raise InputError(
+                f"unknown parameter name(s) {', '.join(unknown)}: expected any of {', '.join(PARAM_NAMES)}"
+            )
+        return replace(self, **changes)
+
+    @classmethod
+    def from_vector(cls, p: Any) -> "Params":
+        arr = np.asarray(p, dtype=float).reshape(-1)
+        if arr.shape != (len(PARAM_NAMES),):
+            raise InputError(f"parameter vector has shape {np.shape(p)}: expected ({len(PARAM_NAMES)},)")
+        return cls(**dict(zip(PARAM_NAMES, arr.tolist())))
+
+    @classmethod
+    def paper(cls) -> "Params":
+        """The paper's Table 1, converted to SI here and nowhere else.
+
+        The OCR lost the parameter column of Table 1; the values and units survive in order:
+        34, 6 (cm); 0.575, 0.332, 0.595 (kg); 4.15, 6.609 (kg cm^2). Reading (see README):
+
+        * ``L = 34 cm``, ``r = 6 cm``: a 34 cm wheel radius is impossible on the A4WD1, whose
+          4.75-inch wheels have r ~ 6 cm and whose overall width is about 34 cm.
+        * ``m_c = 0.575, m_w = 0.332, m_m = 0.595 kg``: the order in which the text defines
+          the platform, wheel and manipulator masses.
+        * ``I_c = 4.15, I_w = 6.609 kg cm^2``: the order of the text's "except I_c and I_w";
+          a 0.332 kg disc of radius 6 cm has 1/2 m r^2 = 5.98 kg cm^2, close to 6.609
+          (wheel plus rotor), which supports I_w = 6.609.
+        * ``f_G = 0.12 m``, ``d = 0.02 m``: not given in the paper; assumptions. The arm base
+          sits near the front of a ~30 cm long chassis (f_G ~ 12 cm ahead of the centre);
+          the platform's mass centre is a little ahead of G. With d = 0.02 m the
+          parallel-axis condition I_c >= m_c d^2 (4.15e-4 >= 2.3e-4 kg m^2) holds.
+        """
+        return cls(
+            r=6 * CM,
+            L=34 * CM,
+            f_G=0.12,
+            d=0.02,
+            m_c=0.575,
+            m_w=0.332,
+            m_m=0.595,
+            I_c=4.15 * KG_CM2,
+            I_w=6.609 * KG_CM2,
+        )
+
+
+def params_from_mapping(table: Mapping[str, Any], base: Params | None = None, where: str = "[robot]") -> Params:
+    """Override ``base`` (default: the paper preset) with the entries of ``table``."""
+    base = Params.paper() if base is None else base
+    unknown = sorted(set(table) - set(PARAM_NAMES))
+    if unknown:
+        raise InputError(
+            f"{where}: unknown parameter name(s) {', '.join(unknown)}; "
+            f"expected any of {', '.join(PARAM_NAMES)}"
+        )
+    return base.replace(**dict(table))
+
+
+def load_params(path: str | Path, base: Params | None = None) -> Params:
+    """Read a TOML file whose ``[robot]`` table overrides the paper preset (SI units)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot read parameter file {str(path)!r}: {exc.strerror}") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"parameter file {str(path)!r} is not valid TOML: {exc}") from None
+    extra = sorted(set(doc) - {"robot"})
+    if extra:
+        raise InputError(f"parameter file {str(path)!r}: unknown table(s) {', '.join(extra)}; expected [robot]")
+    robot = doc.get("robot")
+    if not isinstance(robot, dict):
+        raise InputError(f"parameter file {str(path)!r}: needs a [robot] table")
+    return params_from_mapping(robot, base, where=f"{path}: [robot]")

@@ -1,0 +1,138 @@
+"""The paper's Tests 1-4 and further scenarios.
+
+The paper gives the gains of each test (Section 7) but not the ellipse's size or period, nor
+its perturbation beyond the bound ``|eta| < 3``, nor Test 4's initial condition. Our choices,
+realistic for an A4WD1 (top speed well under 1 m/s):
+
+* ellipse: semi-axes 1.0 m x 0.6 m about the origin, one lap in 20 s (peak speed 0.31 m/s);
+* Tests 1-3 start on the path at rest, heading along the path (the paper: "starting at the
+  desired trajectory"); the velocity mismatch at t = 0 is the error the controller removes;
+* Test 4 starts 0.2 m off the path in x and y and is perturbed by
+  ``eta = [2.9 sin(2 pi 0.5 t), 2.9 sin(2 pi 0.3 t + 1)]`` m/s^2 (``|eta_i| < 3``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from .errors import InputError
+from .gains import Gains
+from .params import Params
+from .signals import (
+    Circle,
+    ConstantPerturbation,
+    Ellipse,
+    FigureEight,
+    Line,
+    NoPerturbation,
+    Perturbation,
+    RandomPerturbation,
+    SinusoidalPerturbation,
+    Trajectory,
+)
+
+PAPER_ELLIPSE = Ellipse(a=1.0, b=0.6, period=20.0)
+
+
+@dataclass(frozen=True)
+class Claim:
+    """What the paper says of a test: the error is gone (or the perturbation attenuated) after ``seconds``."""
+
+    seconds: float
+    text: str
+    figures: str
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A closed-loop run: trajectory, gains, perturbation, initial condition, models.
+
+    ``start_offset`` [m] moves F off ``y_d(0)``; ``heading_offset`` [rad] turns the robot off the
+    path's tangent. ``plant`` defaults to the paper preset, ``controller`` to the plant.
+    """
+
+    name: str
+    description: str
+    trajectory: Trajectory
+    gains: Gains
+    perturbation: Perturbation = field(default_factory=NoPerturbation)
+    duration: float = 20.0
+    dt: float = 1e-3
+    start_offset: tuple[float, float] = (0.0, 0.0)
+    heading_offset: float = 0.0
+    plant: Params | None = None
+    controller: Params | None = None
+    claim: Claim | None = None
+
+    def plant_params(self) -> Params:
+        return self.plant or Params.paper()
+
+    def controller_params(self) -> Params:
+        return self.controller or self.plant_params()
+
+    def with_(self, **changes: Any) -> "Scenario":
+        return replace(self, **changes)
+
+
+def _paper_test(n: int, gains: Gains, claim: Claim, **kw: Any) -> Scenario:
+    return Scenario(
+        name=f"test{n}",
+        description=f"paper Test {n}: ellipse, {gains.describe()}" + (", |eta| < 3" if n == 4 else ""),
+        trajectory=PAPER_ELLIPSE,
+        gains=gains,
+        claim=claim,
+        **kw,
+    )
+
+
+_TEST34_GAINS = Gains(k_p=2, k_i=3, k_d=5, gamma=2)
+
+SCENARIOS: dict[str, Scenario] = {
+    s.name: s
+    for s in (
+        _paper_test(1, Gains(k_p=1, k_i=1, k_d=1, gamma=1),
+                    Claim(9.0, "the errors are eliminated after 9 s", "Figs. 4-5")),
+        _paper_test(2, Gains(k_p=6, k_i=2, k_d=3, gamma=3),
+                    Claim(3.0, "the error dies out after 3 s", "Figs. 6-7")),
+        _paper_test(3, _TEST34_GAINS, Claim(2.0, "the error is eliminated after 2 s only", "Figs. 8-9")),
+        _paper_test(4, _TEST34_GAINS,
+                    Claim(3.0, "the perturbation's effect is attenuated within 3 s", "Figs. 10-11"),
+                    perturbation=SinusoidalPerturbation(amplitude=(2.9, 2.9), frequency=(0.5, 0.3), phase=(0.0, 1.0)),
+                    start_offset=(0.2, 0.2)),
+        Scenario("test4-random", "Test 4 with a seeded random perturbation, |eta_i| <= 2.9 m/s^2",
+                 PAPER_ELLIPSE, _TEST34_GAINS, RandomPerturbation(bound=2.9, hold=0.5, seed=4),
+                 start_offset=(0.2, 0.2)),
+        Scenario("test4-constant", "Test 4 with a constant perturbation eta = [2.9, -2.9] m/s^2 (the integral removes it)",
+                 PAPER_ELLIPSE, _TEST34_GAINS, ConstantPerturbation((2.9, -2.9)), start_offset=(0.2, 0.2)),
+        Scenario("circle", "circle of radius 0.8 m in 20 s, Test 2 gains",
+                 Circle(radius=0.8, period=20.0), Gains(k_p=6, k_i=2, k_d=3, gamma=3), start_offset=(0.1, -0.1)),
+        Scenario("figure8", "figure-eight 2 m x 0.8 m in 30 s, Test 2 gains",
+                 FigureEight(a=1.0, b=0.8, period=30.0), Gains(k_p=6, k_i=2, k_d=3, gamma=3), duration=30.0),
+        Scenario("line", "straight line at 0.2 m/s, starting 0.15 m off it, Test 2 gains",
+                 Line(start=(0.0, 0.0), velocity=(0.2, 0.0)), Gains(k_p=6, k_i=2, k_d=3, gamma=3),
+                 start_offset=(0.0, 0.15), duration=15.0),
+        Scenario("mismatch", "Test 3 with the controller's model 20% off the plant's masses and inertias",
+                 PAPER_ELLIPSE, _TEST34_GAINS,
+                 controller=Params.paper().replace(
+                     m_c=0.8 * 0.575, m_w=0.8 * 0.332, m_m=0.8 * 0.595,
+                     I_c=0.8 * 4.15e-4, I_w=0.8 * 6.609e-4)),
+    )
+}
+
+PAPER_TESTS = ("test1", "test2", "test3", "test4")
+
+
+def get_scenario(name: str | Scenario) -> Scenario:
+    """A scenario by name (or the scenario itself)."""
+    if isinstance(name, Scenario):
+        return name
+    try:
+        return SCENARIOS[name]
+    except (KeyError, TypeError):
+        raise InputError(f"unknown scenario {name!r}: expected one of {', '.join(SCENARIOS)}") from None
+
+
+def heading_of(dy: float, dx: float) -> float:
+    return math.atan2(dy, dx)

@@ -1,0 +1,273 @@
+"""Closed-loop simulation with the generated functions.
+
+``rk4``: the generated ``rk4_chunk`` runs a block of fixed RK4 steps per call, a loop inside
+the generated code (one Python call per 500 steps, not per step). ``cvodes``: CasADi's CVODES
+integrator on the generated ``closed_loop`` (CasADi VM, whose derivatives CVODES uses).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import sys
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import casadi as ca
+import numpy as np
+
+from .artifacts import Functions, load
+from .errors import InputError, SimulationError
+from .iohelpers import atomic_write_text
+from .params import Params
+from .scenarios import Scenario, get_scenario
+
+METHODS = ("rk4", "cvodes")
+CSV_COLUMNS = ("t", "x_G", "y_G", "theta", "phi_R", "phi_L", "dphi_R", "dphi_L",
+               "x_F", "y_F", "x_d", "y_d", "e1", "e2", "tau_R", "tau_L")
+#: |det Phi| below this (m^2/rad^2) is treated as singular
+DET_PHI_MIN = 1e-9
+#: default bound on |tau| (N m) beyond which a run is declared a runaway
+TAU_LIMIT = 1e3
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """A simulated run, one row per sample.
+
+    Attributes
+    ----------
+    t : (N,) s
+    x : (N, 6) state [x_G, y_G, phi_R, phi_L, dphi_R, dphi_L]
+    z : (N, 2) NPID integral state
+    y : (N, 2) front point F of the plant [m]
+    y_d : (N, 2) desired output [m]
+    e : (N, 2) tracking error y - y_d [m]
+    tau : (N, 2) controller torques [N m]
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    z: np.ndarray
+    y: np.ndarray
+    y_d: np.ndarray
+    e: np.ndarray
+    tau: np.ndarray
+    scenario: Scenario
+    method: str
+    backend: str
+    plant: Params
+    controller: Params
+
+    @property
+    def theta(self) -> np.ndarray:
+        """Heading theta = c (phi_R - phi_L) [rad]."""
+        return self.plant.c * (self.x[:, 2] - self.x[:, 3])
+
+    @property
+    def error_norm(self) -> np.ndarray:
+        return np.hypot(self.e[:, 0], self.e[:, 1])
+
+    def settling_time(self, tol: float) -> float:
+        """First time after which ``|e(t)|`` stays below ``tol`` [m]; ``inf`` if it never does."""
+        above = np.nonzero(self.error_norm >= tol)[0]
+        if above.size == 0:
+            return float(self.t[0])
+        last = above[-1]
+        return math.inf if last == self.t.size - 1 else float(self.t[last + 1])
+
+    def table(self) -> np.ndarray:
+        """The CSV's columns as one (N, 16) array."""
+        return np.column_stack([self.t, self.x[:, :2], self.theta, self.x[:, 2:], self.y, self.y_d, self.e, self.tau])
+
+    def to_csv(self, path: str) -> None:
+        """Write the CSV (columns :data:`CSV_COLUMNS`) atomically."""
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(CSV_COLUMNS)
+        for row in self.table():
+            w.writerow([f"{v:.10g}" for v in row])
+        atomic_write_text(path, buf.getvalue())
+
+
+def _positive_finite(name: str, value: Any) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} = {value!r}: must be a number") from None
+    if not math.isfinite(v) or v <= 0:
+        raise InputError(f"{name} = {value!r}: must be finite and > 0")
+    return v
+
+
+def initial_state(scn: Scenario, plant: Params) -> np.ndarray:
+    """xi0 = [x_G, y_G, phi_R, phi_L, 0, 0, 0, 0]: F at y_d(0) + offset, heading along the path, at rest."""
+    y, yd, _ = scn.trajectory(np.array([0.0]))
+    th = math.atan2(yd[0, 1], yd[0, 0]) + scn.heading_offset if np.any(yd[0]) else scn.heading_offset
+    F = y[0] + np.asarray(scn.start_offset, dtype=float)
+    G = F - plant.f_G * np.array([math.cos(th), math.sin(th)])
+    half = th / (2 * plant.c)  # theta = c (phi_R - phi_L)
+    return np.array([G[0], G[1], half, -half, 0.0, 0.0, 0.0, 0.0])
+
+
+def _check_state(xi0: Any) -> np.ndarray:
+    arr = np.asarray(xi0, dtype=float)
+    if arr.shape not in ((8,), (6,)):
+        raise InputError(f"initial state has shape {arr.shape}: expected (6,) [x] or (8,) [x; z]")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"initial state {arr.tolist()} is not finite")
+    return np.concatenate([arr, np.zeros(2)]) if arr.size == 6 else arr
+
+
+class _Progress:
+    def __init__(self, enabled: bool, total: float, label: str):
+        self.enabled, self.total, self.label, self.last = enabled, total, label, -1
+
+    def __call__(self, done: float) -> None:
+        if not self.enabled:
+            return
+        pct = int(100 * done / self.total) if self.total else 100
+        if pct != self.last:
+            self.last = pct
+            bar = "#" * (pct // 5)
+            sys.stderr.write(f"\r{self.label} [{bar:<20}] {pct:3d}% ({done:.1f}/{self.total:.1f} s)")
+            if pct >= 100:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def simulate(
+    scenario: str | Scenario = "test3",
+    *,
+    duration: float | None = None,
+    dt: float | None = None,
+    method: str = "rk4",
+    backend: str = "c",
+    params: Params | None = None,
+    controller_params: Params | None = None,
+    x0: Any = None,
+    tau_limit: float = TAU_LIMIT,
+    progress: bool = False,
+    functions: Functions | None = None,
+) -> SimResult:
+    """Simulate a scenario in closed loop.
+
+    Parameters
+    ----------
+    scenario : str or Scenario
+        A name from :data:`a4wd1_codegen.scenarios.SCENARIOS` or a :class:`Scenario`.
+    duration, dt : float, optional
+        Simulated time and step [s] (defaults: the scenario's). ``rk4`` takes
+        ``ceil(duration/dt)`` steps of exactly ``dt``; ``cvodes`` samples every ``dt``.
+    method : {"rk4", "cvodes"}
+    backend : {"c", "casadi"}
+        Compiled C through ``casadi.external``, or the CasADi VM.
+    params, controller_params : Params, optional
+        The plant's and the controller's model parameters (defaults: the scenario's; the
+        controller defaults to the plant).
+    x0 : array, optional
+        Initial ``x`` (6) or ``[x; z]`` (8); default: F on the path (plus the scenario's offset), at rest.
+    tau_limit : float
+        A run whose ``|tau|`` exceeds this [N m] stops with :class:`SimulationError`.
+
+    Returns
+    -------
+    SimResult
+        ``t, x, z, y, y_d, e, tau`` arrays, one row per sample.
+    """
+    scn = get_scenario(scenario)
+    if method not in METHODS:
+        raise InputError(f"unknown method {method!r}: expected one of {', '.join(METHODS)}")
+    T = _positive_finite("duration", scn.duration if duration is None else duration)
+    h = _positive_finite("dt", scn.dt if dt is None else dt)
+    if h > T:
+        raise InputError(f"dt = {h} s is longer than the duration {T} s")
+    tau_limit = _positive_finite("tau_limit", tau_limit)
+    plant = params or scn.plant_params()
+    ctrl = controller_params or (params if params is not None and scn.controller is None else scn.controller_params())
+    for label, p_ in (("params", plant), ("controller_params", ctrl)):
+        if not isinstance(p_, Params):
+            raise InputError(f"{label} = {p_!r}: expected a Params")
+    F = functions or load(backend)
+    p, pc = plant.as_vector(), ctrl.as_vector()
+    g = scn.gains.as_vector()
+    xi0 = initial_state(scn, plant) if x0 is None else _check_state(x0)
+
+    det = float(np.linalg.det(np.asarray(F["decoupling_matrix"](xi0[:4], pc))))
+    if abs(det) < DET_PHI_MIN:
+        raise InputError(f"decoupling matrix nearly singular: |det Phi| = {abs(det):.3g} < {DET_PHI_MIN} (f_G = {ctrl.f_G} m)")
+
+    n_steps = int(math.ceil(T / h - 1e-9))
+    t = np.arange(n_steps + 1) * h
+    bar = _Progress(progress, n_steps * h, f"{scn.name} {method}")
+    if method == "rk4":
+        XI = _run_rk4(F, scn, xi0, g, p, pc, h, n_steps, bar)
+    else:
+        XI = _run_cvodes(scn, xi0, g, p, pc, t, bar)
+
+    bad = ~np.all(np.isfinite(XI), axis=1)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise SimulationError(f"{scn.name}: the state became non-finite at t = {t[k]:.4g} s")
+
+    y_d, yd_d, ydd_d = scn.trajectory(t)
+    eta = scn.perturbation(t)
+    N = t.size
+    ref = np.column_stack([y_d, yd_d, ydd_d]).T
+    tau = np.asarray(F["closed_loop"].map(N)(XI.T, ref, eta.T, g, p, pc)[1]).T
+    y = np.asarray(F["output"].map(N)(XI[:, :4].T, p)).T
+    over = np.abs(tau).max(axis=1) > tau_limit
+    if over.any():
+        k = int(np.argmax(over))
+        raise SimulationError(
+            f"{scn.name}: runaway torque |tau| = {np.abs(tau[k]).max():.4g} N m > {tau_limit:g} N m at t = {t[k]:.4g} s"
+        )
+    return SimResult(t=t, x=XI[:, :6], z=XI[:, 6:], y=y, y_d=y_d, e=y - y_d, tau=tau, scenario=scn,
+                     method=method, backend=F.backend, plant=plant, controller=ctrl)
+
+
+def step_inputs(scn: Scenario, t0: float, h: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``REF`` (18 x n) and ``ETA`` (6 x n): reference and perturbation at t, t + h/2, t + h of each step."""
+    th = t0 + np.arange(2 * n + 1) * (h / 2)
+    y, yd, ydd = scn.trajectory(th)
+    R = np.column_stack([y, yd, ydd])  # (2n+1, 6)
+    E = scn.perturbation(th)  # (2n+1, 2)
+    idx = 2 * np.arange(n)
+    REF = np.hstack([R[idx], R[idx + 1], R[idx + 2]]).T
+    ETA = np.hstack([E[idx], E[idx + 1], E[idx + 2]]).T
+    return REF, ETA
+
+
+def _run_rk4(F: Functions, scn: Scenario, xi0: np.ndarray, g: np.ndarray, p: np.ndarray, pc: np.ndarray,
+             h: float, n_steps: int, bar: Callable[[float], None]) -> np.ndarray:
+    chunk_fn = F["rk4_chunk"]
+    chunk = chunk_fn.size2_in(1)
+    out = np.empty((n_steps + 1, 8))
+    out[0] = xi0
+    xi = xi0
+    done = 0
+    while done < n_steps:
+        REF, ETA = step_inputs(scn, done * h, h, chunk)
+        X = np.asarray(chunk_fn(xi, REF, ETA, g, p, pc, h))
+        take = min(chunk, n_steps - done)
+        out[done + 1: done + 1 + take] = X[:, :take].T
+        xi = X[:, take - 1]
+        done += take
+        if not np.all(np.isfinite(xi)):
+            break  # reported by the caller with the time
+        bar(done * h)
+    return out
+
+
+def _run_cvodes(scn: Scenario, xi0: np.ndarray, g: np.ndarray, p: np.ndarray, pc: np.ndarray,
+                t: np.ndarray, bar: Callable[[float], None], rtol: float = 1e-10, atol: float = 1e-10) -> np.ndarray:
+    vm = load("casadi")
+    ts = ca.MX.sym("t")
+    xi = ca.MX.sym("xi", 8)
+    ode = vm["closed_loop"](xi, scn.trajectory.symbolic(ts), scn.perturbation.symbolic(ts), g, p, pc)[0]
+    integ = ca.integrator("closed_loop_cvodes", "cvodes", {"x": xi, "t": ts, "ode": ode}, 0.0, t[1:].tolist(),
+                          {"abstol": atol, "reltol": rtol, "max_num_steps": 1_000_000})
+    X = np.asarray(integ(x0=xi0)["xf"]).T
+    bar(float(t[-1]))
+    return np.vstack([xi0, X])
