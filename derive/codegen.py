@@ -62,12 +62,27 @@ INPUT_DOC = {
 }
 
 
+def compact(expr: sp.Matrix | sp.Expr) -> sp.Matrix | sp.Expr:
+    """Factored form of each entry: fewer operations and no cancellation between expanded terms
+    (e.g. (dphi_R - dphi_L)^2 rather than dphi_R^2 - 2 dphi_R dphi_L + dphi_L^2)."""
+    if isinstance(expr, sp.MatrixBase):
+        return expr.applyfunc(sp.factor)
+    return sp.factor(expr)
+
+
 class _Builder:
     """Binds the SymPy symbols to SX inputs and converts derivation blocks."""
 
     def __init__(self, D: Derivation):
         self.D = D
         self.p = ca.SX.sym("p", len(D.model.params))
+        self._compact: dict[str, sp.Matrix] = {}
+
+    def block(self, name: str) -> sp.Matrix:
+        """The derivation's quantity ``name`` in compact form (computed once)."""
+        if name not in self._compact:
+            self._compact[name] = compact(getattr(self.D, name))
+        return self._compact[name]
 
     def conv(self, q: ca.SX, p: ca.SX, qdot: ca.SX | None = None, delta: ca.SX | None = None,
              extra: dict | None = None) -> Converter:
@@ -111,25 +126,25 @@ def build(D: Derivation) -> tuple[dict[str, ca.Function], dict[str, Spec]]:
     v = ca.SX.sym("v", 2)
 
     cv = B.conv(q, p, qdot=qdot)
-    add("kinetic_energy", [("q", q), ("qdot", qdot), ("p", p)], [("K", cv(D.K), "J")],
+    add("kinetic_energy", [("q", q), ("qdot", qdot), ("p", p)], [("K", cv(B.block("K")), "J")],
         "(39)", "kinetic energy K(q, qdot), eq. (39) with the cross-term offset d")
     cv = B.conv(q, p)
-    add("mass_matrix", [("q", q), ("p", p)], [("M", cv(D.M), "SI, 4x4")],
+    add("mass_matrix", [("q", q), ("p", p)], [("M", cv(B.block("M")), "SI, 4x4")],
         "(44)", "inertia matrix M(q) = d^2 K / d qdot^2")
     cv = B.conv(q, p, qdot=qdot)
-    add("coriolis", [("q", q), ("qdot", qdot), ("p", p)], [("C", cv(D.C), "N, N, N m, N m")],
+    add("coriolis", [("q", q), ("qdot", qdot), ("p", p)], [("C", cv(B.block("C")), "N, N, N m, N m")],
         "(44)", "velocity terms C(q, qdot) of the Euler-Lagrange equations")
     cv = B.conv(q, p)
-    add("constraint_matrix", [("q", q), ("p", p)], [("A", cv(D.A), "2x4")],
+    add("constraint_matrix", [("q", q), ("p", p)], [("A", cv(B.block("A")), "2x4")],
         "(38)", "reduced constraint matrix A(q), A qdot = 0, A S = 0 (corrected eq. 38)")
-    add("null_space", [("q", q), ("p", p)], [("S", cv(D.S), "4x2")],
+    add("null_space", [("q", q), ("p", p)], [("S", cv(B.block("S")), "4x2")],
         "(45)", "null-space basis S(q) of A(q): qdot = S delta")
-    add("reduced_inertia", [("q", q), ("p", p)], [("SMS", cv(D.SMS), "kg m^2, 2x2")],
+    add("reduced_inertia", [("q", q), ("p", p)], [("SMS", cv(B.block("SMS")), "kg m^2, 2x2")],
         "(48)", "reduced inertia S^T M S")
 
     def blocks(xq: ca.SX, xd: ca.SX, pp: ca.SX) -> dict[str, ca.SX]:
         c2 = B.conv(xq, pp, delta=xd)
-        return {k: c2(getattr(D, k)) for k in ("S", "SMS", "SMS_inv", "bias", "Phi", "Phi_inv", "Phi_dot", "h")}
+        return {k: c2(B.block(k)) for k in ("S", "SMS", "SMS_inv", "bias", "Phi", "Phi_inv", "Phi_dot", "h")}
 
     def fd(xx: ca.SX, tt: ca.SX, pp: ca.SX) -> ca.SX:
         bl = blocks(xx[:4], xx[4:], pp)
@@ -142,13 +157,13 @@ def build(D: Derivation) -> tuple[dict[str, ca.Function], dict[str, Spec]]:
 
     add("forward_dynamics", [("x", x), ("tau", tau), ("p", p)], [("xdot", fd(x, tau, p), "SI")],
         "(49)-(50)", "state-space dynamics xdot = [S delta; rho + (S^T M S)^-1 tau]")
-    add("output", [("q", q), ("p", p)], [("y", cv(D.h), "m")],
+    add("output", [("q", q), ("p", p)], [("y", cv(B.block("h")), "m")],
         "(51)", "front point y = h(q) = [x_F, y_F]")
-    add("decoupling_matrix", [("q", q), ("p", p)], [("Phi", cv(D.Phi), "m/rad, 2x2")],
+    add("decoupling_matrix", [("q", q), ("p", p)], [("Phi", cv(B.block("Phi")), "m/rad, 2x2")],
         "(53)", "decoupling matrix Phi = J_h S (corrected eq. 53)")
     cvd = B.conv(q, p, delta=delta)
     add("decoupling_matrix_dot", [("q", q), ("delta", delta), ("p", p)],
-        [("Phi_dot", cvd(D.Phi_dot), "m/(rad s), 2x2")],
+        [("Phi_dot", cvd(B.block("Phi_dot")), "m/(rad s), 2x2")],
         "(54)", "dPhi/dt along qdot = S delta")
     add("torque_law", [("x", x), ("v", v), ("p", p)], [("tau", torque_law(x, v, p), "N m")],
         "(57), (60)", "torque that gives yddot = v: tau = n + S^T M S Phi^-1 (v - dPhi/dt delta)")
@@ -167,14 +182,14 @@ def build(D: Derivation) -> tuple[dict[str, ca.Function], dict[str, Spec]]:
     q5 = ca.SX.sym("q5", 5)
     c5 = Converter({**{sym: p[i] for i, sym in enumerate(D.model.params)},
                     **{sym: q5[i] for i, sym in enumerate(s.q5_G)}})
-    add("constraint_matrix_5", [("q5", q5), ("p", p)], [("A5", c5(D.A5), "3x5")],
+    add("constraint_matrix_5", [("q5", q5), ("p", p)], [("A5", c5(B.block("A5")), "3x5")],
         "(27)", "the three constraints (14), (22), (23) on q5 at G, A5 q5dot = 0")
     # lambda(x, tau, ddelta) with ddelta taken from the forward dynamics
     xdot_fd = fd(x, tau, p)
     dd = ca.SX.sym("dd", 2)
     cl2 = B.conv(x[:4], p, delta=x[4:], extra={s.tau_R: tau[0], s.tau_L: tau[1],
                                                  s.ddphi_R: dd[0], s.ddphi_L: dd[1]})
-    lam_dd = cl2(D.lam)
+    lam_dd = cl2(B.block("lam"))
     lam_sx = ca.substitute(lam_dd, dd, xdot_fd[4:])
     add("constraint_forces", [("x", x), ("tau", tau), ("p", p)], [("lambda", lam_sx, "N")],
         "(44)", "Lagrange multipliers of M qddot + C = E tau - A^T lambda on the motion")

@@ -11,7 +11,8 @@ from __future__ import annotations
 import sympy as sp
 
 # --- parameters (contract order) ------------------------------------------------------------
-r, L, f_G, d = sp.symbols("r L f_G d", positive=True)
+r, L, d = sp.symbols("r L d", positive=True)
+f_G = sp.Symbol("f_G", real=True)  # F may sit behind G (f_G < 0); f_G = 0 is singular
 m_c, m_w, m_m = sp.symbols("m_c m_w m_m", positive=True)
 I_c, I_w = sp.symbols("I_c I_w", positive=True)
 PARAMS: tuple[sp.Symbol, ...] = (r, L, f_G, d, m_c, m_w, m_m, I_c, I_w)

@@ -2,21 +2,35 @@
 
 Loads the functions generated from the SymPy derivation (CasADi VM or compiled C),
 simulates and controls the robot, and draws the paper's figures. Never imports SymPy.
+
+>>> import a4wd1_codegen as a4
+>>> fns = a4.load(backend="c")          # generated functions by their contract names
+>>> res = a4.simulate("test3")          # t, x, z, y, y_d, e, tau
 """
 
 from .artifacts import Functions, load
 from .errors import InputError, SimulationError, StaleArtifactError
+from .gains import GainAnalysis, Gains, analyse
 from .params import PARAM_NAMES, PARAM_UNITS, Params, load_params
+from .scenarios import SCENARIOS, Scenario, get_scenario
+from .signals import (
+    Circle,
+    ConstantPerturbation,
+    Ellipse,
+    FigureEight,
+    FunctionPerturbation,
+    FunctionTrajectory,
+    Line,
+    NoPerturbation,
+    RandomPerturbation,
+    SinusoidalPerturbation,
+)
+from .simulate import SimResult, simulate
 
 __all__ = [
-    "Functions",
-    "InputError",
-    "PARAM_NAMES",
-    "PARAM_UNITS",
-    "Params",
-    "SimulationError",
-    "StaleArtifactError",
-    "load",
-    "load_params",
+    "Circle", "ConstantPerturbation", "Ellipse", "FigureEight", "FunctionPerturbation", "FunctionTrajectory",
+    "Functions", "GainAnalysis", "Gains", "InputError", "Line", "NoPerturbation", "PARAM_NAMES", "PARAM_UNITS",
+    "Params", "RandomPerturbation", "SCENARIOS", "Scenario", "SimResult", "SimulationError",
+    "SinusoidalPerturbation", "StaleArtifactError", "analyse", "get_scenario", "load", "load_params", "simulate",
 ]
 __version__ = "0.1.0"

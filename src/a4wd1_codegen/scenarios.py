@@ -13,7 +13,6 @@ realistic for an A4WD1 (top speed well under 1 m/s):
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -132,7 +131,3 @@ def get_scenario(name: str | Scenario) -> Scenario:
         return SCENARIOS[name]
     except (KeyError, TypeError):
         raise InputError(f"unknown scenario {name!r}: expected one of {', '.join(SCENARIOS)}") from None
-
-
-def heading_of(dy: float, dx: float) -> float:
-    return math.atan2(dy, dx)

@@ -1,0 +1,46 @@
+# a4wd1-codegen. `make help` lists the targets.
+VENV ?= .venv
+PYTHON ?= $(VENV)/bin/python
+OUT ?= out
+INSTALLED := $(VENV)/.installed
+
+.PHONY: help setup derive check-generated build test test-fast report bench examples all clean
+
+help:  ## list the targets
+	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-16s %s\n", $$1, $$2}'
+
+setup: $(INSTALLED)  ## create .venv and install the project with its dev extras
+
+$(INSTALLED): pyproject.toml
+	python3 -m venv $(VENV)
+	$(VENV)/bin/pip install -q -e '.[dev]'
+	touch $@
+
+derive: $(INSTALLED)  ## regenerate generated/ from the SymPy derivation
+	$(PYTHON) -m derive --out generated
+
+check-generated: $(INSTALLED)  ## fail if generated/ differs from a fresh derivation
+	$(PYTHON) -m derive.check
+
+build: $(INSTALLED)  ## compile the generated C into the runtime's cached shared library
+	$(PYTHON) -c "from a4wd1_codegen.artifacts import compile_library; print(compile_library())"
+
+test: $(INSTALLED)  ## run the whole test suite (what CI runs)
+	$(PYTHON) -m pytest
+
+test-fast: $(INSTALLED)  ## the test suite without the tests marked slow
+	$(PYTHON) -m pytest -m "not slow"
+
+report: $(INSTALLED)  ## simulate the paper's Tests 1-4: figures and the claimed-vs-measured table in $(OUT)/report
+	$(PYTHON) -m a4wd1_codegen report --out $(OUT)/report
+
+all: derive report  ## regenerate, then simulate and plot the paper's tests
+
+bench: $(INSTALLED)  ## run the benchmarks and update the README's benchmark section
+	$(PYTHON) -m benchmarks.run --update-readme README.md
+
+examples: $(INSTALLED)  ## build and run every example
+	$(PYTHON) examples/run_all.py
+
+clean:  ## remove build products (never generated/)
+	rm -rf $(OUT) build dist .pytest_cache

@@ -1,0 +1,142 @@
+"""Command-line interface: ``python -m a4wd1_codegen`` or ``a4wd1``.
+
+Exit status: 0 on success, 2 on bad input (one line on stderr, no traceback), 1 when a run
+fails (non-finite state, runaway torque) or the generated files are stale.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .errors import InputError, SimulationError, StaleArtifactError
+
+
+def _cmd_list(args: argparse.Namespace) -> int:
+    from .scenarios import SCENARIOS
+
+    width = max(len(n) for n in SCENARIOS)
+    for name, scn in SCENARIOS.items():
+        print(f"{name:<{width}}  {scn.description}")
+    return 0
+
+
+def _params(path: str | None):
+    from .params import load_params
+
+    return load_params(path) if path else None
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .plots import plot_run
+    from .simulate import simulate
+
+    plant = _params(args.params)
+    ctrl = _params(args.controller_params)
+    res = simulate(args.scenario, duration=args.duration, dt=args.dt, method=args.method, backend=args.backend,
+                   params=plant, controller_params=ctrl, progress=args.progress or (args.duration or 0) > 60)
+    if args.csv:
+        res.to_csv(args.csv)
+    if args.plot:
+        plot_run(res, args.plot)
+    en = res.error_norm
+    print(f"{res.scenario.name}: {res.t[-1]:.3f} s simulated ({res.method}, {res.backend}), "
+          f"max |e| = {en.max() * 1e3:.2f} mm, final |e| = {en[-1] * 1e3:.3f} mm, "
+          f"settles to 1 cm at {res.settling_time(0.01):.2f} s")
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from .report import run_report, table_markdown
+
+    rows = run_report(args.out, backend=args.backend, progress=args.progress)
+    print(table_markdown(rows))
+    print(f"report written to {Path(args.out) / 'report.md'}")
+    return 0
+
+
+def _cmd_gains(args: argparse.Namespace) -> int:
+    from .gains import analyse
+
+    a = analyse(args.kp, args.kd, args.ki, args.gamma)
+    print(f"s^3 + {a.coefficients[1]:g} s^2 + {a.coefficients[2]:g} s + {a.coefficients[3]:g}")
+    print("poles: " + ", ".join(f"{z.real:.4f}{z.imag:+.4f}j" for z in a.poles))
+    print(f"{a.verdict()}; slowest decay rate {a.decay_rate:.4f} 1/s")
+    return 0
+
+
+def _cmd_montecarlo(args: argparse.Namespace) -> int:
+    from .montecarlo import monte_carlo
+
+    res = monte_carlo(args.scenario, runs=args.runs, duration=args.duration, dt=args.dt,
+                      uncertainty=args.uncertainty, eta=args.eta, workers=args.workers, seed=args.seed,
+                      progress=not args.quiet)
+    if args.csv:
+        res.to_csv(args.csv)
+    if args.plot:
+        res.plot(args.plot)
+    print(res.summary())
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="a4wd1", description="A4WD1 mobile manipulator: simulate the paper's tests with the generated code.")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    sub.add_parser("list", help="list the scenarios").set_defaults(func=_cmd_list)
+
+    s = sub.add_parser("simulate", help="simulate one scenario")
+    s.add_argument("--scenario", default="test3")
+    s.add_argument("--duration", type=float, help="simulated time [s] (default: the scenario's)")
+    s.add_argument("--dt", type=float, help="step / sample time [s] (default 0.001)")
+    s.add_argument("--method", default="rk4", help="rk4 (generated fixed-step loop) or cvodes (adaptive)")
+    s.add_argument("--backend", default="c", help="c (compiled generated C) or casadi (CasADi VM)")
+    s.add_argument("--params", help="TOML file whose [robot] table overrides the paper preset (SI)")
+    s.add_argument("--controller-params", help="TOML file for the controller's model (default: the plant's)")
+    s.add_argument("--csv", help="write the samples to this CSV file")
+    s.add_argument("--plot", help="write the figure to this PNG file")
+    s.add_argument("--progress", action="store_true", help="show a progress bar")
+    s.set_defaults(func=_cmd_simulate)
+
+    r = sub.add_parser("report", help="every paper test: figures and the claimed-vs-measured table")
+    r.add_argument("--out", default="out/report")
+    r.add_argument("--backend", default="c")
+    r.add_argument("--progress", action="store_true")
+    r.set_defaults(func=_cmd_report)
+
+    g = sub.add_parser("gains", help="linearised poles and Routh-Hurwitz verdict of an NPID gain set")
+    for name in ("kp", "kd", "ki", "gamma"):
+        g.add_argument(f"--{name}", type=float, required=True)
+    g.set_defaults(func=_cmd_gains)
+
+    m = sub.add_parser("montecarlo", help="robustness study over sampled plants and perturbations, on all cores")
+    m.add_argument("--scenario", default="test4")
+    m.add_argument("--runs", type=int, default=1000)
+    m.add_argument("--duration", type=float, default=20.0)
+    m.add_argument("--dt", type=float, default=1e-3)
+    m.add_argument("--uncertainty", type=float, default=0.2, help="relative spread of the plant parameters (uniform +/-)")
+    m.add_argument("--eta", type=float, default=None, help="bound of the random perturbation [m/s^2] (default: the scenario's)")
+    m.add_argument("--workers", type=int, default=None, help="threads (default: all cores)")
+    m.add_argument("--seed", type=int, default=0)
+    m.add_argument("--csv")
+    m.add_argument("--plot")
+    m.add_argument("--quiet", action="store_true")
+    m.set_defaults(func=_cmd_montecarlo)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except InputError as exc:
+        print(f"a4wd1: error: {exc}", file=sys.stderr)
+        return 2
+    except (SimulationError, StaleArtifactError) as exc:
+        print(f"a4wd1: failed: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

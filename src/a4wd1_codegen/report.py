@@ -1,0 +1,127 @@
+"""The paper's Tests 1-4: figures, the claimed-versus-measured table and the gain analysis.
+
+Every number in the report is computed here from a simulation or from the gains; none is typed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .gains import GainAnalysis
+from .iohelpers import atomic_write_text
+from .plots import plot_run, plot_torques
+from .scenarios import PAPER_TESTS, get_scenario
+from .simulate import SimResult, simulate
+
+#: "error eliminated": |e| stays below this [m] (1 % of the ellipse's smaller diameter ~ 1.2 m)
+TOL_ELIMINATED = 0.01
+TOL_FINE = 0.001
+
+
+@dataclass(frozen=True)
+class TestRow:
+    """One row of the claimed-versus-measured table."""
+
+    name: str
+    gains: str
+    claim_seconds: float
+    claim_text: str
+    settle_1cm: float
+    settle_1mm: float
+    max_error: float
+    max_error_after_claim: float
+    final_error: float
+    max_torque: float
+    analysis: GainAnalysis
+
+    @property
+    def claim_holds(self) -> bool:
+        """The claim holds if |e| stays under 1 cm from the claimed time on."""
+        return self.max_error_after_claim < TOL_ELIMINATED
+
+
+def measure(res: SimResult) -> TestRow:
+    scn = res.scenario
+    if scn.claim is None:
+        raise InputError(f"scenario {scn.name!r} has no paper claim to measure")
+    en = res.error_norm
+    after = en[res.t >= scn.claim.seconds]
+    return TestRow(
+        name=scn.name,
+        gains=scn.gains.describe(),
+        claim_seconds=scn.claim.seconds,
+        claim_text=scn.claim.text,
+        settle_1cm=res.settling_time(TOL_ELIMINATED),
+        settle_1mm=res.settling_time(TOL_FINE),
+        max_error=float(en.max()),
+        max_error_after_claim=float(after.max()) if after.size else math.nan,
+        final_error=float(en[-1]),
+        max_torque=float(np.abs(res.tau).max()),
+        analysis=scn.gains.axis(0),
+    )
+
+
+def _fmt_t(x: float) -> str:
+    return "never" if math.isinf(x) else f"{x:.2f} s"
+
+
+def _poles(a: GainAnalysis) -> str:
+    parts = []
+    for z in a.poles:
+        if abs(z.imag) < 1e-9:
+            parts.append(f"{z.real:.3f}")
+        elif z.imag > 0:
+            parts.append(f"{z.real:.3f} ± {z.imag:.3f}j")
+    return ", ".join(parts)
+
+
+def table_markdown(rows: list[TestRow]) -> str:
+    head = ("| test | gains | paper claims | settles to 1 cm | to 1 mm | max \\|e\\| after the claimed time | "
+            "final \\|e\\| | linearised poles (s³ + k_d s² + k_p s + k_i γ) | Routh–Hurwitz | claim |\n"
+            "|---|---|---|---|---|---|---|---|---|---|\n")
+    lines = []
+    for r in rows:
+        lines.append(
+            f"| {r.name} | {r.gains} | {r.claim_text} | {_fmt_t(r.settle_1cm)} | {_fmt_t(r.settle_1mm)} | "
+            f"{r.max_error_after_claim * 1e3:.1f} mm | {r.final_error * 1e3:.2f} mm | {_poles(r.analysis)} | "
+            f"{r.analysis.verdict()} | {'holds' if r.claim_holds else 'does not hold'} |"
+        )
+    return head + "\n".join(lines) + "\n"
+
+
+def run_report(out: str | Path, backend: str = "c", progress: bool = False) -> list[TestRow]:
+    """Simulate Tests 1-4, write ``testN.png``, ``testN_torques.png``, ``testN.csv`` and ``report.md`` into ``out``."""
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create report folder {str(out)!r}: {exc.strerror}") from None
+    rows = []
+    for name in PAPER_TESTS:
+        res = simulate(name, backend=backend, progress=progress)
+        plot_run(res, str(out / f"{name}.png"))
+        plot_torques(res, str(out / f"{name}_torques.png"))
+        res.to_csv(str(out / f"{name}.csv"))
+        rows.append(measure(res))
+    md = ["# Paper Tests 1-4: claimed against measured", "",
+          "Written by `python -m a4wd1_codegen report`. Scenarios, trajectory and initial conditions:",
+          "see `a4wd1_codegen/scenarios.py` and the README. \"Settles to 1 cm\" is the first time after",
+          "which |e| stays below 1 cm; the claim holds if |e| < 1 cm from the claimed time on.", "",
+          table_markdown(rows), ""]
+    for name, r in zip(PAPER_TESTS, rows):
+        scn = get_scenario(name)
+        a = r.analysis
+        md += [f"## {name} ({scn.claim.figures if scn.claim else ''})", "",
+               f"* {scn.description}; perturbation: {scn.perturbation.describe()}",
+               f"* characteristic polynomial s³ + {a.coefficients[1]:g} s² + {a.coefficients[2]:g} s + {a.coefficients[3]:g}; "
+               f"Routh first column {', '.join(f'{v:.4g}' for v in a.routh_first_column)}: {a.verdict()}; "
+               f"slowest decay rate {a.decay_rate:.4f} 1/s (2 % settling of the linearised error ≈ {_fmt_t(a.settling_time_2pct)})",
+               f"* measured: max |e| {r.max_error * 1e3:.1f} mm, final |e| {r.final_error * 1e3:.3f} mm, max |τ| {r.max_torque:.3f} N m",
+               "", f"![{name}]({name}.png)", ""]
+    atomic_write_text(out / "report.md", "\n".join(md))
+    return rows
