@@ -21,24 +21,10 @@ from a4wd1_codegen.params import PARAM_UNITS
 from . import codegen
 from .dynamics import derive
 from .models import DEFAULT_MODEL, MODELS
+from .writer_banner import BANNER_LINES, GENERATOR, banner, c_banner, md_banner
 
-GENERATOR = "derive (python -m derive --out generated), run by `make derive`"
-BANNER_LINES = (
-    "GENERATED FILE - DO NOT EDIT BY HAND.",
-    f"Written by {GENERATOR}",
-    f"from the SymPy derivation in derive/ (sympy {sp.__version__}, casadi {ca.__version__}).",
-)
 C_NAME = "a4wd1"
 DERIVE_DIR = Path(__file__).resolve().parent
-
-
-def banner(comment: str, close: str = "") -> str:
-    body = "\n".join(f"{comment} {line}".rstrip() for line in BANNER_LINES)
-    return body + (f"\n{close}" if close else "") + "\n"
-
-
-def c_banner() -> str:
-    return "/*\n" + "\n".join(f" * {line}" for line in BANNER_LINES) + "\n */\n"
 
 
 def inputs_hash() -> str:
@@ -125,7 +111,7 @@ def write_all(out: Path) -> None:
     from . import docs  # the docs need the whole derivation and the printed equations
 
     docs.write_docs(out / "docs")
-    (out / "README.md").write_text(banner("<!--", "-->") + README_TEXT)
+    (out / "README.md").write_text(md_banner() + "\n" + README_TEXT)
     # generated/ is installed as the package a4wd1_codegen._generated (package data)
     (out / "__init__.py").write_text(banner("#") + '"""Generated functions and docs of a4wd1_codegen (package data)."""\n')
 

@@ -76,6 +76,8 @@ class GainAnalysis:
     marginal: bool  # on the Routh boundary k_d k_p = k_i gamma (poles on the imaginary axis)
     decay_rate: float  # -max Re(pole) [1/s]
     settling_time_2pct: float  # 4 / decay_rate [s] (inf if not stable)
+    peak_gain: float  # sup_w |E(jw) / eta(jw)| [s^2]: worst-case error amplitude per unit perturbation
+    peak_frequency: float  # the w [rad/s] where it is reached
 
     def verdict(self) -> str:
         if self.stable:
@@ -101,4 +103,28 @@ def analyse(k_p: float, k_d: float, k_i: float, gamma: float, tol: float = 1e-12
     if marginal:
         decay = 0.0
     settle = 4.0 / decay if stable and decay > 0 else math.inf
-    return GainAnalysis((1.0, a2, a1, a0), poles, col, stable, marginal, decay, settle)
+    peak, w_peak = eta_to_error_peak(a2, a1, a0) if stable else (math.inf, math.nan)
+    return GainAnalysis((1.0, a2, a1, a0), poles, col, stable, marginal, decay, settle, peak, w_peak)
+
+
+def eta_to_error_gain(w: np.ndarray, k_d: float, k_p: float, k_i_gamma: float) -> np.ndarray:
+    """``|G(jw)|`` of the linearised ``G(s) = E(s)/eta(s) = s / (s^3 + k_d s^2 + k_p s + k_i gamma)``."""
+    s = 1j * np.asarray(w, dtype=float)
+    return np.abs(s / (s**3 + k_d * s**2 + k_p * s + k_i_gamma))
+
+
+def eta_to_error_peak(k_d: float, k_p: float, k_i_gamma: float) -> tuple[float, float]:
+    """H-infinity norm of G (a stable G): a log grid over 1e-4..1e4 rad/s, then golden-section refinement."""
+    w = np.logspace(-4, 4, 8001)
+    g = eta_to_error_gain(w, k_d, k_p, k_i_gamma)
+    i = int(np.argmax(g))
+    lo, hi = math.log(w[max(i - 1, 0)]), math.log(w[min(i + 1, w.size - 1)])
+    phi = (math.sqrt(5) - 1) / 2
+    for _ in range(80):
+        m1, m2 = hi - phi * (hi - lo), lo + phi * (hi - lo)
+        if eta_to_error_gain(np.exp([m1]), k_d, k_p, k_i_gamma)[0] < eta_to_error_gain(np.exp([m2]), k_d, k_p, k_i_gamma)[0]:
+            lo = m1
+        else:
+            hi = m2
+    w_peak = math.exp((lo + hi) / 2)
+    return float(eta_to_error_gain(np.array([w_peak]), k_d, k_p, k_i_gamma)[0]), w_peak
