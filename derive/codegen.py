@@ -19,7 +19,7 @@ from .kinematics import body_kinematics, front_point_kinematics, wheel_kinematic
 from .sym2casadi import Converter
 
 #: steps per call of the generated RK4 loop (``rk4_chunk``)
-CHUNK = 500
+CHUNK = 1000
 #: gains vector layout of the NPID, eq. (62)
 GAIN_NAMES = ("k_p1", "k_p2", "k_d1", "k_d2", "k_i1", "k_i2", "gamma1", "gamma2")
 
@@ -244,14 +244,15 @@ def build(D: Derivation) -> tuple[dict[str, ca.Function], dict[str, Spec]]:
     def rhs(xx, k):
         return f_cl(xx, ref3[6 * k:6 * k + 6], eta3[2 * k:2 * k + 2], gains, p, p_ctrl)[0]
 
-    k1 = rhs(xi, 0)
+    k1, tau0 = f_cl(xi, ref3[0:6], eta3[0:2], gains, p, p_ctrl)
     k2 = rhs(xi + hh / 2 * k1, 1)
     k3 = rhs(xi + hh / 2 * k2, 1)
     k4 = rhs(xi + hh * k3, 2)
     xn = xi + hh / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    y0 = funcs["output"](xi[:4], p)
     add("rk4_step", [("xi", xi), ("ref3", ref3), ("eta3", eta3), ("gains", gains), ("p", p), ("p_ctrl", p_ctrl), ("h", hh)],
-        [("xi_next", xn, "SI")],
-        "(49), (60)-(63)", "one classical RK4 step of closed_loop")
+        [("xi_next", xn, "SI"), ("tau", tau0, "N m, the controller's torque at xi"), ("y", y0, "m, the plant's F at xi")],
+        "(49), (60)-(63)", "one classical RK4 step of closed_loop; tau and y at the step's start")
     return funcs, specs
 
 
@@ -265,8 +266,8 @@ def build_chunk(step: ca.Function) -> ca.Function:
     p = ca.MX.sym("p", step.size1_in(4))
     pc = ca.MX.sym("p_ctrl", step.size1_in(5))
     h = ca.MX.sym("h")
-    X = acc(xi0, REF, ETA, ca.repmat(g, 1, CHUNK), ca.repmat(p, 1, CHUNK), ca.repmat(pc, 1, CHUNK),
-            ca.repmat(h, 1, CHUNK))
-    return ca.Function("rk4_chunk", [xi0, REF, ETA, g, p, pc, h], [X],
-                       ["xi0", "REF", "ETA", "gains", "p", "p_ctrl", "h"], ["XI"])
+    X, TAU, Y = acc(xi0, REF, ETA, ca.repmat(g, 1, CHUNK), ca.repmat(p, 1, CHUNK), ca.repmat(pc, 1, CHUNK),
+                    ca.repmat(h, 1, CHUNK))
+    return ca.Function("rk4_chunk", [xi0, REF, ETA, g, p, pc, h], [X, TAU, Y],
+                       ["xi0", "REF", "ETA", "gains", "p", "p_ctrl", "h"], ["XI", "TAU", "Y"])
 

@@ -53,7 +53,9 @@ def write_model(model_name: str, out: Path, subdir: str) -> dict:
         "rk4_chunk", specs["rk4_step"].equation,
         f"{codegen.CHUNK} RK4 steps of closed_loop in one call; column k of XI is the state after step k+1",
         tuple((n, codegen.INPUT_DOC[n]) for n in ("xi0", "REF", "ETA", "gains", "p", "p_ctrl", "h")),
-        (("XI", f"closed-loop states after each step (8 x {codegen.CHUNK})"),),
+        (("XI", f"closed-loop states after each step (8 x {codegen.CHUNK})"),
+         ("TAU", f"controller torques at the start of each step (2 x {codegen.CHUNK})"),
+         ("Y", f"the plant's F at the start of each step (2 x {codegen.CHUNK})")),
     )
     cas_dir = out / "casadi" / subdir if subdir else out / "casadi"
     c_dir = out / "c" / subdir if subdir else out / "c"

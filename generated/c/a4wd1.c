@@ -67,6 +67,7 @@ extern "C" {
 #define casadi_s14 CASADI_PREFIX(s14)
 #define casadi_s15 CASADI_PREFIX(s15)
 #define casadi_s16 CASADI_PREFIX(s16)
+#define casadi_s17 CASADI_PREFIX(s17)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
@@ -129,11 +130,12 @@ static const casadi_int casadi_s10[3] = {5, 1, 1};
 static const casadi_int casadi_s11[3] = {3, 5, 1};
 static const casadi_int casadi_s12[3] = {8, 1, 1};
 static const casadi_int casadi_s13[3] = {18, 1, 1};
-static const casadi_int casadi_s14[3] = {18, 500, 1};
-static const casadi_int casadi_s15[3] = {6, 500, 1};
-static const casadi_int casadi_s16[3] = {8, 500, 1};
+static const casadi_int casadi_s14[3] = {18, 1000, 1};
+static const casadi_int casadi_s15[3] = {6, 1000, 1};
+static const casadi_int casadi_s16[3] = {8, 1000, 1};
+static const casadi_int casadi_s17[3] = {2, 1000, 1};
 
-static const casadi_real casadi_zeros[9000] = 
+static const casadi_real casadi_zeros[18000] = 
   {0.};
 
 /* kinetic_energy:(q[4],qdot[4],p[9])->(K) */
@@ -2853,7 +2855,7 @@ CASADI_SYMBOL_EXPORT int closed_loop_work_bytes(casadi_int *sz_arg, casadi_int* 
   return 0;
 }
 
-/* rk4_step:(xi[8],ref3[18],eta3[6],gains[8],p[9],p_ctrl[9],h)->(xi_next[8]) */
+/* rk4_step:(xi[8],ref3[18],eta3[6],gains[8],p[9],p_ctrl[9],h)->(xi_next[8],tau[2],y[2]) */
 static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -2862,7 +2864,8 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
   casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
   casadi_real a72, a73, a74, a75, a76, a77, a78, a79, a80, a81, a82, a83;
-  casadi_real a84, a85, a86, a87, a88, a89, a90, a91;
+  casadi_real a84, a85, a86, a87, a88, a89, a90, a91, a92, a93, a94, a95;
+  casadi_real a96;
   a00=arg[0]? arg[0][0] : 0;
   a01=arg[6]? arg[6][0] : 0;
   a02=6.;
@@ -3107,15 +3110,15 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a38=arg[2]? arg[2][0] : 0;
   a34=(a34*a38);
   a26=(a04*a10);
-  a66=(2.*a66);
-  a57=(a66*a09);
-  a57=(a26+a57);
-  a74=(a66*a03);
-  a57=(a57/a74);
-  a75=arg[2]? arg[2][1] : 0;
-  a57=(a57*a75);
-  a34=(a34+a57);
-  a57=(a24*a34);
+  a57=(2.*a66);
+  a74=(a57*a09);
+  a74=(a26+a74);
+  a75=(a57*a03);
+  a74=(a74/a75);
+  a76=arg[2]? arg[2][1] : 0;
+  a74=(a74*a76);
+  a34=(a34+a74);
+  a74=(a24*a34);
   a73=(a73*a23);
   a22=(a22+a28);
   a22=(a22-a30);
@@ -3125,28 +3128,28 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a22=(a22+a41);
   a73=(a73*a22);
   a73=(a73/a27);
-  a10=(a66*a10);
-  a20=(a20+a10);
-  a20=(a20/a74);
+  a41=(a57*a10);
+  a20=(a20+a41);
+  a20=(a20/a75);
   a20=(a20*a38);
   a38=(a47*a09);
   a26=(a26+a38);
   a26=(a43*a26);
   a26=(a26/a42);
-  a26=(a26*a75);
+  a26=(a26*a76);
   a20=(a20+a26);
   a26=(a73*a20);
-  a57=(a57+a26);
-  a64=(a64+a57);
-  a57=arg[4]? arg[4][3] : 0;
-  a26=(a15*a57);
-  a26=(a26*a29);
-  a75=(a03*a23);
-  a26=(a26*a75);
-  a26=(a26*a63);
-  a26=(a26/a27);
-  a64=(a64+a26);
-  a26=(a25*a64);
+  a74=(a74+a26);
+  a74=(a64+a74);
+  a26=arg[4]? arg[4][3] : 0;
+  a76=(a15*a26);
+  a76=(a76*a29);
+  a38=(a03*a23);
+  a76=(a76*a38);
+  a76=(a76*a63);
+  a76=(a76/a27);
+  a74=(a74+a76);
+  a76=(a25*a74);
   a23=(a23*a22);
   a23=(a23/a35);
   a35=(a13*a58);
@@ -3161,512 +3164,512 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a34=(a73*a34);
   a20=(a24*a20);
   a34=(a34+a20);
-  a35=(a35+a34);
-  a34=(a13*a57);
-  a34=(a34*a29);
-  a34=(a34*a75);
-  a34=(a34*a63);
-  a34=(a34/a27);
-  a35=(a35-a34);
-  a34=(a23*a35);
-  a26=(a26+a34);
-  a34=(a11*a26);
-  a34=(a13+a34);
-  a63=(a19*a34);
-  a64=(a23*a64);
-  a35=(a25*a35);
-  a64=(a64+a35);
-  a35=(a11*a64);
-  a35=(a15+a35);
-  a19=(a19*a35);
+  a34=(a35+a34);
+  a20=(a13*a26);
+  a20=(a20*a29);
+  a20=(a20*a38);
+  a20=(a20*a63);
+  a20=(a20/a27);
+  a34=(a34-a20);
+  a20=(a23*a34);
+  a76=(a76+a20);
+  a20=(a11*a76);
+  a20=(a13+a20);
+  a63=(a19*a20);
+  a74=(a23*a74);
+  a34=(a25*a34);
+  a74=(a74+a34);
+  a34=(a11*a74);
+  a34=(a15+a34);
+  a19=(a19*a34);
   a63=(a63+a19);
   a19=(2.*a63);
   a19=(a14+a19);
-  a20=(a11*a34);
-  a20=(a06+a20);
-  a51=(a11*a35);
-  a51=(a07+a51);
-  a20=(a20-a51);
-  a51=(a05*a20);
-  a46=cos(a51);
-  a22=(a03*a46);
-  a22=(a22/a12);
+  a51=(a11*a20);
+  a51=(a06+a51);
+  a46=(a11*a34);
+  a46=(a07+a46);
+  a51=(a51-a46);
+  a46=(a05*a51);
+  a22=cos(a46);
+  a41=(a03*a22);
+  a41=(a41/a12);
   a16=(a44*a16);
-  a38=sin(a16);
-  a10=(a39*a38);
+  a33=sin(a16);
+  a32=(a39*a33);
   a16=cos(a16);
-  a41=(a49*a16);
-  a41=(a10+a41);
-  a33=(a43*a41);
-  a33=(a33/a52);
-  a32=arg[1]? arg[1][10] : 0;
+  a30=(a49*a16);
+  a30=(a32+a30);
+  a28=(a43*a30);
+  a28=(a28/a52);
+  a77=arg[1]? arg[1][10] : 0;
   a14=(a11*a14);
   a14=(a00+a14);
-  a30=(a48*a16);
-  a14=(a14+a30);
-  a30=arg[1]? arg[1][6] : 0;
-  a14=(a14-a30);
-  a28=(a54*a14);
-  a28=(a32-a28);
-  a76=(a39*a16);
-  a77=(a49*a38);
-  a77=(a76+a77);
-  a78=(a31*a77);
-  a78=(a78/a60);
-  a78=(a78*a34);
-  a79=(a61*a38);
-  a76=(a76+a79);
-  a79=(a31*a76);
-  a79=(a79/a60);
-  a79=(a79*a35);
-  a78=(a78+a79);
-  a79=arg[1]? arg[1][8] : 0;
-  a78=(a78-a79);
-  a78=(a56*a78);
-  a28=(a28-a78);
-  a78=arg[3]? arg[3][6] : 0;
-  a55=(a78*a55);
+  a78=(a48*a16);
+  a14=(a14+a78);
+  a78=arg[1]? arg[1][6] : 0;
+  a14=(a14-a78);
+  a79=(a54*a14);
+  a79=(a77-a79);
+  a80=(a39*a16);
+  a81=(a49*a33);
+  a81=(a80+a81);
+  a82=(a31*a81);
+  a82=(a82/a60);
+  a82=(a82*a20);
+  a83=(a61*a33);
+  a80=(a80+a83);
+  a83=(a31*a80);
+  a83=(a83/a60);
+  a83=(a83*a34);
+  a82=(a82+a83);
+  a83=arg[1]? arg[1][8] : 0;
+  a82=(a82-a83);
+  a82=(a56*a82);
+  a79=(a79-a82);
+  a82=arg[3]? arg[3][6] : 0;
+  a55=(a82*a55);
   a55=atan(a55);
-  a80=(a11*a55);
-  a80=(a62+a80);
-  a80=(a59*a80);
-  a28=(a28-a80);
-  a80=(a35-a34);
-  a81=(a21*a80);
+  a84=(a11*a55);
+  a84=(a62+a84);
+  a84=(a59*a84);
+  a79=(a79-a84);
+  a84=(a34-a20);
+  a85=(a21*a84);
   a16=(a61*a16);
-  a10=(a10+a16);
-  a16=(a81*a10);
+  a32=(a32+a16);
+  a16=(a85*a32);
   a16=(a16/a65);
-  a16=(a16*a34);
-  a81=(a81*a41);
-  a81=(a81/a65);
-  a81=(a81*a35);
-  a16=(a16+a81);
-  a28=(a28-a16);
-  a33=(a33*a28);
-  a16=(a76/a08);
-  a81=arg[1]? arg[1][11] : 0;
-  a09=(a03*a09);
-  a09=(a09/a12);
-  a82=(a09*a13);
-  a09=(a09*a15);
-  a82=(a82+a09);
-  a09=(a11*a82);
-  a09=(a68+a09);
-  a38=(a48*a38);
-  a09=(a09+a38);
-  a38=arg[1]? arg[1][7] : 0;
-  a09=(a09-a38);
-  a83=(a67*a09);
-  a83=(a81-a83);
-  a84=(a31*a10);
-  a84=(a84/a60);
-  a84=(a84*a34);
-  a41=(a31*a41);
-  a41=(a41/a60);
-  a41=(a41*a35);
-  a84=(a84+a41);
-  a41=arg[1]? arg[1][9] : 0;
-  a84=(a84-a41);
-  a84=(a69*a84);
-  a83=(a83-a84);
-  a84=arg[3]? arg[3][7] : 0;
-  a45=(a84*a45);
-  a45=atan(a45);
-  a85=(a11*a45);
-  a85=(a50+a85);
-  a85=(a70*a85);
-  a83=(a83-a85);
-  a85=(a71*a80);
-  a86=(a85*a77);
-  a86=(a86/a40);
-  a86=(a86*a34);
-  a85=(a85*a76);
-  a85=(a85/a40);
-  a85=(a85*a35);
-  a86=(a86+a85);
-  a83=(a83-a86);
-  a16=(a16*a83);
-  a33=(a33+a16);
-  a16=(a36*a33);
-  a10=(a10/a08);
-  a10=(a10*a28);
-  a77=(a43*a77);
-  a77=(a77/a52);
-  a77=(a77*a83);
-  a10=(a10+a77);
-  a77=(a72*a10);
-  a16=(a16+a77);
-  a77=(a35*a58);
-  a77=(a77*a37);
-  a77=(a77*a53);
-  a77=(a77*a80);
-  a77=(a77/a40);
-  a16=(a16-a77);
-  a17=sin(a17);
-  a77=(a04*a17);
-  a83=(a47*a18);
-  a83=(a77+a83);
-  a83=(a43*a83);
-  a83=(a83/a42);
-  a28=arg[2]? arg[2][2] : 0;
-  a83=(a83*a28);
-  a86=(a04*a18);
-  a85=(a66*a17);
-  a85=(a86+a85);
-  a85=(a85/a74);
-  a76=arg[2]? arg[2][3] : 0;
-  a85=(a85*a76);
-  a83=(a83+a85);
-  a85=(a24*a83);
-  a18=(a66*a18);
-  a77=(a77+a18);
-  a77=(a77/a74);
-  a77=(a77*a28);
-  a18=(a47*a17);
-  a86=(a86+a18);
-  a86=(a43*a86);
-  a86=(a86/a42);
-  a86=(a86*a76);
-  a77=(a77+a86);
-  a86=(a73*a77);
-  a85=(a85+a86);
+  a16=(a16*a20);
+  a85=(a85*a30);
+  a85=(a85/a65);
+  a85=(a85*a34);
   a16=(a16+a85);
-  a85=(a35*a57);
-  a85=(a85*a29);
-  a85=(a85*a75);
-  a85=(a85*a80);
-  a85=(a85/a27);
-  a16=(a16+a85);
-  a85=(a25*a16);
-  a86=(a34*a58);
-  a86=(a86*a37);
-  a86=(a86*a53);
-  a86=(a86*a80);
-  a86=(a86/a40);
-  a33=(a72*a33);
-  a10=(a36*a10);
-  a33=(a33+a10);
+  a79=(a79-a16);
+  a28=(a28*a79);
+  a16=(a80/a08);
+  a85=arg[1]? arg[1][11] : 0;
+  a86=(a03*a09);
+  a86=(a86/a12);
+  a87=(a86*a13);
+  a86=(a86*a15);
+  a87=(a87+a86);
+  a86=(a11*a87);
+  a86=(a68+a86);
+  a33=(a48*a33);
   a86=(a86+a33);
-  a83=(a73*a83);
-  a77=(a24*a77);
-  a83=(a83+a77);
-  a86=(a86+a83);
-  a83=(a34*a57);
-  a83=(a83*a29);
-  a83=(a83*a75);
-  a83=(a83*a80);
-  a83=(a83/a27);
-  a86=(a86-a83);
-  a83=(a23*a86);
-  a85=(a85+a83);
-  a83=(a11*a85);
-  a83=(a13+a83);
-  a80=(a22*a83);
+  a33=arg[1]? arg[1][7] : 0;
+  a86=(a86-a33);
+  a88=(a67*a86);
+  a88=(a85-a88);
+  a89=(a31*a32);
+  a89=(a89/a60);
+  a89=(a89*a20);
+  a30=(a31*a30);
+  a30=(a30/a60);
+  a30=(a30*a34);
+  a89=(a89+a30);
+  a30=arg[1]? arg[1][9] : 0;
+  a89=(a89-a30);
+  a89=(a69*a89);
+  a88=(a88-a89);
+  a89=arg[3]? arg[3][7] : 0;
+  a45=(a89*a45);
+  a45=atan(a45);
+  a90=(a11*a45);
+  a90=(a50+a90);
+  a90=(a70*a90);
+  a88=(a88-a90);
+  a90=(a71*a84);
+  a91=(a90*a81);
+  a91=(a91/a40);
+  a91=(a91*a20);
+  a90=(a90*a80);
+  a90=(a90/a40);
+  a90=(a90*a34);
+  a91=(a91+a90);
+  a88=(a88-a91);
+  a16=(a16*a88);
+  a28=(a28+a16);
+  a16=(a36*a28);
+  a32=(a32/a08);
+  a32=(a32*a79);
+  a81=(a43*a81);
+  a81=(a81/a52);
+  a81=(a81*a88);
+  a32=(a32+a81);
+  a81=(a72*a32);
+  a16=(a16+a81);
+  a81=(a34*a58);
+  a81=(a81*a37);
+  a81=(a81*a53);
+  a81=(a81*a84);
+  a81=(a81/a40);
+  a16=(a16-a81);
+  a17=sin(a17);
+  a81=(a04*a17);
+  a88=(a47*a18);
+  a88=(a81+a88);
+  a88=(a43*a88);
+  a88=(a88/a42);
+  a79=arg[2]? arg[2][2] : 0;
+  a88=(a88*a79);
+  a91=(a04*a18);
+  a90=(a57*a17);
+  a90=(a91+a90);
+  a90=(a90/a75);
+  a80=arg[2]? arg[2][3] : 0;
+  a90=(a90*a80);
+  a88=(a88+a90);
+  a90=(a24*a88);
+  a18=(a57*a18);
+  a81=(a81+a18);
+  a81=(a81/a75);
+  a81=(a81*a79);
+  a18=(a47*a17);
+  a91=(a91+a18);
+  a91=(a43*a91);
+  a91=(a91/a42);
+  a91=(a91*a80);
+  a81=(a81+a91);
+  a91=(a73*a81);
+  a90=(a90+a91);
+  a16=(a16+a90);
+  a90=(a34*a26);
+  a90=(a90*a29);
+  a90=(a90*a38);
+  a90=(a90*a84);
+  a90=(a90/a27);
+  a16=(a16+a90);
+  a90=(a25*a16);
+  a91=(a20*a58);
+  a91=(a91*a37);
+  a91=(a91*a53);
+  a91=(a91*a84);
+  a91=(a91/a40);
+  a28=(a72*a28);
+  a32=(a36*a32);
+  a28=(a28+a32);
+  a91=(a91+a28);
+  a88=(a73*a88);
+  a81=(a24*a81);
+  a88=(a88+a81);
+  a91=(a91+a88);
+  a88=(a20*a26);
+  a88=(a88*a29);
+  a88=(a88*a38);
+  a88=(a88*a84);
+  a88=(a88/a27);
+  a91=(a91-a88);
+  a88=(a23*a91);
+  a90=(a90+a88);
+  a88=(a11*a90);
+  a88=(a13+a88);
+  a84=(a41*a88);
   a16=(a23*a16);
-  a86=(a25*a86);
-  a16=(a16+a86);
-  a86=(a11*a16);
-  a86=(a15+a86);
-  a22=(a22*a86);
-  a80=(a80+a22);
-  a22=(2.*a80);
-  a19=(a19+a22);
-  a22=(a01*a83);
-  a22=(a06+a22);
-  a77=(a01*a86);
-  a77=(a07+a77);
-  a22=(a22-a77);
-  a05=(a05*a22);
-  a77=cos(a05);
-  a33=(a03*a77);
-  a33=(a33/a12);
-  a20=(a44*a20);
-  a10=sin(a20);
-  a18=(a39*a10);
-  a20=cos(a20);
-  a87=(a49*a20);
-  a87=(a18+a87);
-  a88=(a43*a87);
-  a88=(a88/a52);
+  a91=(a25*a91);
+  a16=(a16+a91);
+  a91=(a11*a16);
+  a91=(a15+a91);
+  a41=(a41*a91);
+  a84=(a84+a41);
+  a41=(2.*a84);
+  a19=(a19+a41);
+  a41=(a01*a88);
+  a41=(a06+a41);
+  a81=(a01*a91);
+  a81=(a07+a81);
+  a41=(a41-a81);
+  a05=(a05*a41);
+  a81=cos(a05);
+  a28=(a03*a81);
+  a28=(a28/a12);
+  a51=(a44*a51);
+  a32=sin(a51);
+  a18=(a39*a32);
+  a51=cos(a51);
+  a92=(a49*a51);
+  a92=(a18+a92);
+  a93=(a43*a92);
+  a93=(a93/a52);
   a63=(a11*a63);
   a63=(a00+a63);
-  a89=(a48*a20);
-  a63=(a63+a89);
-  a63=(a63-a30);
-  a30=(a54*a63);
-  a32=(a32-a30);
-  a30=(a39*a20);
-  a89=(a49*a10);
-  a89=(a30+a89);
-  a90=(a31*a89);
-  a90=(a90/a60);
-  a90=(a90*a83);
-  a91=(a61*a10);
-  a30=(a30+a91);
-  a91=(a31*a30);
-  a91=(a91/a60);
-  a91=(a91*a86);
-  a90=(a90+a91);
-  a90=(a90-a79);
-  a90=(a56*a90);
-  a32=(a32-a90);
-  a14=(a78*a14);
+  a94=(a48*a51);
+  a63=(a63+a94);
+  a63=(a63-a78);
+  a78=(a54*a63);
+  a77=(a77-a78);
+  a78=(a39*a51);
+  a94=(a49*a32);
+  a94=(a78+a94);
+  a95=(a31*a94);
+  a95=(a95/a60);
+  a95=(a95*a88);
+  a96=(a61*a32);
+  a78=(a78+a96);
+  a96=(a31*a78);
+  a96=(a96/a60);
+  a96=(a96*a91);
+  a95=(a95+a96);
+  a95=(a95-a83);
+  a95=(a56*a95);
+  a77=(a77-a95);
+  a14=(a82*a14);
   a14=atan(a14);
-  a90=(a11*a14);
-  a90=(a62+a90);
-  a90=(a59*a90);
-  a32=(a32-a90);
-  a90=(a86-a83);
-  a79=(a21*a90);
-  a20=(a61*a20);
-  a18=(a18+a20);
-  a20=(a79*a18);
-  a20=(a20/a65);
-  a20=(a20*a83);
-  a79=(a79*a87);
-  a79=(a79/a65);
-  a79=(a79*a86);
-  a20=(a20+a79);
-  a32=(a32-a20);
-  a88=(a88*a32);
-  a20=(a30/a08);
+  a95=(a11*a14);
+  a95=(a62+a95);
+  a95=(a59*a95);
+  a77=(a77-a95);
+  a95=(a91-a88);
+  a83=(a21*a95);
+  a51=(a61*a51);
+  a18=(a18+a51);
+  a51=(a83*a18);
+  a51=(a51/a65);
+  a51=(a51*a88);
+  a83=(a83*a92);
+  a83=(a83/a65);
+  a83=(a83*a91);
+  a51=(a51+a83);
+  a77=(a77-a51);
+  a93=(a93*a77);
+  a51=(a78/a08);
   a17=(a03*a17);
   a17=(a17/a12);
-  a79=(a17*a34);
-  a17=(a17*a35);
-  a79=(a79+a17);
-  a17=(a11*a79);
+  a83=(a17*a20);
+  a17=(a17*a34);
+  a83=(a83+a17);
+  a17=(a11*a83);
   a17=(a68+a17);
-  a10=(a48*a10);
-  a17=(a17+a10);
-  a17=(a17-a38);
-  a38=(a67*a17);
-  a81=(a81-a38);
-  a38=(a31*a18);
-  a38=(a38/a60);
-  a38=(a38*a83);
-  a87=(a31*a87);
-  a87=(a87/a60);
-  a87=(a87*a86);
-  a38=(a38+a87);
-  a38=(a38-a41);
-  a38=(a69*a38);
-  a81=(a81-a38);
-  a09=(a84*a09);
-  a09=atan(a09);
-  a11=(a11*a09);
+  a32=(a48*a32);
+  a17=(a17+a32);
+  a17=(a17-a33);
+  a33=(a67*a17);
+  a85=(a85-a33);
+  a33=(a31*a18);
+  a33=(a33/a60);
+  a33=(a33*a88);
+  a92=(a31*a92);
+  a92=(a92/a60);
+  a92=(a92*a91);
+  a33=(a33+a92);
+  a33=(a33-a30);
+  a33=(a69*a33);
+  a85=(a85-a33);
+  a86=(a89*a86);
+  a86=atan(a86);
+  a11=(a11*a86);
   a11=(a50+a11);
   a11=(a70*a11);
-  a81=(a81-a11);
-  a11=(a71*a90);
-  a38=(a11*a89);
-  a38=(a38/a40);
-  a38=(a38*a83);
-  a11=(a11*a30);
+  a85=(a85-a11);
+  a11=(a71*a95);
+  a33=(a11*a94);
+  a33=(a33/a40);
+  a33=(a33*a88);
+  a11=(a11*a78);
   a11=(a11/a40);
-  a11=(a11*a86);
-  a38=(a38+a11);
-  a81=(a81-a38);
-  a20=(a20*a81);
-  a88=(a88+a20);
-  a20=(a36*a88);
+  a11=(a11*a91);
+  a33=(a33+a11);
+  a85=(a85-a33);
+  a51=(a51*a85);
+  a93=(a93+a51);
+  a51=(a36*a93);
   a18=(a18/a08);
-  a18=(a18*a32);
-  a89=(a43*a89);
-  a89=(a89/a52);
-  a89=(a89*a81);
-  a18=(a18+a89);
-  a89=(a72*a18);
-  a20=(a20+a89);
-  a89=(a86*a58);
-  a89=(a89*a37);
-  a89=(a89*a53);
-  a89=(a89*a90);
-  a89=(a89/a40);
-  a20=(a20-a89);
-  a51=sin(a51);
-  a89=(a04*a51);
-  a81=(a47*a46);
-  a81=(a89+a81);
-  a81=(a43*a81);
-  a81=(a81/a42);
-  a81=(a81*a28);
-  a32=(a04*a46);
-  a38=(a66*a51);
-  a38=(a32+a38);
-  a38=(a38/a74);
-  a38=(a38*a76);
-  a81=(a81+a38);
-  a38=(a24*a81);
-  a46=(a66*a46);
-  a89=(a89+a46);
-  a89=(a89/a74);
-  a89=(a89*a28);
-  a28=(a47*a51);
-  a32=(a32+a28);
-  a32=(a43*a32);
-  a32=(a32/a42);
-  a32=(a32*a76);
-  a89=(a89+a32);
-  a32=(a73*a89);
-  a38=(a38+a32);
-  a20=(a20+a38);
-  a38=(a86*a57);
-  a38=(a38*a29);
-  a38=(a38*a75);
-  a38=(a38*a90);
-  a38=(a38/a27);
-  a20=(a20+a38);
-  a38=(a25*a20);
-  a32=(a83*a58);
-  a32=(a32*a37);
-  a32=(a32*a53);
-  a32=(a32*a90);
-  a32=(a32/a40);
-  a88=(a72*a88);
+  a18=(a18*a77);
+  a94=(a43*a94);
+  a94=(a94/a52);
+  a94=(a94*a85);
+  a18=(a18+a94);
+  a94=(a72*a18);
+  a51=(a51+a94);
+  a94=(a91*a58);
+  a94=(a94*a37);
+  a94=(a94*a53);
+  a94=(a94*a95);
+  a94=(a94/a40);
+  a51=(a51-a94);
+  a46=sin(a46);
+  a94=(a04*a46);
+  a85=(a47*a22);
+  a85=(a94+a85);
+  a85=(a43*a85);
+  a85=(a85/a42);
+  a85=(a85*a79);
+  a77=(a04*a22);
+  a33=(a57*a46);
+  a33=(a77+a33);
+  a33=(a33/a75);
+  a33=(a33*a80);
+  a85=(a85+a33);
+  a33=(a24*a85);
+  a22=(a57*a22);
+  a94=(a94+a22);
+  a94=(a94/a75);
+  a94=(a94*a79);
+  a79=(a47*a46);
+  a77=(a77+a79);
+  a77=(a43*a77);
+  a77=(a77/a42);
+  a77=(a77*a80);
+  a94=(a94+a77);
+  a77=(a73*a94);
+  a33=(a33+a77);
+  a51=(a51+a33);
+  a33=(a91*a26);
+  a33=(a33*a29);
+  a33=(a33*a38);
+  a33=(a33*a95);
+  a33=(a33/a27);
+  a51=(a51+a33);
+  a33=(a25*a51);
+  a77=(a88*a58);
+  a77=(a77*a37);
+  a77=(a77*a53);
+  a77=(a77*a95);
+  a77=(a77/a40);
+  a93=(a72*a93);
   a18=(a36*a18);
-  a88=(a88+a18);
-  a32=(a32+a88);
-  a81=(a73*a81);
-  a89=(a24*a89);
-  a81=(a81+a89);
-  a32=(a32+a81);
-  a81=(a83*a57);
-  a81=(a81*a29);
-  a81=(a81*a75);
-  a81=(a81*a90);
-  a81=(a81/a27);
-  a32=(a32-a81);
-  a81=(a23*a32);
-  a38=(a38+a81);
-  a81=(a01*a38);
-  a81=(a13+a81);
-  a90=(a33*a81);
-  a20=(a23*a20);
-  a32=(a25*a32);
-  a20=(a20+a32);
-  a32=(a01*a20);
-  a32=(a15+a32);
-  a33=(a33*a32);
-  a90=(a90+a33);
-  a19=(a19+a90);
+  a93=(a93+a18);
+  a77=(a77+a93);
+  a85=(a73*a85);
+  a94=(a24*a94);
+  a85=(a85+a94);
+  a77=(a77+a85);
+  a85=(a88*a26);
+  a85=(a85*a29);
+  a85=(a85*a38);
+  a85=(a85*a95);
+  a85=(a85/a27);
+  a77=(a77-a85);
+  a85=(a23*a77);
+  a33=(a33+a85);
+  a85=(a01*a33);
+  a85=(a13+a85);
+  a95=(a28*a85);
+  a51=(a23*a51);
+  a77=(a25*a77);
+  a51=(a51+a77);
+  a77=(a01*a51);
+  a77=(a15+a77);
+  a28=(a28*a77);
+  a95=(a95+a28);
+  a19=(a19+a95);
   a19=(a02*a19);
   a19=(a00+a19);
   if (res[0]!=0) res[0][0]=a19;
-  a79=(2.*a79);
-  a82=(a82+a79);
-  a51=(a03*a51);
-  a51=(a51/a12);
-  a79=(a51*a83);
-  a51=(a51*a86);
-  a79=(a79+a51);
-  a51=(2.*a79);
-  a82=(a82+a51);
+  a83=(2.*a83);
+  a87=(a87+a83);
+  a46=(a03*a46);
+  a46=(a46/a12);
+  a83=(a46*a88);
+  a46=(a46*a91);
+  a83=(a83+a46);
+  a46=(2.*a83);
+  a87=(a87+a46);
   a05=sin(a05);
   a03=(a03*a05);
   a03=(a03/a12);
-  a12=(a03*a81);
-  a03=(a03*a32);
+  a12=(a03*a85);
+  a03=(a03*a77);
   a12=(a12+a03);
-  a82=(a82+a12);
-  a82=(a02*a82);
-  a82=(a68+a82);
-  if (res[0]!=0) res[0][1]=a82;
-  a34=(2.*a34);
-  a34=(a13+a34);
-  a83=(2.*a83);
-  a34=(a34+a83);
-  a34=(a34+a81);
-  a34=(a02*a34);
-  a06=(a06+a34);
+  a87=(a87+a12);
+  a87=(a02*a87);
+  a87=(a68+a87);
+  if (res[0]!=0) res[0][1]=a87;
+  a20=(2.*a20);
+  a20=(a13+a20);
+  a88=(2.*a88);
+  a20=(a20+a88);
+  a20=(a20+a85);
+  a20=(a02*a20);
+  a06=(a06+a20);
   if (res[0]!=0) res[0][2]=a06;
-  a35=(2.*a35);
-  a35=(a15+a35);
-  a86=(2.*a86);
-  a35=(a35+a86);
-  a35=(a35+a32);
-  a35=(a02*a35);
-  a07=(a07+a35);
+  a34=(2.*a34);
+  a34=(a15+a34);
+  a91=(2.*a91);
+  a34=(a34+a91);
+  a34=(a34+a77);
+  a34=(a02*a34);
+  a07=(a07+a34);
   if (res[0]!=0) res[0][3]=a07;
-  a85=(2.*a85);
-  a26=(a26+a85);
-  a38=(2.*a38);
-  a26=(a26+a38);
-  a44=(a44*a22);
-  a22=sin(a44);
-  a38=(a39*a22);
+  a90=(2.*a90);
+  a76=(a76+a90);
+  a33=(2.*a33);
+  a76=(a76+a33);
+  a44=(a44*a41);
+  a41=sin(a44);
+  a33=(a39*a41);
   a44=cos(a44);
-  a85=(a49*a44);
-  a85=(a38+a85);
-  a07=(a43*a85);
+  a90=(a49*a44);
+  a90=(a33+a90);
+  a07=(a43*a90);
   a07=(a07/a52);
-  a35=arg[1]? arg[1][16] : 0;
-  a80=(a01*a80);
-  a00=(a00+a80);
-  a80=(a48*a44);
-  a00=(a00+a80);
-  a80=arg[1]? arg[1][12] : 0;
-  a00=(a00-a80);
-  a54=(a54*a00);
-  a35=(a35-a54);
+  a34=arg[1]? arg[1][16] : 0;
+  a84=(a01*a84);
+  a84=(a00+a84);
+  a91=(a48*a44);
+  a84=(a84+a91);
+  a91=arg[1]? arg[1][12] : 0;
+  a84=(a84-a91);
+  a54=(a54*a84);
+  a34=(a34-a54);
   a39=(a39*a44);
-  a49=(a49*a22);
+  a49=(a49*a41);
   a49=(a39+a49);
   a54=(a31*a49);
   a54=(a54/a60);
-  a54=(a54*a81);
-  a80=(a61*a22);
-  a39=(a39+a80);
-  a80=(a31*a39);
-  a80=(a80/a60);
-  a80=(a80*a32);
-  a54=(a54+a80);
-  a80=arg[1]? arg[1][14] : 0;
-  a54=(a54-a80);
+  a54=(a54*a85);
+  a91=(a61*a41);
+  a39=(a39+a91);
+  a91=(a31*a39);
+  a91=(a91/a60);
+  a91=(a91*a77);
+  a54=(a54+a91);
+  a91=arg[1]? arg[1][14] : 0;
+  a54=(a54-a91);
   a56=(a56*a54);
-  a35=(a35-a56);
-  a63=(a78*a63);
+  a34=(a34-a56);
+  a63=(a82*a63);
   a63=atan(a63);
   a56=(a01*a63);
   a56=(a62+a56);
   a59=(a59*a56);
-  a35=(a35-a59);
-  a59=(a32-a81);
+  a34=(a34-a59);
+  a59=(a77-a85);
   a21=(a21*a59);
   a61=(a61*a44);
-  a38=(a38+a61);
-  a61=(a21*a38);
+  a33=(a33+a61);
+  a61=(a21*a33);
   a61=(a61/a65);
-  a61=(a61*a81);
-  a21=(a21*a85);
+  a61=(a61*a85);
+  a21=(a21*a90);
   a21=(a21/a65);
-  a21=(a21*a32);
+  a21=(a21*a77);
   a61=(a61+a21);
-  a35=(a35-a61);
-  a07=(a07*a35);
+  a34=(a34-a61);
+  a07=(a07*a34);
   a61=(a39/a08);
   a21=arg[1]? arg[1][17] : 0;
-  a79=(a01*a79);
-  a68=(a68+a79);
-  a48=(a48*a22);
-  a68=(a68+a48);
+  a83=(a01*a83);
+  a83=(a68+a83);
+  a48=(a48*a41);
+  a83=(a83+a48);
   a48=arg[1]? arg[1][13] : 0;
-  a68=(a68-a48);
-  a67=(a67*a68);
+  a83=(a83-a48);
+  a67=(a67*a83);
   a21=(a21-a67);
-  a67=(a31*a38);
+  a67=(a31*a33);
   a67=(a67/a60);
-  a67=(a67*a81);
-  a31=(a31*a85);
+  a67=(a67*a85);
+  a31=(a31*a90);
   a31=(a31/a60);
-  a31=(a31*a32);
+  a31=(a31*a77);
   a67=(a67+a31);
   a31=arg[1]? arg[1][15] : 0;
   a67=(a67-a31);
   a69=(a69*a67);
   a21=(a21-a69);
-  a17=(a84*a17);
+  a17=(a89*a17);
   a17=atan(a17);
   a01=(a01*a17);
   a01=(a50+a01);
@@ -3675,47 +3678,47 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a71=(a71*a59);
   a70=(a71*a49);
   a70=(a70/a40);
-  a70=(a70*a81);
+  a70=(a70*a85);
   a71=(a71*a39);
   a71=(a71/a40);
-  a71=(a71*a32);
+  a71=(a71*a77);
   a70=(a70+a71);
   a21=(a21-a70);
   a61=(a61*a21);
   a07=(a07+a61);
   a61=(a36*a07);
-  a38=(a38/a08);
-  a38=(a38*a35);
+  a33=(a33/a08);
+  a33=(a33*a34);
   a49=(a43*a49);
   a49=(a49/a52);
   a49=(a49*a21);
-  a38=(a38+a49);
-  a49=(a72*a38);
+  a33=(a33+a49);
+  a49=(a72*a33);
   a61=(a61+a49);
-  a49=(a32*a58);
+  a49=(a77*a58);
   a49=(a49*a37);
   a49=(a49*a53);
   a49=(a49*a59);
   a49=(a49/a40);
   a61=(a61-a49);
   a49=(a04*a05);
-  a21=(a47*a77);
+  a21=(a47*a81);
   a21=(a49+a21);
   a21=(a43*a21);
   a21=(a21/a42);
   a52=arg[2]? arg[2][4] : 0;
   a21=(a21*a52);
-  a04=(a04*a77);
-  a35=(a66*a05);
-  a35=(a04+a35);
-  a35=(a35/a74);
+  a04=(a04*a81);
+  a34=(a57*a05);
+  a34=(a04+a34);
+  a34=(a34/a75);
   a08=arg[2]? arg[2][5] : 0;
-  a35=(a35*a08);
-  a21=(a21+a35);
-  a35=(a24*a21);
-  a66=(a66*a77);
-  a49=(a49+a66);
-  a49=(a49/a74);
+  a34=(a34*a08);
+  a21=(a21+a34);
+  a34=(a24*a21);
+  a57=(a57*a81);
+  a49=(a49+a57);
+  a49=(a49/a75);
   a49=(a49*a52);
   a47=(a47*a05);
   a04=(a04+a47);
@@ -3724,71 +3727,79 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a43=(a43*a08);
   a49=(a49+a43);
   a43=(a73*a49);
-  a35=(a35+a43);
-  a61=(a61+a35);
-  a32=(a32*a57);
-  a32=(a32*a29);
-  a32=(a32*a75);
-  a32=(a32*a59);
-  a32=(a32/a27);
-  a61=(a61+a32);
-  a32=(a25*a61);
-  a58=(a81*a58);
+  a34=(a34+a43);
+  a61=(a61+a34);
+  a77=(a77*a26);
+  a77=(a77*a29);
+  a77=(a77*a38);
+  a77=(a77*a59);
+  a77=(a77/a27);
+  a61=(a61+a77);
+  a77=(a25*a61);
+  a58=(a85*a58);
   a58=(a58*a37);
   a58=(a58*a53);
   a58=(a58*a59);
   a58=(a58/a40);
   a72=(a72*a07);
-  a36=(a36*a38);
+  a36=(a36*a33);
   a72=(a72+a36);
   a58=(a58+a72);
   a73=(a73*a21);
   a24=(a24*a49);
   a73=(a73+a24);
   a58=(a58+a73);
-  a81=(a81*a57);
-  a81=(a81*a29);
-  a81=(a81*a75);
-  a81=(a81*a59);
-  a81=(a81/a27);
-  a58=(a58-a81);
-  a81=(a23*a58);
-  a32=(a32+a81);
-  a26=(a26+a32);
-  a26=(a02*a26);
-  a13=(a13+a26);
+  a85=(a85*a26);
+  a85=(a85*a29);
+  a85=(a85*a38);
+  a85=(a85*a59);
+  a85=(a85/a27);
+  a58=(a58-a85);
+  a85=(a23*a58);
+  a77=(a77+a85);
+  a76=(a76+a77);
+  a76=(a02*a76);
+  a13=(a13+a76);
   if (res[0]!=0) res[0][4]=a13;
   a16=(2.*a16);
-  a64=(a64+a16);
-  a20=(2.*a20);
-  a64=(a64+a20);
+  a74=(a74+a16);
+  a51=(2.*a51);
+  a74=(a74+a51);
   a23=(a23*a61);
   a25=(a25*a58);
   a23=(a23+a25);
-  a64=(a64+a23);
-  a64=(a02*a64);
-  a15=(a15+a64);
+  a74=(a74+a23);
+  a74=(a02*a74);
+  a15=(a15+a74);
   if (res[0]!=0) res[0][5]=a15;
   a14=(2.*a14);
   a55=(a55+a14);
   a63=(2.*a63);
   a55=(a55+a63);
-  a78=(a78*a00);
-  a78=atan(a78);
-  a55=(a55+a78);
+  a82=(a82*a84);
+  a82=atan(a82);
+  a55=(a55+a82);
   a55=(a02*a55);
   a62=(a62+a55);
   if (res[0]!=0) res[0][6]=a62;
-  a09=(2.*a09);
-  a45=(a45+a09);
+  a86=(2.*a86);
+  a45=(a45+a86);
   a17=(2.*a17);
   a45=(a45+a17);
-  a84=(a84*a68);
-  a84=atan(a84);
-  a45=(a45+a84);
+  a89=(a89*a83);
+  a89=atan(a89);
+  a45=(a45+a89);
   a02=(a02*a45);
   a50=(a50+a02);
   if (res[0]!=0) res[0][7]=a50;
+  if (res[1]!=0) res[1][0]=a64;
+  if (res[1]!=0) res[1][1]=a35;
+  a10=(a66*a10);
+  a00=(a00+a10);
+  if (res[2]!=0) res[2][0]=a00;
+  a66=(a66*a09);
+  a68=(a68+a66);
+  if (res[2]!=0) res[2][1]=a68;
   return 0;
 }
 
@@ -3811,7 +3822,7 @@ CASADI_SYMBOL_EXPORT void rk4_step_decref(void) {
 
 CASADI_SYMBOL_EXPORT casadi_int rk4_step_n_in(void) { return 7;}
 
-CASADI_SYMBOL_EXPORT casadi_int rk4_step_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int rk4_step_n_out(void) { return 3;}
 
 CASADI_SYMBOL_EXPORT casadi_real rk4_step_default_in(casadi_int i) {
   switch (i) {
@@ -3835,6 +3846,8 @@ CASADI_SYMBOL_EXPORT const char* rk4_step_name_in(casadi_int i) {
 CASADI_SYMBOL_EXPORT const char* rk4_step_name_out(casadi_int i) {
   switch (i) {
     case 0: return "xi_next";
+    case 1: return "tau";
+    case 2: return "y";
     default: return 0;
   }
 }
@@ -3855,13 +3868,15 @@ CASADI_SYMBOL_EXPORT const casadi_int* rk4_step_sparsity_in(casadi_int i) {
 CASADI_SYMBOL_EXPORT const casadi_int* rk4_step_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s12;
+    case 1: return casadi_s8;
+    case 2: return casadi_s8;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int rk4_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 7;
-  if (sz_res) *sz_res = 1;
+  if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
   return 0;
@@ -3869,669 +3884,983 @@ CASADI_SYMBOL_EXPORT int rk4_step_work(casadi_int *sz_arg, casadi_int* sz_res, c
 
 CASADI_SYMBOL_EXPORT int rk4_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
 
-/* rk4_step_acc10:(xi[8],ref3[18x10],eta3[6x10],gains[8x10],p[9x10],p_ctrl[9x10],h[1x10])->(xi_next[8x10]) */
+/* rk4_step_acc10:(xi[8],ref3[18x10],eta3[6x10],gains[8x10],p[9x10],p_ctrl[9x10],h[1x10])->(xi_next[8x10],tau[2x10],y[2x10]) */
 static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+1, *w0=w+92, *w2=w+100, *w3=w+106, w6, *w7=w+114;
-  const casadi_real **arg1=arg+7, *wr0, *wr1, *wr3, *wr4, *wr5, *wr7;
+  casadi_real **res1=res+3, *w00=w+97, *w02=w+105, *w03=w+111, w06, *w07=w+119, *w08=w+127, *w09=w+129, *w10=w+131, *w11=w+133, *w12=w+135, *w13=w+137;
+  casadi_real *w14=w+139, *w15=w+141, *w16=w+143, *w17=w+145, *w18=w+147, *w19=w+149, *w20=w+151, *w21=w+153, *w22=w+155, *w23=w+157, *w24=w+159, *w25=w+161;
+  casadi_real *w26=w+163, *w27=w+165;
+  const casadi_real **arg1=arg+7, *wr00, *wr01, *wr03, *wr04, *wr05, *wr07;
   /* #0: @0 = input[0][0] */
-  wr0 = arg[0] ? arg[0] : casadi_zeros;
+  wr00 = arg[0] ? arg[0] : casadi_zeros;
   /* #1: @1 = input[1][0] */
-  wr1 = arg[1] ? arg[1] : casadi_zeros;
+  wr01 = arg[1] ? arg[1] : casadi_zeros;
   /* #2: @2 = input[2][0] */
-  casadi_copy(arg[2], 6, w2);
+  casadi_copy(arg[2], 6, w02);
   /* #3: @3 = input[3][0] */
-  wr3 = arg[3] ? arg[3] : casadi_zeros;
+  wr03 = arg[3] ? arg[3] : casadi_zeros;
   /* #4: @4 = input[4][0] */
-  wr4 = arg[4] ? arg[4] : casadi_zeros;
+  wr04 = arg[4] ? arg[4] : casadi_zeros;
   /* #5: @5 = input[5][0] */
-  wr5 = arg[5] ? arg[5] : casadi_zeros;
+  wr05 = arg[5] ? arg[5] : casadi_zeros;
   /* #6: @6 = input[6][0] */
-  w6 = arg[6] ? arg[6][0] : 0;
-  /* #7: @7 = rk4_step(@0, @1, @2, @3, @4, @5, @6) */
-  arg1[0]=wr0;
-  arg1[1]=wr1;
-  arg1[2]=w2;
-  arg1[3]=wr3;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=(&w6);
-  res1[0]=w7;
+  w06 = arg[6] ? arg[6][0] : 0;
+  /* #7: {@7, @8, @9} = rk4_step(@0, @1, @2, @3, @4, @5, @6) */
+  arg1[0]=wr00;
+  arg1[1]=wr01;
+  arg1[2]=w02;
+  arg1[3]=wr03;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=(&w06);
+  res1[0]=w07;
+  res1[1]=w08;
+  res1[2]=w09;
   if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
   /* #8: output[0][0] = @7 */
-  casadi_copy(w7, 8, res[0]);
+  casadi_copy(w07, 8, res[0]);
   /* #9: @1 = input[1][1] */
-  wr1 = arg[1] ? arg[1]+18 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+18 : casadi_zeros;
   /* #10: @2 = input[2][1] */
-  casadi_copy(arg[2] ? arg[2]+6 : 0, 6, w2);
+  casadi_copy(arg[2] ? arg[2]+6 : 0, 6, w02);
   /* #11: @0 = input[3][1] */
-  wr0 = arg[3] ? arg[3]+8 : casadi_zeros;
+  wr00 = arg[3] ? arg[3]+8 : casadi_zeros;
   /* #12: @4 = input[4][1] */
-  wr4 = arg[4] ? arg[4]+9 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+9 : casadi_zeros;
   /* #13: @5 = input[5][1] */
-  wr5 = arg[5] ? arg[5]+9 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+9 : casadi_zeros;
   /* #14: @6 = input[6][1] */
-  w6 = arg[6] ? arg[6][1] : 0;
-  /* #15: @3 = rk4_step(@7, @1, @2, @0, @4, @5, @6) */
-  arg1[0]=w7;
-  arg1[1]=wr1;
-  arg1[2]=w2;
-  arg1[3]=wr0;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=(&w6);
-  res1[0]=w3;
+  w06 = arg[6] ? arg[6][1] : 0;
+  /* #15: {@3, @10, @11} = rk4_step(@7, @1, @2, @0, @4, @5, @6) */
+  arg1[0]=w07;
+  arg1[1]=wr01;
+  arg1[2]=w02;
+  arg1[3]=wr00;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=(&w06);
+  res1[0]=w03;
+  res1[1]=w10;
+  res1[2]=w11;
   if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
   /* #16: output[0][1] = @3 */
-  if (res[0]) casadi_copy(w3, 8, res[0]+8);
+  if (res[0]) casadi_copy(w03, 8, res[0]+8);
   /* #17: @1 = input[1][2] */
-  wr1 = arg[1] ? arg[1]+36 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+36 : casadi_zeros;
   /* #18: @2 = input[2][2] */
-  casadi_copy(arg[2] ? arg[2]+12 : 0, 6, w2);
+  casadi_copy(arg[2] ? arg[2]+12 : 0, 6, w02);
   /* #19: @7 = input[3][2] */
-  wr7 = arg[3] ? arg[3]+16 : casadi_zeros;
+  wr07 = arg[3] ? arg[3]+16 : casadi_zeros;
   /* #20: @4 = input[4][2] */
-  wr4 = arg[4] ? arg[4]+18 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+18 : casadi_zeros;
   /* #21: @5 = input[5][2] */
-  wr5 = arg[5] ? arg[5]+18 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+18 : casadi_zeros;
   /* #22: @6 = input[6][2] */
-  w6 = arg[6] ? arg[6][2] : 0;
-  /* #23: @0 = rk4_step(@3, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w3;
-  arg1[1]=wr1;
-  arg1[2]=w2;
-  arg1[3]=wr7;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=(&w6);
-  res1[0]=w0;
+  w06 = arg[6] ? arg[6][2] : 0;
+  /* #23: {@0, @12, @13} = rk4_step(@3, @1, @2, @7, @4, @5, @6) */
+  arg1[0]=w03;
+  arg1[1]=wr01;
+  arg1[2]=w02;
+  arg1[3]=wr07;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=(&w06);
+  res1[0]=w00;
+  res1[1]=w12;
+  res1[2]=w13;
   if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][2] = @0 */
-  if (res[0]) casadi_copy(w0, 8, res[0]+16);
+  if (res[0]) casadi_copy(w00, 8, res[0]+16);
   /* #25: @1 = input[1][3] */
-  wr1 = arg[1] ? arg[1]+54 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+54 : casadi_zeros;
   /* #26: @2 = input[2][3] */
-  casadi_copy(arg[2] ? arg[2]+18 : 0, 6, w2);
+  casadi_copy(arg[2] ? arg[2]+18 : 0, 6, w02);
   /* #27: @3 = input[3][3] */
-  wr3 = arg[3] ? arg[3]+24 : casadi_zeros;
+  wr03 = arg[3] ? arg[3]+24 : casadi_zeros;
   /* #28: @4 = input[4][3] */
-  wr4 = arg[4] ? arg[4]+27 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+27 : casadi_zeros;
   /* #29: @5 = input[5][3] */
-  wr5 = arg[5] ? arg[5]+27 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+27 : casadi_zeros;
   /* #30: @6 = input[6][3] */
-  w6 = arg[6] ? arg[6][3] : 0;
-  /* #31: @7 = rk4_step(@0, @1, @2, @3, @4, @5, @6) */
-  arg1[0]=w0;
-  arg1[1]=wr1;
-  arg1[2]=w2;
-  arg1[3]=wr3;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=(&w6);
-  res1[0]=w7;
+  w06 = arg[6] ? arg[6][3] : 0;
+  /* #31: {@7, @14, @15} = rk4_step(@0, @1, @2, @3, @4, @5, @6) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=w02;
+  arg1[3]=wr03;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=(&w06);
+  res1[0]=w07;
+  res1[1]=w14;
+  res1[2]=w15;
   if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
   /* #32: output[0][3] = @7 */
-  if (res[0]) casadi_copy(w7, 8, res[0]+24);
+  if (res[0]) casadi_copy(w07, 8, res[0]+24);
   /* #33: @1 = input[1][4] */
-  wr1 = arg[1] ? arg[1]+72 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+72 : casadi_zeros;
   /* #34: @2 = input[2][4] */
-  casadi_copy(arg[2] ? arg[2]+24 : 0, 6, w2);
+  casadi_copy(arg[2] ? arg[2]+24 : 0, 6, w02);
   /* #35: @0 = input[3][4] */
-  wr0 = arg[3] ? arg[3]+32 : casadi_zeros;
+  wr00 = arg[3] ? arg[3]+32 : casadi_zeros;
   /* #36: @4 = input[4][4] */
-  wr4 = arg[4] ? arg[4]+36 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+36 : casadi_zeros;
   /* #37: @5 = input[5][4] */
-  wr5 = arg[5] ? arg[5]+36 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+36 : casadi_zeros;
   /* #38: @6 = input[6][4] */
-  w6 = arg[6] ? arg[6][4] : 0;
-  /* #39: @3 = rk4_step(@7, @1, @2, @0, @4, @5, @6) */
-  arg1[0]=w7;
-  arg1[1]=wr1;
-  arg1[2]=w2;
-  arg1[3]=wr0;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=(&w6);
-  res1[0]=w3;
+  w06 = arg[6] ? arg[6][4] : 0;
+  /* #39: {@3, @16, @17} = rk4_step(@7, @1, @2, @0, @4, @5, @6) */
+  arg1[0]=w07;
+  arg1[1]=wr01;
+  arg1[2]=w02;
+  arg1[3]=wr00;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=(&w06);
+  res1[0]=w03;
+  res1[1]=w16;
+  res1[2]=w17;
   if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
   /* #40: output[0][4] = @3 */
-  if (res[0]) casadi_copy(w3, 8, res[0]+32);
+  if (res[0]) casadi_copy(w03, 8, res[0]+32);
   /* #41: @1 = input[1][5] */
-  wr1 = arg[1] ? arg[1]+90 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+90 : casadi_zeros;
   /* #42: @2 = input[2][5] */
-  casadi_copy(arg[2] ? arg[2]+30 : 0, 6, w2);
+  casadi_copy(arg[2] ? arg[2]+30 : 0, 6, w02);
   /* #43: @7 = input[3][5] */
-  wr7 = arg[3] ? arg[3]+40 : casadi_zeros;
+  wr07 = arg[3] ? arg[3]+40 : casadi_zeros;
   /* #44: @4 = input[4][5] */
-  wr4 = arg[4] ? arg[4]+45 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+45 : casadi_zeros;
   /* #45: @5 = input[5][5] */
-  wr5 = arg[5] ? arg[5]+45 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+45 : casadi_zeros;
   /* #46: @6 = input[6][5] */
-  w6 = arg[6] ? arg[6][5] : 0;
-  /* #47: @0 = rk4_step(@3, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w3;
-  arg1[1]=wr1;
-  arg1[2]=w2;
-  arg1[3]=wr7;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=(&w6);
-  res1[0]=w0;
+  w06 = arg[6] ? arg[6][5] : 0;
+  /* #47: {@0, @18, @19} = rk4_step(@3, @1, @2, @7, @4, @5, @6) */
+  arg1[0]=w03;
+  arg1[1]=wr01;
+  arg1[2]=w02;
+  arg1[3]=wr07;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=(&w06);
+  res1[0]=w00;
+  res1[1]=w18;
+  res1[2]=w19;
   if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w0, 8, res[0]+40);
+  if (res[0]) casadi_copy(w00, 8, res[0]+40);
   /* #49: @1 = input[1][6] */
-  wr1 = arg[1] ? arg[1]+108 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+108 : casadi_zeros;
   /* #50: @2 = input[2][6] */
-  casadi_copy(arg[2] ? arg[2]+36 : 0, 6, w2);
+  casadi_copy(arg[2] ? arg[2]+36 : 0, 6, w02);
   /* #51: @3 = input[3][6] */
-  wr3 = arg[3] ? arg[3]+48 : casadi_zeros;
+  wr03 = arg[3] ? arg[3]+48 : casadi_zeros;
   /* #52: @4 = input[4][6] */
-  wr4 = arg[4] ? arg[4]+54 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+54 : casadi_zeros;
   /* #53: @5 = input[5][6] */
-  wr5 = arg[5] ? arg[5]+54 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+54 : casadi_zeros;
   /* #54: @6 = input[6][6] */
-  w6 = arg[6] ? arg[6][6] : 0;
-  /* #55: @7 = rk4_step(@0, @1, @2, @3, @4, @5, @6) */
-  arg1[0]=w0;
-  arg1[1]=wr1;
-  arg1[2]=w2;
-  arg1[3]=wr3;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=(&w6);
-  res1[0]=w7;
+  w06 = arg[6] ? arg[6][6] : 0;
+  /* #55: {@7, @20, @21} = rk4_step(@0, @1, @2, @3, @4, @5, @6) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=w02;
+  arg1[3]=wr03;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=(&w06);
+  res1[0]=w07;
+  res1[1]=w20;
+  res1[2]=w21;
   if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
   /* #56: output[0][6] = @7 */
-  if (res[0]) casadi_copy(w7, 8, res[0]+48);
+  if (res[0]) casadi_copy(w07, 8, res[0]+48);
   /* #57: @1 = input[1][7] */
-  wr1 = arg[1] ? arg[1]+126 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+126 : casadi_zeros;
   /* #58: @2 = input[2][7] */
-  casadi_copy(arg[2] ? arg[2]+42 : 0, 6, w2);
+  casadi_copy(arg[2] ? arg[2]+42 : 0, 6, w02);
   /* #59: @0 = input[3][7] */
-  wr0 = arg[3] ? arg[3]+56 : casadi_zeros;
+  wr00 = arg[3] ? arg[3]+56 : casadi_zeros;
   /* #60: @4 = input[4][7] */
-  wr4 = arg[4] ? arg[4]+63 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+63 : casadi_zeros;
   /* #61: @5 = input[5][7] */
-  wr5 = arg[5] ? arg[5]+63 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+63 : casadi_zeros;
   /* #62: @6 = input[6][7] */
-  w6 = arg[6] ? arg[6][7] : 0;
-  /* #63: @3 = rk4_step(@7, @1, @2, @0, @4, @5, @6) */
-  arg1[0]=w7;
-  arg1[1]=wr1;
-  arg1[2]=w2;
-  arg1[3]=wr0;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=(&w6);
-  res1[0]=w3;
+  w06 = arg[6] ? arg[6][7] : 0;
+  /* #63: {@3, @22, @23} = rk4_step(@7, @1, @2, @0, @4, @5, @6) */
+  arg1[0]=w07;
+  arg1[1]=wr01;
+  arg1[2]=w02;
+  arg1[3]=wr00;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=(&w06);
+  res1[0]=w03;
+  res1[1]=w22;
+  res1[2]=w23;
   if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
   /* #64: output[0][7] = @3 */
-  if (res[0]) casadi_copy(w3, 8, res[0]+56);
+  if (res[0]) casadi_copy(w03, 8, res[0]+56);
   /* #65: @1 = input[1][8] */
-  wr1 = arg[1] ? arg[1]+144 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+144 : casadi_zeros;
   /* #66: @2 = input[2][8] */
-  casadi_copy(arg[2] ? arg[2]+48 : 0, 6, w2);
+  casadi_copy(arg[2] ? arg[2]+48 : 0, 6, w02);
   /* #67: @7 = input[3][8] */
-  wr7 = arg[3] ? arg[3]+64 : casadi_zeros;
+  wr07 = arg[3] ? arg[3]+64 : casadi_zeros;
   /* #68: @4 = input[4][8] */
-  wr4 = arg[4] ? arg[4]+72 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+72 : casadi_zeros;
   /* #69: @5 = input[5][8] */
-  wr5 = arg[5] ? arg[5]+72 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+72 : casadi_zeros;
   /* #70: @6 = input[6][8] */
-  w6 = arg[6] ? arg[6][8] : 0;
-  /* #71: @0 = rk4_step(@3, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w3;
-  arg1[1]=wr1;
-  arg1[2]=w2;
-  arg1[3]=wr7;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=(&w6);
-  res1[0]=w0;
+  w06 = arg[6] ? arg[6][8] : 0;
+  /* #71: {@0, @24, @25} = rk4_step(@3, @1, @2, @7, @4, @5, @6) */
+  arg1[0]=w03;
+  arg1[1]=wr01;
+  arg1[2]=w02;
+  arg1[3]=wr07;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=(&w06);
+  res1[0]=w00;
+  res1[1]=w24;
+  res1[2]=w25;
   if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
   /* #72: output[0][8] = @0 */
-  if (res[0]) casadi_copy(w0, 8, res[0]+64);
+  if (res[0]) casadi_copy(w00, 8, res[0]+64);
   /* #73: @1 = input[1][9] */
-  wr1 = arg[1] ? arg[1]+162 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+162 : casadi_zeros;
   /* #74: @2 = input[2][9] */
-  casadi_copy(arg[2] ? arg[2]+54 : 0, 6, w2);
+  casadi_copy(arg[2] ? arg[2]+54 : 0, 6, w02);
   /* #75: @3 = input[3][9] */
-  wr3 = arg[3] ? arg[3]+72 : casadi_zeros;
+  wr03 = arg[3] ? arg[3]+72 : casadi_zeros;
   /* #76: @4 = input[4][9] */
-  wr4 = arg[4] ? arg[4]+81 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+81 : casadi_zeros;
   /* #77: @5 = input[5][9] */
-  wr5 = arg[5] ? arg[5]+81 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+81 : casadi_zeros;
   /* #78: @6 = input[6][9] */
-  w6 = arg[6] ? arg[6][9] : 0;
-  /* #79: @7 = rk4_step(@0, @1, @2, @3, @4, @5, @6) */
-  arg1[0]=w0;
-  arg1[1]=wr1;
-  arg1[2]=w2;
-  arg1[3]=wr3;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=(&w6);
-  res1[0]=w7;
+  w06 = arg[6] ? arg[6][9] : 0;
+  /* #79: {@7, @26, @27} = rk4_step(@0, @1, @2, @3, @4, @5, @6) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=w02;
+  arg1[3]=wr03;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=(&w06);
+  res1[0]=w07;
+  res1[1]=w26;
+  res1[2]=w27;
   if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
   /* #80: output[0][9] = @7 */
-  if (res[0]) casadi_copy(w7, 8, res[0]+72);
+  if (res[0]) casadi_copy(w07, 8, res[0]+72);
+  /* #81: output[1][0] = @8 */
+  casadi_copy(w08, 2, res[1]);
+  /* #82: output[1][1] = @10 */
+  if (res[1]) casadi_copy(w10, 2, res[1]+2);
+  /* #83: output[1][2] = @12 */
+  if (res[1]) casadi_copy(w12, 2, res[1]+4);
+  /* #84: output[1][3] = @14 */
+  if (res[1]) casadi_copy(w14, 2, res[1]+6);
+  /* #85: output[1][4] = @16 */
+  if (res[1]) casadi_copy(w16, 2, res[1]+8);
+  /* #86: output[1][5] = @18 */
+  if (res[1]) casadi_copy(w18, 2, res[1]+10);
+  /* #87: output[1][6] = @20 */
+  if (res[1]) casadi_copy(w20, 2, res[1]+12);
+  /* #88: output[1][7] = @22 */
+  if (res[1]) casadi_copy(w22, 2, res[1]+14);
+  /* #89: output[1][8] = @24 */
+  if (res[1]) casadi_copy(w24, 2, res[1]+16);
+  /* #90: output[1][9] = @26 */
+  if (res[1]) casadi_copy(w26, 2, res[1]+18);
+  /* #91: output[2][0] = @9 */
+  casadi_copy(w09, 2, res[2]);
+  /* #92: output[2][1] = @11 */
+  if (res[2]) casadi_copy(w11, 2, res[2]+2);
+  /* #93: output[2][2] = @13 */
+  if (res[2]) casadi_copy(w13, 2, res[2]+4);
+  /* #94: output[2][3] = @15 */
+  if (res[2]) casadi_copy(w15, 2, res[2]+6);
+  /* #95: output[2][4] = @17 */
+  if (res[2]) casadi_copy(w17, 2, res[2]+8);
+  /* #96: output[2][5] = @19 */
+  if (res[2]) casadi_copy(w19, 2, res[2]+10);
+  /* #97: output[2][6] = @21 */
+  if (res[2]) casadi_copy(w21, 2, res[2]+12);
+  /* #98: output[2][7] = @23 */
+  if (res[2]) casadi_copy(w23, 2, res[2]+14);
+  /* #99: output[2][8] = @25 */
+  if (res[2]) casadi_copy(w25, 2, res[2]+16);
+  /* #100: output[2][9] = @27 */
+  if (res[2]) casadi_copy(w27, 2, res[2]+18);
   return 0;
 }
 
-/* rk4_step_acc10_acc10:(xi[8],ref3[18x100],eta3[6x100],gains[8x100],p[9x100],p_ctrl[9x100],h[1x100])->(xi_next[8x100]) */
+/* rk4_step_acc10_acc10:(xi[8],ref3[18x100],eta3[6x100],gains[8x100],p[9x100],p_ctrl[9x100],h[1x100])->(xi_next[8x100],tau[2x100],y[2x100]) */
 static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+1, *w0=w+159, *w3=w+167, *w7=w+247;
-  const casadi_real **arg1=arg+7, *wr0, *wr1, *wr2, *wr3, *wr4, *wr5, *wr6, *wr7;
+  casadi_real **res1=res+3, *w00=w+204, *w03=w+212, *w07=w+292, *w08=w+372, *w09=w+392, *w10=w+412, *w11=w+432, *w12=w+452, *w13=w+472, *w14=w+492, *w15=w+512;
+  casadi_real *w16=w+532, *w17=w+552, *w18=w+572, *w19=w+592, *w20=w+612, *w21=w+632, *w22=w+652, *w23=w+672, *w24=w+692, *w25=w+712, *w26=w+732, *w27=w+752;
+  const casadi_real **arg1=arg+7, *wr00, *wr01, *wr02, *wr03, *wr04, *wr05, *wr06, *wr07;
   /* #0: @0 = input[0][0] */
-  wr0 = arg[0] ? arg[0] : casadi_zeros;
+  wr00 = arg[0] ? arg[0] : casadi_zeros;
   /* #1: @1 = input[1][0] */
-  wr1 = arg[1] ? arg[1] : casadi_zeros;
+  wr01 = arg[1] ? arg[1] : casadi_zeros;
   /* #2: @2 = input[2][0] */
-  wr2 = arg[2] ? arg[2] : casadi_zeros;
+  wr02 = arg[2] ? arg[2] : casadi_zeros;
   /* #3: @3 = input[3][0] */
-  wr3 = arg[3] ? arg[3] : casadi_zeros;
+  wr03 = arg[3] ? arg[3] : casadi_zeros;
   /* #4: @4 = input[4][0] */
-  wr4 = arg[4] ? arg[4] : casadi_zeros;
+  wr04 = arg[4] ? arg[4] : casadi_zeros;
   /* #5: @5 = input[5][0] */
-  wr5 = arg[5] ? arg[5] : casadi_zeros;
+  wr05 = arg[5] ? arg[5] : casadi_zeros;
   /* #6: @6 = input[6][0] */
-  wr6 = arg[6] ? arg[6] : casadi_zeros;
-  /* #7: @7 = rk4_step_acc10(@0, @1, @2, @3, @4, @5, @6) */
-  arg1[0]=wr0;
-  arg1[1]=wr1;
-  arg1[2]=wr2;
-  arg1[3]=wr3;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=wr6;
-  res1[0]=w7;
+  wr06 = arg[6] ? arg[6] : casadi_zeros;
+  /* #7: {@7, @8, @9} = rk4_step_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  arg1[0]=wr00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  res1[0]=w07;
+  res1[1]=w08;
+  res1[2]=w09;
   if (casadi_f22(arg1, res1, iw, w, 0)) return 1;
   /* #8: output[0][0] = @7 */
-  casadi_copy(w7, 80, res[0]);
+  casadi_copy(w07, 80, res[0]);
   /* #9: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w7+72, 8, w0);
+  casadi_copy(w07+72, 8, w00);
   /* #10: @1 = input[1][1] */
-  wr1 = arg[1] ? arg[1]+180 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+180 : casadi_zeros;
   /* #11: @2 = input[2][1] */
-  wr2 = arg[2] ? arg[2]+60 : casadi_zeros;
+  wr02 = arg[2] ? arg[2]+60 : casadi_zeros;
   /* #12: @7 = input[3][1] */
-  wr7 = arg[3] ? arg[3]+80 : casadi_zeros;
+  wr07 = arg[3] ? arg[3]+80 : casadi_zeros;
   /* #13: @4 = input[4][1] */
-  wr4 = arg[4] ? arg[4]+90 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+90 : casadi_zeros;
   /* #14: @5 = input[5][1] */
-  wr5 = arg[5] ? arg[5]+90 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+90 : casadi_zeros;
   /* #15: @6 = input[6][1] */
-  wr6 = arg[6] ? arg[6]+10 : casadi_zeros;
-  /* #16: @3 = rk4_step_acc10(@0, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w0;
-  arg1[1]=wr1;
-  arg1[2]=wr2;
-  arg1[3]=wr7;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=wr6;
-  res1[0]=w3;
+  wr06 = arg[6] ? arg[6]+10 : casadi_zeros;
+  /* #16: {@3, @10, @11} = rk4_step_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr07;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  res1[0]=w03;
+  res1[1]=w10;
+  res1[2]=w11;
   if (casadi_f22(arg1, res1, iw, w, 0)) return 1;
   /* #17: output[0][1] = @3 */
-  if (res[0]) casadi_copy(w3, 80, res[0]+80);
+  if (res[0]) casadi_copy(w03, 80, res[0]+80);
   /* #18: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w3+72, 8, w0);
+  casadi_copy(w03+72, 8, w00);
   /* #19: @1 = input[1][2] */
-  wr1 = arg[1] ? arg[1]+360 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+360 : casadi_zeros;
   /* #20: @2 = input[2][2] */
-  wr2 = arg[2] ? arg[2]+120 : casadi_zeros;
+  wr02 = arg[2] ? arg[2]+120 : casadi_zeros;
   /* #21: @3 = input[3][2] */
-  wr3 = arg[3] ? arg[3]+160 : casadi_zeros;
+  wr03 = arg[3] ? arg[3]+160 : casadi_zeros;
   /* #22: @4 = input[4][2] */
-  wr4 = arg[4] ? arg[4]+180 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+180 : casadi_zeros;
   /* #23: @5 = input[5][2] */
-  wr5 = arg[5] ? arg[5]+180 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+180 : casadi_zeros;
   /* #24: @6 = input[6][2] */
-  wr6 = arg[6] ? arg[6]+20 : casadi_zeros;
-  /* #25: @7 = rk4_step_acc10(@0, @1, @2, @3, @4, @5, @6) */
-  arg1[0]=w0;
-  arg1[1]=wr1;
-  arg1[2]=wr2;
-  arg1[3]=wr3;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=wr6;
-  res1[0]=w7;
+  wr06 = arg[6] ? arg[6]+20 : casadi_zeros;
+  /* #25: {@7, @12, @13} = rk4_step_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  res1[0]=w07;
+  res1[1]=w12;
+  res1[2]=w13;
   if (casadi_f22(arg1, res1, iw, w, 0)) return 1;
   /* #26: output[0][2] = @7 */
-  if (res[0]) casadi_copy(w7, 80, res[0]+160);
+  if (res[0]) casadi_copy(w07, 80, res[0]+160);
   /* #27: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w7+72, 8, w0);
+  casadi_copy(w07+72, 8, w00);
   /* #28: @1 = input[1][3] */
-  wr1 = arg[1] ? arg[1]+540 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+540 : casadi_zeros;
   /* #29: @2 = input[2][3] */
-  wr2 = arg[2] ? arg[2]+180 : casadi_zeros;
+  wr02 = arg[2] ? arg[2]+180 : casadi_zeros;
   /* #30: @7 = input[3][3] */
-  wr7 = arg[3] ? arg[3]+240 : casadi_zeros;
+  wr07 = arg[3] ? arg[3]+240 : casadi_zeros;
   /* #31: @4 = input[4][3] */
-  wr4 = arg[4] ? arg[4]+270 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+270 : casadi_zeros;
   /* #32: @5 = input[5][3] */
-  wr5 = arg[5] ? arg[5]+270 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+270 : casadi_zeros;
   /* #33: @6 = input[6][3] */
-  wr6 = arg[6] ? arg[6]+30 : casadi_zeros;
-  /* #34: @3 = rk4_step_acc10(@0, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w0;
-  arg1[1]=wr1;
-  arg1[2]=wr2;
-  arg1[3]=wr7;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=wr6;
-  res1[0]=w3;
+  wr06 = arg[6] ? arg[6]+30 : casadi_zeros;
+  /* #34: {@3, @14, @15} = rk4_step_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr07;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  res1[0]=w03;
+  res1[1]=w14;
+  res1[2]=w15;
   if (casadi_f22(arg1, res1, iw, w, 0)) return 1;
   /* #35: output[0][3] = @3 */
-  if (res[0]) casadi_copy(w3, 80, res[0]+240);
+  if (res[0]) casadi_copy(w03, 80, res[0]+240);
   /* #36: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w3+72, 8, w0);
+  casadi_copy(w03+72, 8, w00);
   /* #37: @1 = input[1][4] */
-  wr1 = arg[1] ? arg[1]+720 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+720 : casadi_zeros;
   /* #38: @2 = input[2][4] */
-  wr2 = arg[2] ? arg[2]+240 : casadi_zeros;
+  wr02 = arg[2] ? arg[2]+240 : casadi_zeros;
   /* #39: @3 = input[3][4] */
-  wr3 = arg[3] ? arg[3]+320 : casadi_zeros;
+  wr03 = arg[3] ? arg[3]+320 : casadi_zeros;
   /* #40: @4 = input[4][4] */
-  wr4 = arg[4] ? arg[4]+360 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+360 : casadi_zeros;
   /* #41: @5 = input[5][4] */
-  wr5 = arg[5] ? arg[5]+360 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+360 : casadi_zeros;
   /* #42: @6 = input[6][4] */
-  wr6 = arg[6] ? arg[6]+40 : casadi_zeros;
-  /* #43: @7 = rk4_step_acc10(@0, @1, @2, @3, @4, @5, @6) */
-  arg1[0]=w0;
-  arg1[1]=wr1;
-  arg1[2]=wr2;
-  arg1[3]=wr3;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=wr6;
-  res1[0]=w7;
+  wr06 = arg[6] ? arg[6]+40 : casadi_zeros;
+  /* #43: {@7, @16, @17} = rk4_step_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  res1[0]=w07;
+  res1[1]=w16;
+  res1[2]=w17;
   if (casadi_f22(arg1, res1, iw, w, 0)) return 1;
   /* #44: output[0][4] = @7 */
-  if (res[0]) casadi_copy(w7, 80, res[0]+320);
+  if (res[0]) casadi_copy(w07, 80, res[0]+320);
   /* #45: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w7+72, 8, w0);
+  casadi_copy(w07+72, 8, w00);
   /* #46: @1 = input[1][5] */
-  wr1 = arg[1] ? arg[1]+900 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+900 : casadi_zeros;
   /* #47: @2 = input[2][5] */
-  wr2 = arg[2] ? arg[2]+300 : casadi_zeros;
+  wr02 = arg[2] ? arg[2]+300 : casadi_zeros;
   /* #48: @7 = input[3][5] */
-  wr7 = arg[3] ? arg[3]+400 : casadi_zeros;
+  wr07 = arg[3] ? arg[3]+400 : casadi_zeros;
   /* #49: @4 = input[4][5] */
-  wr4 = arg[4] ? arg[4]+450 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+450 : casadi_zeros;
   /* #50: @5 = input[5][5] */
-  wr5 = arg[5] ? arg[5]+450 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+450 : casadi_zeros;
   /* #51: @6 = input[6][5] */
-  wr6 = arg[6] ? arg[6]+50 : casadi_zeros;
-  /* #52: @3 = rk4_step_acc10(@0, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w0;
-  arg1[1]=wr1;
-  arg1[2]=wr2;
-  arg1[3]=wr7;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=wr6;
-  res1[0]=w3;
+  wr06 = arg[6] ? arg[6]+50 : casadi_zeros;
+  /* #52: {@3, @18, @19} = rk4_step_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr07;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  res1[0]=w03;
+  res1[1]=w18;
+  res1[2]=w19;
   if (casadi_f22(arg1, res1, iw, w, 0)) return 1;
   /* #53: output[0][5] = @3 */
-  if (res[0]) casadi_copy(w3, 80, res[0]+400);
+  if (res[0]) casadi_copy(w03, 80, res[0]+400);
   /* #54: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w3+72, 8, w0);
+  casadi_copy(w03+72, 8, w00);
   /* #55: @1 = input[1][6] */
-  wr1 = arg[1] ? arg[1]+1080 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+1080 : casadi_zeros;
   /* #56: @2 = input[2][6] */
-  wr2 = arg[2] ? arg[2]+360 : casadi_zeros;
+  wr02 = arg[2] ? arg[2]+360 : casadi_zeros;
   /* #57: @3 = input[3][6] */
-  wr3 = arg[3] ? arg[3]+480 : casadi_zeros;
+  wr03 = arg[3] ? arg[3]+480 : casadi_zeros;
   /* #58: @4 = input[4][6] */
-  wr4 = arg[4] ? arg[4]+540 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+540 : casadi_zeros;
   /* #59: @5 = input[5][6] */
-  wr5 = arg[5] ? arg[5]+540 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+540 : casadi_zeros;
   /* #60: @6 = input[6][6] */
-  wr6 = arg[6] ? arg[6]+60 : casadi_zeros;
-  /* #61: @7 = rk4_step_acc10(@0, @1, @2, @3, @4, @5, @6) */
-  arg1[0]=w0;
-  arg1[1]=wr1;
-  arg1[2]=wr2;
-  arg1[3]=wr3;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=wr6;
-  res1[0]=w7;
+  wr06 = arg[6] ? arg[6]+60 : casadi_zeros;
+  /* #61: {@7, @20, @21} = rk4_step_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  res1[0]=w07;
+  res1[1]=w20;
+  res1[2]=w21;
   if (casadi_f22(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][6] = @7 */
-  if (res[0]) casadi_copy(w7, 80, res[0]+480);
+  if (res[0]) casadi_copy(w07, 80, res[0]+480);
   /* #63: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w7+72, 8, w0);
+  casadi_copy(w07+72, 8, w00);
   /* #64: @1 = input[1][7] */
-  wr1 = arg[1] ? arg[1]+1260 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+1260 : casadi_zeros;
   /* #65: @2 = input[2][7] */
-  wr2 = arg[2] ? arg[2]+420 : casadi_zeros;
+  wr02 = arg[2] ? arg[2]+420 : casadi_zeros;
   /* #66: @7 = input[3][7] */
-  wr7 = arg[3] ? arg[3]+560 : casadi_zeros;
+  wr07 = arg[3] ? arg[3]+560 : casadi_zeros;
   /* #67: @4 = input[4][7] */
-  wr4 = arg[4] ? arg[4]+630 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+630 : casadi_zeros;
   /* #68: @5 = input[5][7] */
-  wr5 = arg[5] ? arg[5]+630 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+630 : casadi_zeros;
   /* #69: @6 = input[6][7] */
-  wr6 = arg[6] ? arg[6]+70 : casadi_zeros;
-  /* #70: @3 = rk4_step_acc10(@0, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w0;
-  arg1[1]=wr1;
-  arg1[2]=wr2;
-  arg1[3]=wr7;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=wr6;
-  res1[0]=w3;
+  wr06 = arg[6] ? arg[6]+70 : casadi_zeros;
+  /* #70: {@3, @22, @23} = rk4_step_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr07;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  res1[0]=w03;
+  res1[1]=w22;
+  res1[2]=w23;
   if (casadi_f22(arg1, res1, iw, w, 0)) return 1;
   /* #71: output[0][7] = @3 */
-  if (res[0]) casadi_copy(w3, 80, res[0]+560);
+  if (res[0]) casadi_copy(w03, 80, res[0]+560);
   /* #72: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w3+72, 8, w0);
+  casadi_copy(w03+72, 8, w00);
   /* #73: @1 = input[1][8] */
-  wr1 = arg[1] ? arg[1]+1440 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+1440 : casadi_zeros;
   /* #74: @2 = input[2][8] */
-  wr2 = arg[2] ? arg[2]+480 : casadi_zeros;
+  wr02 = arg[2] ? arg[2]+480 : casadi_zeros;
   /* #75: @3 = input[3][8] */
-  wr3 = arg[3] ? arg[3]+640 : casadi_zeros;
+  wr03 = arg[3] ? arg[3]+640 : casadi_zeros;
   /* #76: @4 = input[4][8] */
-  wr4 = arg[4] ? arg[4]+720 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+720 : casadi_zeros;
   /* #77: @5 = input[5][8] */
-  wr5 = arg[5] ? arg[5]+720 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+720 : casadi_zeros;
   /* #78: @6 = input[6][8] */
-  wr6 = arg[6] ? arg[6]+80 : casadi_zeros;
-  /* #79: @7 = rk4_step_acc10(@0, @1, @2, @3, @4, @5, @6) */
-  arg1[0]=w0;
-  arg1[1]=wr1;
-  arg1[2]=wr2;
-  arg1[3]=wr3;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=wr6;
-  res1[0]=w7;
+  wr06 = arg[6] ? arg[6]+80 : casadi_zeros;
+  /* #79: {@7, @24, @25} = rk4_step_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  res1[0]=w07;
+  res1[1]=w24;
+  res1[2]=w25;
   if (casadi_f22(arg1, res1, iw, w, 0)) return 1;
   /* #80: output[0][8] = @7 */
-  if (res[0]) casadi_copy(w7, 80, res[0]+640);
+  if (res[0]) casadi_copy(w07, 80, res[0]+640);
   /* #81: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w7+72, 8, w0);
+  casadi_copy(w07+72, 8, w00);
   /* #82: @1 = input[1][9] */
-  wr1 = arg[1] ? arg[1]+1620 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+1620 : casadi_zeros;
   /* #83: @2 = input[2][9] */
-  wr2 = arg[2] ? arg[2]+540 : casadi_zeros;
+  wr02 = arg[2] ? arg[2]+540 : casadi_zeros;
   /* #84: @7 = input[3][9] */
-  wr7 = arg[3] ? arg[3]+720 : casadi_zeros;
+  wr07 = arg[3] ? arg[3]+720 : casadi_zeros;
   /* #85: @4 = input[4][9] */
-  wr4 = arg[4] ? arg[4]+810 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+810 : casadi_zeros;
   /* #86: @5 = input[5][9] */
-  wr5 = arg[5] ? arg[5]+810 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+810 : casadi_zeros;
   /* #87: @6 = input[6][9] */
-  wr6 = arg[6] ? arg[6]+90 : casadi_zeros;
-  /* #88: @3 = rk4_step_acc10(@0, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w0;
-  arg1[1]=wr1;
-  arg1[2]=wr2;
-  arg1[3]=wr7;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=wr6;
-  res1[0]=w3;
+  wr06 = arg[6] ? arg[6]+90 : casadi_zeros;
+  /* #88: {@3, @26, @27} = rk4_step_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr07;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  res1[0]=w03;
+  res1[1]=w26;
+  res1[2]=w27;
   if (casadi_f22(arg1, res1, iw, w, 0)) return 1;
   /* #89: output[0][9] = @3 */
-  if (res[0]) casadi_copy(w3, 80, res[0]+720);
+  if (res[0]) casadi_copy(w03, 80, res[0]+720);
+  /* #90: output[1][0] = @8 */
+  casadi_copy(w08, 20, res[1]);
+  /* #91: output[1][1] = @10 */
+  if (res[1]) casadi_copy(w10, 20, res[1]+20);
+  /* #92: output[1][2] = @12 */
+  if (res[1]) casadi_copy(w12, 20, res[1]+40);
+  /* #93: output[1][3] = @14 */
+  if (res[1]) casadi_copy(w14, 20, res[1]+60);
+  /* #94: output[1][4] = @16 */
+  if (res[1]) casadi_copy(w16, 20, res[1]+80);
+  /* #95: output[1][5] = @18 */
+  if (res[1]) casadi_copy(w18, 20, res[1]+100);
+  /* #96: output[1][6] = @20 */
+  if (res[1]) casadi_copy(w20, 20, res[1]+120);
+  /* #97: output[1][7] = @22 */
+  if (res[1]) casadi_copy(w22, 20, res[1]+140);
+  /* #98: output[1][8] = @24 */
+  if (res[1]) casadi_copy(w24, 20, res[1]+160);
+  /* #99: output[1][9] = @26 */
+  if (res[1]) casadi_copy(w26, 20, res[1]+180);
+  /* #100: output[2][0] = @9 */
+  casadi_copy(w09, 20, res[2]);
+  /* #101: output[2][1] = @11 */
+  if (res[2]) casadi_copy(w11, 20, res[2]+20);
+  /* #102: output[2][2] = @13 */
+  if (res[2]) casadi_copy(w13, 20, res[2]+40);
+  /* #103: output[2][3] = @15 */
+  if (res[2]) casadi_copy(w15, 20, res[2]+60);
+  /* #104: output[2][4] = @17 */
+  if (res[2]) casadi_copy(w17, 20, res[2]+80);
+  /* #105: output[2][5] = @19 */
+  if (res[2]) casadi_copy(w19, 20, res[2]+100);
+  /* #106: output[2][6] = @21 */
+  if (res[2]) casadi_copy(w21, 20, res[2]+120);
+  /* #107: output[2][7] = @23 */
+  if (res[2]) casadi_copy(w23, 20, res[2]+140);
+  /* #108: output[2][8] = @25 */
+  if (res[2]) casadi_copy(w25, 20, res[2]+160);
+  /* #109: output[2][9] = @27 */
+  if (res[2]) casadi_copy(w27, 20, res[2]+180);
   return 0;
 }
 
-/* rk4_acc:(xi[8],ref3[18x500],eta3[6x500],gains[8x500],p[9x500],p_ctrl[9x500],h[1x500])->(xi_next[8x500]) */
+/* rk4_step_acc10_acc10_acc10:(xi[8],ref3[18x1000],eta3[6x1000],gains[8x1000],p[9x1000],p_ctrl[9x1000],h[1x1000])->(xi_next[8x1000],tau[2x1000],y[2x1000]) */
 static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+1, *w0=w+757, *w3=w+765, *w7=w+1565;
-  const casadi_real **arg1=arg+7, *wr0, *wr1, *wr2, *wr3, *wr4, *wr5, *wr6, *wr7;
+  casadi_real **res1=res+3, *w00=w+1202, *w03=w+1210, *w07=w+2010, *w08=w+2810, *w09=w+3010, *w10=w+3210, *w11=w+3410, *w12=w+3610, *w13=w+3810, *w14=w+4010, *w15=w+4210;
+  casadi_real *w16=w+4410, *w17=w+4610, *w18=w+4810, *w19=w+5010, *w20=w+5210, *w21=w+5410, *w22=w+5610, *w23=w+5810, *w24=w+6010, *w25=w+6210, *w26=w+6410, *w27=w+6610;
+  const casadi_real **arg1=arg+7, *wr00, *wr01, *wr02, *wr03, *wr04, *wr05, *wr06, *wr07;
   /* #0: @0 = input[0][0] */
-  wr0 = arg[0] ? arg[0] : casadi_zeros;
+  wr00 = arg[0] ? arg[0] : casadi_zeros;
   /* #1: @1 = input[1][0] */
-  wr1 = arg[1] ? arg[1] : casadi_zeros;
+  wr01 = arg[1] ? arg[1] : casadi_zeros;
   /* #2: @2 = input[2][0] */
-  wr2 = arg[2] ? arg[2] : casadi_zeros;
+  wr02 = arg[2] ? arg[2] : casadi_zeros;
   /* #3: @3 = input[3][0] */
-  wr3 = arg[3] ? arg[3] : casadi_zeros;
+  wr03 = arg[3] ? arg[3] : casadi_zeros;
   /* #4: @4 = input[4][0] */
-  wr4 = arg[4] ? arg[4] : casadi_zeros;
+  wr04 = arg[4] ? arg[4] : casadi_zeros;
   /* #5: @5 = input[5][0] */
-  wr5 = arg[5] ? arg[5] : casadi_zeros;
+  wr05 = arg[5] ? arg[5] : casadi_zeros;
   /* #6: @6 = input[6][0] */
-  wr6 = arg[6] ? arg[6] : casadi_zeros;
-  /* #7: @7 = rk4_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6) */
-  arg1[0]=wr0;
-  arg1[1]=wr1;
-  arg1[2]=wr2;
-  arg1[3]=wr3;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=wr6;
-  res1[0]=w7;
+  wr06 = arg[6] ? arg[6] : casadi_zeros;
+  /* #7: {@7, @8, @9} = rk4_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  arg1[0]=wr00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  res1[0]=w07;
+  res1[1]=w08;
+  res1[2]=w09;
   if (casadi_f21(arg1, res1, iw, w, 0)) return 1;
   /* #8: output[0][0] = @7 */
-  casadi_copy(w7, 800, res[0]);
+  casadi_copy(w07, 800, res[0]);
   /* #9: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w7+792, 8, w0);
+  casadi_copy(w07+792, 8, w00);
   /* #10: @1 = input[1][1] */
-  wr1 = arg[1] ? arg[1]+1800 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+1800 : casadi_zeros;
   /* #11: @2 = input[2][1] */
-  wr2 = arg[2] ? arg[2]+600 : casadi_zeros;
+  wr02 = arg[2] ? arg[2]+600 : casadi_zeros;
   /* #12: @7 = input[3][1] */
-  wr7 = arg[3] ? arg[3]+800 : casadi_zeros;
+  wr07 = arg[3] ? arg[3]+800 : casadi_zeros;
   /* #13: @4 = input[4][1] */
-  wr4 = arg[4] ? arg[4]+900 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+900 : casadi_zeros;
   /* #14: @5 = input[5][1] */
-  wr5 = arg[5] ? arg[5]+900 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+900 : casadi_zeros;
   /* #15: @6 = input[6][1] */
-  wr6 = arg[6] ? arg[6]+100 : casadi_zeros;
-  /* #16: @3 = rk4_step_acc10_acc10(@0, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w0;
-  arg1[1]=wr1;
-  arg1[2]=wr2;
-  arg1[3]=wr7;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=wr6;
-  res1[0]=w3;
+  wr06 = arg[6] ? arg[6]+100 : casadi_zeros;
+  /* #16: {@3, @10, @11} = rk4_step_acc10_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr07;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  res1[0]=w03;
+  res1[1]=w10;
+  res1[2]=w11;
   if (casadi_f21(arg1, res1, iw, w, 0)) return 1;
   /* #17: output[0][1] = @3 */
-  if (res[0]) casadi_copy(w3, 800, res[0]+800);
+  if (res[0]) casadi_copy(w03, 800, res[0]+800);
   /* #18: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w3+792, 8, w0);
+  casadi_copy(w03+792, 8, w00);
   /* #19: @1 = input[1][2] */
-  wr1 = arg[1] ? arg[1]+3600 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+3600 : casadi_zeros;
   /* #20: @2 = input[2][2] */
-  wr2 = arg[2] ? arg[2]+1200 : casadi_zeros;
+  wr02 = arg[2] ? arg[2]+1200 : casadi_zeros;
   /* #21: @3 = input[3][2] */
-  wr3 = arg[3] ? arg[3]+1600 : casadi_zeros;
+  wr03 = arg[3] ? arg[3]+1600 : casadi_zeros;
   /* #22: @4 = input[4][2] */
-  wr4 = arg[4] ? arg[4]+1800 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+1800 : casadi_zeros;
   /* #23: @5 = input[5][2] */
-  wr5 = arg[5] ? arg[5]+1800 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+1800 : casadi_zeros;
   /* #24: @6 = input[6][2] */
-  wr6 = arg[6] ? arg[6]+200 : casadi_zeros;
-  /* #25: @7 = rk4_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6) */
-  arg1[0]=w0;
-  arg1[1]=wr1;
-  arg1[2]=wr2;
-  arg1[3]=wr3;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=wr6;
-  res1[0]=w7;
+  wr06 = arg[6] ? arg[6]+200 : casadi_zeros;
+  /* #25: {@7, @12, @13} = rk4_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  res1[0]=w07;
+  res1[1]=w12;
+  res1[2]=w13;
   if (casadi_f21(arg1, res1, iw, w, 0)) return 1;
   /* #26: output[0][2] = @7 */
-  if (res[0]) casadi_copy(w7, 800, res[0]+1600);
+  if (res[0]) casadi_copy(w07, 800, res[0]+1600);
   /* #27: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w7+792, 8, w0);
+  casadi_copy(w07+792, 8, w00);
   /* #28: @1 = input[1][3] */
-  wr1 = arg[1] ? arg[1]+5400 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+5400 : casadi_zeros;
   /* #29: @2 = input[2][3] */
-  wr2 = arg[2] ? arg[2]+1800 : casadi_zeros;
+  wr02 = arg[2] ? arg[2]+1800 : casadi_zeros;
   /* #30: @7 = input[3][3] */
-  wr7 = arg[3] ? arg[3]+2400 : casadi_zeros;
+  wr07 = arg[3] ? arg[3]+2400 : casadi_zeros;
   /* #31: @4 = input[4][3] */
-  wr4 = arg[4] ? arg[4]+2700 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+2700 : casadi_zeros;
   /* #32: @5 = input[5][3] */
-  wr5 = arg[5] ? arg[5]+2700 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+2700 : casadi_zeros;
   /* #33: @6 = input[6][3] */
-  wr6 = arg[6] ? arg[6]+300 : casadi_zeros;
-  /* #34: @3 = rk4_step_acc10_acc10(@0, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w0;
-  arg1[1]=wr1;
-  arg1[2]=wr2;
-  arg1[3]=wr7;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=wr6;
-  res1[0]=w3;
+  wr06 = arg[6] ? arg[6]+300 : casadi_zeros;
+  /* #34: {@3, @14, @15} = rk4_step_acc10_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr07;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  res1[0]=w03;
+  res1[1]=w14;
+  res1[2]=w15;
   if (casadi_f21(arg1, res1, iw, w, 0)) return 1;
   /* #35: output[0][3] = @3 */
-  if (res[0]) casadi_copy(w3, 800, res[0]+2400);
+  if (res[0]) casadi_copy(w03, 800, res[0]+2400);
   /* #36: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w3+792, 8, w0);
+  casadi_copy(w03+792, 8, w00);
   /* #37: @1 = input[1][4] */
-  wr1 = arg[1] ? arg[1]+7200 : casadi_zeros;
+  wr01 = arg[1] ? arg[1]+7200 : casadi_zeros;
   /* #38: @2 = input[2][4] */
-  wr2 = arg[2] ? arg[2]+2400 : casadi_zeros;
+  wr02 = arg[2] ? arg[2]+2400 : casadi_zeros;
   /* #39: @3 = input[3][4] */
-  wr3 = arg[3] ? arg[3]+3200 : casadi_zeros;
+  wr03 = arg[3] ? arg[3]+3200 : casadi_zeros;
   /* #40: @4 = input[4][4] */
-  wr4 = arg[4] ? arg[4]+3600 : casadi_zeros;
+  wr04 = arg[4] ? arg[4]+3600 : casadi_zeros;
   /* #41: @5 = input[5][4] */
-  wr5 = arg[5] ? arg[5]+3600 : casadi_zeros;
+  wr05 = arg[5] ? arg[5]+3600 : casadi_zeros;
   /* #42: @6 = input[6][4] */
-  wr6 = arg[6] ? arg[6]+400 : casadi_zeros;
-  /* #43: @7 = rk4_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6) */
-  arg1[0]=w0;
-  arg1[1]=wr1;
-  arg1[2]=wr2;
-  arg1[3]=wr3;
-  arg1[4]=wr4;
-  arg1[5]=wr5;
-  arg1[6]=wr6;
-  res1[0]=w7;
+  wr06 = arg[6] ? arg[6]+400 : casadi_zeros;
+  /* #43: {@7, @16, @17} = rk4_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  res1[0]=w07;
+  res1[1]=w16;
+  res1[2]=w17;
   if (casadi_f21(arg1, res1, iw, w, 0)) return 1;
   /* #44: output[0][4] = @7 */
-  if (res[0]) casadi_copy(w7, 800, res[0]+3200);
+  if (res[0]) casadi_copy(w07, 800, res[0]+3200);
+  /* #45: {NULL, @0} = horzsplit(@7) */
+  casadi_copy(w07+792, 8, w00);
+  /* #46: @1 = input[1][5] */
+  wr01 = arg[1] ? arg[1]+9000 : casadi_zeros;
+  /* #47: @2 = input[2][5] */
+  wr02 = arg[2] ? arg[2]+3000 : casadi_zeros;
+  /* #48: @7 = input[3][5] */
+  wr07 = arg[3] ? arg[3]+4000 : casadi_zeros;
+  /* #49: @4 = input[4][5] */
+  wr04 = arg[4] ? arg[4]+4500 : casadi_zeros;
+  /* #50: @5 = input[5][5] */
+  wr05 = arg[5] ? arg[5]+4500 : casadi_zeros;
+  /* #51: @6 = input[6][5] */
+  wr06 = arg[6] ? arg[6]+500 : casadi_zeros;
+  /* #52: {@3, @18, @19} = rk4_step_acc10_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr07;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  res1[0]=w03;
+  res1[1]=w18;
+  res1[2]=w19;
+  if (casadi_f21(arg1, res1, iw, w, 0)) return 1;
+  /* #53: output[0][5] = @3 */
+  if (res[0]) casadi_copy(w03, 800, res[0]+4000);
+  /* #54: {NULL, @0} = horzsplit(@3) */
+  casadi_copy(w03+792, 8, w00);
+  /* #55: @1 = input[1][6] */
+  wr01 = arg[1] ? arg[1]+10800 : casadi_zeros;
+  /* #56: @2 = input[2][6] */
+  wr02 = arg[2] ? arg[2]+3600 : casadi_zeros;
+  /* #57: @3 = input[3][6] */
+  wr03 = arg[3] ? arg[3]+4800 : casadi_zeros;
+  /* #58: @4 = input[4][6] */
+  wr04 = arg[4] ? arg[4]+5400 : casadi_zeros;
+  /* #59: @5 = input[5][6] */
+  wr05 = arg[5] ? arg[5]+5400 : casadi_zeros;
+  /* #60: @6 = input[6][6] */
+  wr06 = arg[6] ? arg[6]+600 : casadi_zeros;
+  /* #61: {@7, @20, @21} = rk4_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  res1[0]=w07;
+  res1[1]=w20;
+  res1[2]=w21;
+  if (casadi_f21(arg1, res1, iw, w, 0)) return 1;
+  /* #62: output[0][6] = @7 */
+  if (res[0]) casadi_copy(w07, 800, res[0]+4800);
+  /* #63: {NULL, @0} = horzsplit(@7) */
+  casadi_copy(w07+792, 8, w00);
+  /* #64: @1 = input[1][7] */
+  wr01 = arg[1] ? arg[1]+12600 : casadi_zeros;
+  /* #65: @2 = input[2][7] */
+  wr02 = arg[2] ? arg[2]+4200 : casadi_zeros;
+  /* #66: @7 = input[3][7] */
+  wr07 = arg[3] ? arg[3]+5600 : casadi_zeros;
+  /* #67: @4 = input[4][7] */
+  wr04 = arg[4] ? arg[4]+6300 : casadi_zeros;
+  /* #68: @5 = input[5][7] */
+  wr05 = arg[5] ? arg[5]+6300 : casadi_zeros;
+  /* #69: @6 = input[6][7] */
+  wr06 = arg[6] ? arg[6]+700 : casadi_zeros;
+  /* #70: {@3, @22, @23} = rk4_step_acc10_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr07;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  res1[0]=w03;
+  res1[1]=w22;
+  res1[2]=w23;
+  if (casadi_f21(arg1, res1, iw, w, 0)) return 1;
+  /* #71: output[0][7] = @3 */
+  if (res[0]) casadi_copy(w03, 800, res[0]+5600);
+  /* #72: {NULL, @0} = horzsplit(@3) */
+  casadi_copy(w03+792, 8, w00);
+  /* #73: @1 = input[1][8] */
+  wr01 = arg[1] ? arg[1]+14400 : casadi_zeros;
+  /* #74: @2 = input[2][8] */
+  wr02 = arg[2] ? arg[2]+4800 : casadi_zeros;
+  /* #75: @3 = input[3][8] */
+  wr03 = arg[3] ? arg[3]+6400 : casadi_zeros;
+  /* #76: @4 = input[4][8] */
+  wr04 = arg[4] ? arg[4]+7200 : casadi_zeros;
+  /* #77: @5 = input[5][8] */
+  wr05 = arg[5] ? arg[5]+7200 : casadi_zeros;
+  /* #78: @6 = input[6][8] */
+  wr06 = arg[6] ? arg[6]+800 : casadi_zeros;
+  /* #79: {@7, @24, @25} = rk4_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  res1[0]=w07;
+  res1[1]=w24;
+  res1[2]=w25;
+  if (casadi_f21(arg1, res1, iw, w, 0)) return 1;
+  /* #80: output[0][8] = @7 */
+  if (res[0]) casadi_copy(w07, 800, res[0]+6400);
+  /* #81: {NULL, @0} = horzsplit(@7) */
+  casadi_copy(w07+792, 8, w00);
+  /* #82: @1 = input[1][9] */
+  wr01 = arg[1] ? arg[1]+16200 : casadi_zeros;
+  /* #83: @2 = input[2][9] */
+  wr02 = arg[2] ? arg[2]+5400 : casadi_zeros;
+  /* #84: @7 = input[3][9] */
+  wr07 = arg[3] ? arg[3]+7200 : casadi_zeros;
+  /* #85: @4 = input[4][9] */
+  wr04 = arg[4] ? arg[4]+8100 : casadi_zeros;
+  /* #86: @5 = input[5][9] */
+  wr05 = arg[5] ? arg[5]+8100 : casadi_zeros;
+  /* #87: @6 = input[6][9] */
+  wr06 = arg[6] ? arg[6]+900 : casadi_zeros;
+  /* #88: {@3, @26, @27} = rk4_step_acc10_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr07;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  res1[0]=w03;
+  res1[1]=w26;
+  res1[2]=w27;
+  if (casadi_f21(arg1, res1, iw, w, 0)) return 1;
+  /* #89: output[0][9] = @3 */
+  if (res[0]) casadi_copy(w03, 800, res[0]+7200);
+  /* #90: output[1][0] = @8 */
+  casadi_copy(w08, 200, res[1]);
+  /* #91: output[1][1] = @10 */
+  if (res[1]) casadi_copy(w10, 200, res[1]+200);
+  /* #92: output[1][2] = @12 */
+  if (res[1]) casadi_copy(w12, 200, res[1]+400);
+  /* #93: output[1][3] = @14 */
+  if (res[1]) casadi_copy(w14, 200, res[1]+600);
+  /* #94: output[1][4] = @16 */
+  if (res[1]) casadi_copy(w16, 200, res[1]+800);
+  /* #95: output[1][5] = @18 */
+  if (res[1]) casadi_copy(w18, 200, res[1]+1000);
+  /* #96: output[1][6] = @20 */
+  if (res[1]) casadi_copy(w20, 200, res[1]+1200);
+  /* #97: output[1][7] = @22 */
+  if (res[1]) casadi_copy(w22, 200, res[1]+1400);
+  /* #98: output[1][8] = @24 */
+  if (res[1]) casadi_copy(w24, 200, res[1]+1600);
+  /* #99: output[1][9] = @26 */
+  if (res[1]) casadi_copy(w26, 200, res[1]+1800);
+  /* #100: output[2][0] = @9 */
+  casadi_copy(w09, 200, res[2]);
+  /* #101: output[2][1] = @11 */
+  if (res[2]) casadi_copy(w11, 200, res[2]+200);
+  /* #102: output[2][2] = @13 */
+  if (res[2]) casadi_copy(w13, 200, res[2]+400);
+  /* #103: output[2][3] = @15 */
+  if (res[2]) casadi_copy(w15, 200, res[2]+600);
+  /* #104: output[2][4] = @17 */
+  if (res[2]) casadi_copy(w17, 200, res[2]+800);
+  /* #105: output[2][5] = @19 */
+  if (res[2]) casadi_copy(w19, 200, res[2]+1000);
+  /* #106: output[2][6] = @21 */
+  if (res[2]) casadi_copy(w21, 200, res[2]+1200);
+  /* #107: output[2][7] = @23 */
+  if (res[2]) casadi_copy(w23, 200, res[2]+1400);
+  /* #108: output[2][8] = @25 */
+  if (res[2]) casadi_copy(w25, 200, res[2]+1600);
+  /* #109: output[2][9] = @27 */
+  if (res[2]) casadi_copy(w27, 200, res[2]+1800);
   return 0;
 }
 
-/* rk4_chunk:(xi0[8],REF[18x500],ETA[6x500],gains[8],p[9],p_ctrl[9],h)->(XI[8x500]) */
+/* rk4_chunk:(xi0[8],REF[18x1000],ETA[6x1000],gains[8],p[9],p_ctrl[9],h)->(XI[8x1000],TAU[2x1000],Y[2x1000]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+1, *w04=w+6665, *w06=w+10665, *w07=w+15165, w08, *w09=w+19665, *w10=w+20165;
+  casadi_real **res1=res+3, *w04=w+11110, *w06=w+19110, *w07=w+28110, w08, *w09=w+37110, *w10=w+38110, *w11=w+46110, *w12=w+48110;
   const casadi_real **arg1=arg+7, *wr00, *wr01, *wr02, *wr03, *wr05;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -4541,29 +4870,29 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
   wr02 = arg[2] ? arg[2] : casadi_zeros;
   /* #3: @3 = input[3][0] */
   wr03 = arg[3] ? arg[3] : casadi_zeros;
-  /* #4: @4 = repmat(@3, 500) */
-  for (i=0;i<500;++i) {
+  /* #4: @4 = repmat(@3, 1000) */
+  for (i=0;i<1000;++i) {
     casadi_copy(wr03, 8, w04+ i*8);
   }
   /* #5: @5 = input[4][0] */
   wr05 = arg[4] ? arg[4] : casadi_zeros;
-  /* #6: @6 = repmat(@5, 500) */
-  for (i=0;i<500;++i) {
+  /* #6: @6 = repmat(@5, 1000) */
+  for (i=0;i<1000;++i) {
     casadi_copy(wr05, 9, w06+ i*9);
   }
   /* #7: @5 = input[5][0] */
   wr05 = arg[5] ? arg[5] : casadi_zeros;
-  /* #8: @7 = repmat(@5, 500) */
-  for (i=0;i<500;++i) {
+  /* #8: @7 = repmat(@5, 1000) */
+  for (i=0;i<1000;++i) {
     casadi_copy(wr05, 9, w07+ i*9);
   }
   /* #9: @8 = input[6][0] */
   w08 = arg[6] ? arg[6][0] : 0;
-  /* #10: @9 = repmat(@8, 500) */
-  for (i=0;i<500;++i) {
+  /* #10: @9 = repmat(@8, 1000) */
+  for (i=0;i<1000;++i) {
     casadi_copy((&w08), 1, w09+ i*1);
   }
-  /* #11: @10 = rk4_acc(@0, @1, @2, @4, @6, @7, @9) */
+  /* #11: {@10, @11, @12} = rk4_step_acc10_acc10_acc10(@0, @1, @2, @4, @6, @7, @9) */
   arg1[0]=wr00;
   arg1[1]=wr01;
   arg1[2]=wr02;
@@ -4572,9 +4901,15 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[5]=w07;
   arg1[6]=w09;
   res1[0]=w10;
+  res1[1]=w11;
+  res1[2]=w12;
   if (casadi_f20(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][0] = @10 */
-  casadi_copy(w10, 4000, res[0]);
+  casadi_copy(w10, 8000, res[0]);
+  /* #13: output[1][0] = @11 */
+  casadi_copy(w11, 2000, res[1]);
+  /* #14: output[2][0] = @12 */
+  casadi_copy(w12, 2000, res[2]);
   return 0;
 }
 
@@ -4597,7 +4932,7 @@ CASADI_SYMBOL_EXPORT void rk4_chunk_decref(void) {
 
 CASADI_SYMBOL_EXPORT casadi_int rk4_chunk_n_in(void) { return 7;}
 
-CASADI_SYMBOL_EXPORT casadi_int rk4_chunk_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int rk4_chunk_n_out(void) { return 3;}
 
 CASADI_SYMBOL_EXPORT casadi_real rk4_chunk_default_in(casadi_int i) {
   switch (i) {
@@ -4621,6 +4956,8 @@ CASADI_SYMBOL_EXPORT const char* rk4_chunk_name_in(casadi_int i) {
 CASADI_SYMBOL_EXPORT const char* rk4_chunk_name_out(casadi_int i) {
   switch (i) {
     case 0: return "XI";
+    case 1: return "TAU";
+    case 2: return "Y";
     default: return 0;
   }
 }
@@ -4641,23 +4978,25 @@ CASADI_SYMBOL_EXPORT const casadi_int* rk4_chunk_sparsity_in(casadi_int i) {
 CASADI_SYMBOL_EXPORT const casadi_int* rk4_chunk_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s16;
+    case 1: return casadi_s17;
+    case 2: return casadi_s17;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int rk4_chunk_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 35;
-  if (sz_res) *sz_res = 5;
+  if (sz_res) *sz_res = 15;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 24165;
+  if (sz_w) *sz_w = 50110;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int rk4_chunk_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 35*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 5*sizeof(casadi_real*);
+  if (sz_res) *sz_res = 15*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 24165*sizeof(casadi_real);
+  if (sz_w) *sz_w = 50110*sizeof(casadi_real);
   return 0;
 }
 

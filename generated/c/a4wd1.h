@@ -361,7 +361,7 @@ const casadi_int* rk4_step_sparsity_out(casadi_int i);
 int rk4_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int rk4_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 #define rk4_step_SZ_ARG 7
-#define rk4_step_SZ_RES 1
+#define rk4_step_SZ_RES 3
 #define rk4_step_SZ_IW 0
 #define rk4_step_SZ_W 0
 int rk4_chunk(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
@@ -379,9 +379,9 @@ const casadi_int* rk4_chunk_sparsity_out(casadi_int i);
 int rk4_chunk_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int rk4_chunk_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 #define rk4_chunk_SZ_ARG 35
-#define rk4_chunk_SZ_RES 5
+#define rk4_chunk_SZ_RES 15
 #define rk4_chunk_SZ_IW 0
-#define rk4_chunk_SZ_W 24165
+#define rk4_chunk_SZ_W 50110
 void a4wd1_casadi_version(int* major, int* minor, int* patch);
 int a4wd1_casadi_int_size(void);
 int a4wd1_casadi_real_size(void);

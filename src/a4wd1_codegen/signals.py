@@ -45,9 +45,16 @@ class Trajectory:
         raise NotImplementedError
 
     def __call__(self, t: np.ndarray) -> Triple:
+        tab = self.table(t)
+        return tab[:, 0:2], tab[:, 2:4], tab[:, 4:6]
+
+    def table(self, t: np.ndarray) -> np.ndarray:
+        """``[y_d, dy_d, ddy_d]`` at the times ``t``, as one (N, 6) array."""
         t = np.asarray(t, dtype=float).reshape(-1)
-        y, yd, ydd = self.formula(t, np)
-        return tuple(np.stack([np.broadcast_to(c, t.shape) for c in comp], axis=1) for comp in (y, yd, ydd))  # type: ignore[return-value]
+        out = np.empty((t.size, 6))
+        for j, col in enumerate(c for comp in self.formula(t, np) for c in comp):
+            out[:, j] = col
+        return out
 
     def symbolic(self, t: ca.MX) -> ca.MX:
         """``[y_d; dy_d; ddy_d]`` (6x1) as a CasADi expression of ``t``."""
@@ -154,6 +161,9 @@ class FunctionTrajectory(Trajectory):
         self.f = f
         self.name = name
 
+    def table(self, t: np.ndarray) -> np.ndarray:
+        return np.concatenate(self(t), axis=1)
+
     def __call__(self, t: np.ndarray) -> Triple:
         t = np.asarray(t, dtype=float).reshape(-1)
         out = self.f(t)
@@ -188,8 +198,9 @@ class Perturbation:
 
     def __call__(self, t: np.ndarray) -> np.ndarray:
         t = np.asarray(t, dtype=float).reshape(-1)
-        e1, e2 = self.formula(t, np)
-        return np.stack([np.broadcast_to(e1, t.shape), np.broadcast_to(e2, t.shape)], axis=1).astype(float)
+        out = np.empty((t.size, 2))
+        out[:, 0], out[:, 1] = self.formula(t, np)
+        return out
 
     def symbolic(self, t: ca.MX) -> ca.MX:
         return ca.vertcat(*self.formula(t, ca))

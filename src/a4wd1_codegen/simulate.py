@@ -201,8 +201,9 @@ def simulate(
     n_steps = int(math.ceil(T / h - 1e-9))
     t = np.arange(n_steps + 1) * h
     bar = _Progress(progress, n_steps * h, f"{scn.name} {method}")
+    y_d, yd_d, ydd_d = scn.trajectory(t)
     if method == "rk4":
-        XI = _run_rk4(F, scn, xi0, g, p, pc, h, n_steps, bar)
+        XI, tau, y = _run_rk4(F, scn, xi0, g, p, pc, h, n_steps, bar)
     else:
         XI = _run_cvodes(scn, xi0, g, p, pc, t, bar)
 
@@ -210,13 +211,11 @@ def simulate(
     if bad.any():
         k = int(np.argmax(bad))
         raise SimulationError(f"{scn.name}: the state became non-finite at t = {t[k]:.4g} s")
-
-    y_d, yd_d, ydd_d = scn.trajectory(t)
-    eta = scn.perturbation(t)
-    N = t.size
-    ref = np.column_stack([y_d, yd_d, ydd_d]).T
-    tau = np.asarray(F["closed_loop"].map(N)(XI.T, ref, eta.T, g, p, pc)[1]).T
-    y = np.asarray(F["output"].map(N)(XI[:, :4].T, p)).T
+    if method != "rk4":
+        N = t.size
+        ref = np.column_stack([y_d, yd_d, ydd_d]).T
+        tau = np.asarray(F["closed_loop"].map(N)(XI.T, ref, scn.perturbation(t).T, g, p, pc)[1]).T
+        y = np.asarray(F["output"].map(N)(XI[:, :4].T, p)).T
     over = np.abs(tau).max(axis=1) > tau_limit
     if over.any():
         k = int(np.argmax(over))
@@ -228,36 +227,81 @@ def simulate(
 
 
 def step_inputs(scn: Scenario, t0: float, h: float, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """``REF`` (18 x n) and ``ETA`` (6 x n): reference and perturbation at t, t + h/2, t + h of each step."""
+    """``REF`` (n, 18) and ``ETA`` (n, 6): reference and perturbation at t, t + h/2, t + h of each step.
+
+    Row k is the column k of ``rk4_chunk``'s REF / ETA input (C-order rows = CasADi columns).
+    """
     th = t0 + np.arange(2 * n + 1) * (h / 2)
-    y, yd, ydd = scn.trajectory(th)
-    R = np.column_stack([y, yd, ydd])  # (2n+1, 6)
+    R = scn.trajectory.table(th)  # (2n+1, 6)
     E = scn.perturbation(th)  # (2n+1, 2)
-    idx = 2 * np.arange(n)
-    REF = np.hstack([R[idx], R[idx + 1], R[idx + 2]]).T
-    ETA = np.hstack([E[idx], E[idx + 1], E[idx + 2]]).T
+    REF = np.concatenate([R[0:-1:2], R[1::2], R[2::2]], axis=1)
+    ETA = np.concatenate([E[0:-1:2], E[1::2], E[2::2]], axis=1)
     return REF, ETA
 
 
+def rk4_run(F: Functions, REF: np.ndarray, ETA: np.ndarray, xi0: np.ndarray, g: np.ndarray, p: np.ndarray,
+            pc: np.ndarray, h: float, n_steps: int, bar: Callable[[float], None] | None = None
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Run the generated ``rk4_chunk`` over ``n_steps``; REF/ETA have at least n_steps rows (whole chunks).
+
+    Returns padded arrays ``XI`` (n_pad + 1, 8), ``TAU`` (n_pad, 2), ``Y`` (n_pad, 2) where row k of
+    TAU and Y belongs to the state XI[k]. With the ``c`` backend the generated C is called on the
+    numpy buffers directly (:mod:`a4wd1_codegen.native`), with no copies.
+    """
+    chunk = F["rk4_chunk"].size2_in(1)
+    n_calls = -(-n_steps // chunk)
+    n_pad = n_calls * chunk
+    if REF.shape[0] < n_pad or ETA.shape[0] < n_pad:
+        raise InputError(f"REF/ETA have {REF.shape[0]} rows, need {n_pad} (whole chunks of {chunk})")
+    XI = np.full((n_pad + 1, 8), np.nan)
+    TAU = np.full((n_pad, 2), np.nan)
+    Y = np.full((n_pad, 2), np.nan)
+    XI[0] = xi0
+    if F.backend == "c":
+        from .native import as_buffer, native_function
+
+        fn = native_function("rk4_chunk", F.model)
+        REF, ETA = as_buffer(REF), as_buffer(ETA)
+        g_, p_, pc_, h_ = as_buffer(g), as_buffer(p), as_buffer(pc), np.array([h])
+
+        def call(k: int) -> None:
+            rows = slice(k * chunk, (k + 1) * chunk)
+            fn([XI[k * chunk], REF[rows], ETA[rows], g_, p_, pc_, h_],
+               [XI[k * chunk + 1:(k + 1) * chunk + 1], TAU[rows], Y[rows]])
+    else:
+        f = F["rk4_chunk"]
+
+        def call(k: int) -> None:
+            rows = slice(k * chunk, (k + 1) * chunk)
+            X, T_, Y_ = (np.asarray(a) for a in f(XI[k * chunk], REF[rows].T, ETA[rows].T, g, p, pc, h))
+            XI[k * chunk + 1:(k + 1) * chunk + 1], TAU[rows], Y[rows] = X.T, T_.T, Y_.T
+
+    for k in range(n_calls):
+        call(k)
+        last = XI[min((k + 1) * chunk, n_steps)]
+        if not np.all(np.isfinite(last)):
+            break  # the caller reports the time
+        if bar is not None:
+            bar(min((k + 1) * chunk, n_steps) * h)
+    return XI, TAU, Y
+
+
 def _run_rk4(F: Functions, scn: Scenario, xi0: np.ndarray, g: np.ndarray, p: np.ndarray, pc: np.ndarray,
-             h: float, n_steps: int, bar: Callable[[float], None]) -> np.ndarray:
-    chunk_fn = F["rk4_chunk"]
-    chunk = chunk_fn.size2_in(1)
-    out = np.empty((n_steps + 1, 8))
-    out[0] = xi0
-    xi = xi0
-    done = 0
-    while done < n_steps:
-        REF, ETA = step_inputs(scn, done * h, h, chunk)
-        X = np.asarray(chunk_fn(xi, REF, ETA, g, p, pc, h))
-        take = min(chunk, n_steps - done)
-        out[done + 1: done + 1 + take] = X[:, :take].T
-        xi = X[:, take - 1]
-        done += take
-        if not np.all(np.isfinite(xi)):
-            break  # reported by the caller with the time
-        bar(done * h)
-    return out
+             h: float, n_steps: int, bar: Callable[[float], None]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """States, torques and outputs at every sample."""
+    chunk = F["rk4_chunk"].size2_in(1)
+    REF, ETA = step_inputs(scn, 0.0, h, -(-n_steps // chunk) * chunk)
+    XI, TAU, Y = rk4_run(F, REF, ETA, xi0, g, p, pc, h, n_steps, bar)
+    XI = XI[: n_steps + 1]
+    TAU = np.vstack([TAU[:n_steps], np.full((1, 2), np.nan)])
+    Y = np.vstack([Y[:n_steps], np.full((1, 2), np.nan)])
+    xi = XI[-1]
+    if np.all(np.isfinite(xi)):  # the last sample's torque and output
+        ref_end = np.concatenate(scn.trajectory(np.array([n_steps * h])), axis=1).reshape(-1)
+        eta_end = scn.perturbation(np.array([n_steps * h])).reshape(-1)
+        TAU[-1] = np.asarray(F["closed_loop"](xi, ref_end, eta_end, g, p, pc)[1]).reshape(-1)
+        Y[-1] = np.asarray(F["output"](xi[:4], p)).reshape(-1)
+    return XI, TAU, Y
 
 
 def _run_cvodes(scn: Scenario, xi0: np.ndarray, g: np.ndarray, p: np.ndarray, pc: np.ndarray,

@@ -1,0 +1,81 @@
+/* The hardware-limit baseline: a plain C loop, RK4 over the generated closed_loop right-hand side.
+ * Build and run: see benchmarks/run.py (links generated/c/a4wd1.c). Prints the wall time of the
+ * median of R repetitions of a 20 s simulation at dt = 1 ms, and the final state for a check. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "a4wd1.h"
+
+#define NX 8
+#define PI 3.14159265358979323846
+
+static double now(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+/* the paper's ellipse (1.0 m x 0.6 m, 20 s): y_d, dy_d, ddy_d */
+static void ellipse(double t, double ref[6]) {
+  const double a = 1.0, b = 0.6, w = 2.0 * PI / 20.0;
+  double c = cos(w * t), s = sin(w * t);
+  ref[0] = a * c; ref[1] = b * s;
+  ref[2] = -a * w * s; ref[3] = b * w * c;
+  ref[4] = -a * w * w * c; ref[5] = -b * w * w * s;
+}
+
+/* fixed-size work arrays, sized by the generated header */
+static casadi_real w_work[closed_loop_SZ_W + 1];
+static casadi_int iw_work[closed_loop_SZ_IW + 1];
+
+static void rhs(const double *xi, const double *ref, const double *eta, const double *g, const double *p,
+                double *out) {
+  const casadi_real *arg[6] = {xi, ref, eta, g, p, p};
+  double tau[2];
+  casadi_real *res[2] = {out, tau};
+  closed_loop(arg, res, iw_work, w_work, 0);
+}
+
+int main(int argc, char **argv) {
+  int steps = 20000, reps = argc > 1 ? atoi(argv[1]) : 21;
+  const double h = 1e-3;
+  const double p[9] = {0.06, 0.34, 0.12, 0.02, 0.575, 0.332, 0.595, 4.15e-4, 6.609e-4};
+  const double g[8] = {2, 2, 5, 5, 3, 3, 2, 2};
+  const double eta[2] = {0, 0};
+  double times[101];
+  double xi[NX];
+  if (reps > 101) reps = 101;
+  for (int r = 0; r < reps; r++) {
+    /* F on the ellipse at t = 0, heading +y (pi/2), at rest */
+    const double th = PI / 2, c = p[0] / p[1];
+    memset(xi, 0, sizeof xi);
+    xi[0] = 1.0 - p[2] * cos(th); xi[1] = 0.0 - p[2] * sin(th);
+    xi[2] = th / (2 * c); xi[3] = -th / (2 * c);
+    double t0 = now();
+    for (int k = 0; k < steps; k++) {
+      double t = k * h, r0[6], r1[6], r2[6], k1[NX], k2[NX], k3[NX], k4[NX], tmp[NX];
+      ellipse(t, r0); ellipse(t + h / 2, r1); ellipse(t + h, r2);
+      rhs(xi, r0, eta, g, p, k1);
+      for (int i = 0; i < NX; i++) tmp[i] = xi[i] + h / 2 * k1[i];
+      rhs(tmp, r1, eta, g, p, k2);
+      for (int i = 0; i < NX; i++) tmp[i] = xi[i] + h / 2 * k2[i];
+      rhs(tmp, r1, eta, g, p, k3);
+      for (int i = 0; i < NX; i++) tmp[i] = xi[i] + h * k3[i];
+      rhs(tmp, r2, eta, g, p, k4);
+      for (int i = 0; i < NX; i++) xi[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+    }
+    times[r] = now() - t0;
+  }
+  /* median */
+  for (int i = 0; i < reps; i++)
+    for (int j = i + 1; j < reps; j++)
+      if (times[j] < times[i]) { double s = times[i]; times[i] = times[j]; times[j] = s; }
+  printf("median_s %.9f\n", times[reps / 2]);
+  printf("final");
+  for (int i = 0; i < NX; i++) printf(" %.17g", xi[i]);
+  printf("\n");
+  return 0;
+}

@@ -1,0 +1,79 @@
+"""Zero-copy calls of the compiled generated C through ctypes, for the hot loops.
+
+``casadi.external`` converts every numpy argument to a CasADi matrix element by element, which
+for a block of 1000 RK4 steps costs several times the steps themselves. Here the generated
+``rk4_chunk`` (CasADi's calling convention: ``f(arg, res, iw, w, mem)``) is called with pointers
+into numpy buffers laid out as CasADi expects them (column-major = numpy C-order of the
+transpose), so nothing is copied. ctypes releases the GIL during the call, so threads run in
+parallel; each thread gets its own work arrays.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import threading
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from .artifacts import compile_library
+
+_INT = ctypes.c_longlong  # casadi_int in the generated code
+_DP = ctypes.POINTER(ctypes.c_double)
+
+
+class NativeFunction:
+    """One generated C function, called on numpy buffers without copies."""
+
+    def __init__(self, lib: ctypes.CDLL, name: str):
+        self.name = name
+        self._f = getattr(lib, name)
+        self._f.restype = ctypes.c_int
+        self._f.argtypes = [ctypes.POINTER(ctypes.c_void_p), ctypes.POINTER(ctypes.c_void_p),
+                            ctypes.POINTER(_INT), _DP, ctypes.c_int]
+        work = getattr(lib, f"{name}_work")
+        sz = [_INT() for _ in range(4)]
+        work(*[ctypes.byref(v) for v in sz])
+        self.sz_arg, self.sz_res, self.sz_iw, self.sz_w = (int(v.value) for v in sz)
+        n_in, n_out = getattr(lib, f"{name}_n_in"), getattr(lib, f"{name}_n_out")
+        n_in.restype = n_out.restype = _INT
+        self.n_in, self.n_out = int(n_in()), int(n_out())
+        self._local = threading.local()
+
+    def _work(self):
+        loc = self._local
+        if not hasattr(loc, "w"):
+            loc.arg = (ctypes.c_void_p * max(self.sz_arg, 1))()
+            loc.res = (ctypes.c_void_p * max(self.sz_res, 1))()
+            loc.iw = (_INT * max(self.sz_iw, 1))()
+            loc.w = np.zeros(max(self.sz_w, 1))
+            loc.wp = loc.w.ctypes.data_as(_DP)
+        return loc
+
+    def __call__(self, inputs: list[np.ndarray], outputs: list[np.ndarray]) -> None:
+        """Evaluate with ``inputs`` and write into ``outputs``: float64 buffers, each laid out
+        column-major for its CasADi shape (a numpy (cols, rows) C-contiguous array or view)."""
+        loc = self._work()
+        for i, a in enumerate(inputs):
+            loc.arg[i] = a.ctypes.data
+        for i, a in enumerate(outputs):
+            loc.res[i] = a.ctypes.data
+        if self._f(loc.arg, loc.res, loc.iw, loc.wp, 0) != 0:
+            raise RuntimeError(f"generated function {self.name} returned an error")
+
+
+@lru_cache(maxsize=None)
+def native_library(model: str = "paper") -> ctypes.CDLL:
+    path: Path = compile_library(model)
+    return ctypes.CDLL(str(path))
+
+
+@lru_cache(maxsize=None)
+def native_function(name: str, model: str = "paper") -> NativeFunction:
+    return NativeFunction(native_library(model), name)
+
+
+def as_buffer(a: np.ndarray) -> np.ndarray:
+    """A float64 C-contiguous array (a copy only if needed)."""
+    return np.ascontiguousarray(a, dtype=np.float64)
