@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from a4wd1_codegen import Params
 from a4wd1_codegen.artifacts import generated_dir, manifest
 from derive import kinematics as kin
 from derive import symbols as s
@@ -193,7 +194,6 @@ def test_phi_dot_by_finite_differences(vm, samples):
 
 def test_closed_loop_linearises_by_finite_differences(vm, samples):
     """Integrate forward_dynamics under torque_law with a constant v: y(t) = y0 + ydot0 t + v t^2/2."""
-    rk4 = None
     for smp in samples[:10]:
         p = smp["p"]
         x = np.concatenate([smp["q"], smp["delta"] * 0.1])
@@ -211,12 +211,11 @@ def test_closed_loop_linearises_by_finite_differences(vm, samples):
             xx = xx + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         y = np.asarray(vm.output(xx[:4], p)).reshape(-1)
         assert np.allclose(y, y0 + yd0 * T + 0.5 * v * T**2, atol=1e-9), (y, y0 + yd0 * T + 0.5 * v * T**2)
-    assert rk4 is None
 
 
 def test_rk4_step_matches_classical_rk4(vm, cfn):
     rng = np.random.default_rng(4)
-    p = vm.entry and np.asarray([0.06, 0.34, 0.12, 0.02, 0.575, 0.332, 0.595, 4.15e-4, 6.609e-4])
+    p = Params.paper().as_vector()
     g = np.array([2, 2, 5, 5, 3, 3, 2, 2.0])
     for _ in range(20):
         xi = np.concatenate([rng.uniform(-1, 1, 4), rng.uniform(-3, 3, 2), rng.uniform(-0.1, 0.1, 2)])
@@ -229,9 +228,12 @@ def test_rk4_step_matches_classical_rk4(vm, cfn):
 
         k1 = f(xi, 0); k2 = f(xi + h / 2 * k1, 1); k3 = f(xi + h / 2 * k2, 1); k4 = f(xi + h * k3, 2)
         want = xi + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        tau_want = np.asarray(vm.closed_loop(xi, ref3[:6], eta3[:2], g, p, p)[1]).reshape(-1)
+        y_want = np.asarray(vm.output(xi[:4], p)).reshape(-1)
         for F in (vm, cfn):
-            got = np.asarray(F.rk4_step(xi, ref3, eta3, g, p, p, h)).reshape(-1)
+            got, tau, y = (np.asarray(a).reshape(-1) for a in F.rk4_step(xi, ref3, eta3, g, p, p, h))
             assert _relerr(got, want) <= 1e-12
+            assert _relerr(tau, tau_want) <= 1e-12 and _relerr(y, y_want) <= 1e-12
 
 
 def test_closed_loop_size_is_near_minimal():

@@ -254,3 +254,21 @@ def test_scenario_and_state_validation():
     with pytest.raises(a4.InputError, match="expected a Params"):
         simulate("test2", duration=1.0, params={"r": 1})
     assert isinstance(SCENARIOS["test2"], Scenario)
+
+
+def test_native_and_casadi_external_paths_are_identical():
+    """The zero-copy ctypes path runs the same compiled code as casadi.external."""
+    from a4wd1_codegen.simulate import rk4_run, step_inputs, initial_state
+
+    scn = SCENARIOS["test4"]
+    F_c = a4.load("c")
+    REF, ETA = step_inputs(scn, 0.0, 1e-3, 2000)
+    xi0 = initial_state(scn, scn.plant_params())
+    p = scn.plant_params().as_vector()
+    g = scn.gains.as_vector()
+    native = rk4_run(F_c, REF, ETA, xi0, g, p, p, 1e-3, 1500)
+    # the same through casadi.external, by a Functions object that reports another backend name
+    ext = a4.Functions(dict(F_c), "external", "paper", F_c.entry)
+    via_ext = rk4_run(ext, REF, ETA, xi0, g, p, p, 1e-3, 1500)
+    for a, b in zip(native, via_ext):
+        assert np.array_equal(a, b, equal_nan=True)
