@@ -17,7 +17,7 @@ $(INSTALLED): pyproject.toml
 	touch $@
 
 derive: $(INSTALLED)  ## regenerate generated/ from the SymPy derivation
-	$(PYTHON) -m derive --out generated
+	$(PYTHON) -m derive --out generated --build
 
 check-generated: $(INSTALLED)  ## fail if generated/ differs from a fresh derivation
 	$(PYTHON) -m derive.check

@@ -35,7 +35,7 @@ def canon(expr: sp.Expr) -> sp.Expr:
     num, den = _reduce_poly(num), _reduce_poly(den)
     if den == 1:
         return num
-    return sp.cancel(num / den)
+    return num / den
 
 
 def canon_matrix(mat: sp.Matrix) -> sp.Matrix:

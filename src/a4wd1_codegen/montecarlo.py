@@ -1,1 +1,202 @@
-"""placeholder"""
+"""Monte-Carlo robustness study: many closed-loop runs with sampled plants and perturbations.
+
+Run ``i`` draws from ``SeedSequence(seed).spawn(runs)[i]``: the plant's inertial parameters
+(d, m_c, m_w, m_m, I_c, I_w), each scaled by a factor uniform in ``[1 - uncertainty,
+1 + uncertainty]`` (redrawn until the mass matrix is positive definite), and a seeded random
+perturbation bounded by ``eta``. The geometry (r, L, f_G) is taken as measured, and the
+controller keeps the nominal model. Runs are independent of the thread that executes them, so
+a seeded study is reproducible with any number of workers, and every run can be replayed with
+:func:`a4wd1_codegen.simulate` (``MonteCarloResult.scenario_of``).
+
+The runs execute on threads: the compiled generated loop is called through ctypes, which
+releases the GIL, so the cores work in parallel.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from .artifacts import load
+from .errors import InputError
+from .iohelpers import atomic_write_text
+from .params import PARAM_NAMES, Params
+from .scenarios import Scenario, get_scenario
+from .signals import NoPerturbation, RandomPerturbation
+from .simulate import initial_state, rk4_run, step_inputs
+
+#: the error history is kept every this many steps
+DECIMATE = 10
+
+
+@dataclass(frozen=True)
+class MonteCarloResult:
+    """One row per run (``params``, ``max_error``, ...) and the decimated error histories."""
+
+    scenario: Scenario
+    seeds: np.ndarray  # (runs,) the perturbation seed of each run
+    params: np.ndarray  # (runs, 9) sampled plant parameters
+    max_error: np.ndarray  # (runs,) max |e| [m]
+    final_error: np.ndarray  # (runs,) |e| at the end [m]
+    max_torque: np.ndarray  # (runs,) max |tau| [N m]
+    t: np.ndarray  # (K,) times of the history [s]
+    error: np.ndarray  # (runs, K) |e| history [m]
+    eta_bound: float
+    uncertainty: float
+    duration: float
+    dt: float
+    wall_time: float
+    workers: int
+
+    @property
+    def runs(self) -> int:
+        return self.params.shape[0]
+
+    @property
+    def throughput(self) -> float:
+        """Simulated robot-seconds per wall-clock second."""
+        return self.runs * self.duration / self.wall_time
+
+    def scenario_of(self, i: int) -> Scenario:
+        """Run ``i`` as a scenario that :func:`simulate` replays exactly."""
+        pert = RandomPerturbation(bound=self.eta_bound, seed=int(self.seeds[i]), horizon=self.duration + 1.0) \
+            if self.eta_bound > 0 else NoPerturbation()
+        return self.scenario.with_(name=f"{self.scenario.name}-mc{i}", perturbation=pert,
+                                   plant=Params.from_vector(self.params[i]), controller=self.scenario.controller_params())
+
+    def to_csv(self, path: str) -> None:
+        buf = io.StringIO()
+        buf.write(",".join(["run", "eta_seed", *PARAM_NAMES, "max_e", "final_e", "max_tau"]) + "\n")
+        for i in range(self.runs):
+            vals = [str(i), str(int(self.seeds[i]))] + [f"{v:.10g}" for v in self.params[i]] + \
+                   [f"{self.max_error[i]:.10g}", f"{self.final_error[i]:.10g}", f"{self.max_torque[i]:.10g}"]
+            buf.write(",".join(vals) + "\n")
+        atomic_write_text(path, buf.getvalue())
+
+    def plot(self, path: str) -> None:
+        from .plots import plot_montecarlo
+
+        plot_montecarlo(self.t, self.error, self.final_error, path,
+                        f"{self.scenario.name}: {self.runs} runs, plant ±{100 * self.uncertainty:g} %, "
+                        f"|eta| <= {self.eta_bound:g} m/s^2")
+
+    def summary(self) -> str:
+        q = np.quantile(self.final_error, [0.5, 0.95, 1.0])
+        return (f"{self.runs} runs of {self.duration:g} s at dt = {self.dt:g} s on {self.workers} thread(s) in "
+                f"{self.wall_time:.2f} s: {self.throughput:.0f} robot-seconds per second\n"
+                f"final |e|: median {q[0] * 1e3:.2f} mm, 95 % {q[1] * 1e3:.2f} mm, max {q[2] * 1e3:.2f} mm; "
+                f"max |e| over all runs {self.max_error.max() * 1e3:.1f} mm; max |tau| {self.max_torque.max():.3f} N m")
+
+
+#: the parameters a study samples: the inertial ones (the geometry is measured)
+UNCERTAIN = ("d", "m_c", "m_w", "m_m", "I_c", "I_w")
+
+
+def sample_params(nominal: Params, uncertainty: float, rng: np.random.Generator) -> Params:
+    """Nominal parameters, the :data:`UNCERTAIN` ones scaled by factors uniform in [1 - u, 1 + u],
+    redrawn until valid."""
+    base = nominal.as_vector()
+    mask = np.array([n in UNCERTAIN for n in PARAM_NAMES])
+    for _ in range(100):
+        factors = rng.uniform(1.0 - uncertainty, 1.0 + uncertainty, size=base.size)
+        p = np.where(mask, base * factors, base)
+        try:
+            return Params.from_vector(p)
+        except InputError:
+            continue
+    raise InputError(f"uncertainty = {uncertainty}: no valid plant found in 100 draws")
+
+
+def monte_carlo(
+    scenario: str | Scenario = "test4",
+    *,
+    runs: int = 1000,
+    duration: float = 20.0,
+    dt: float = 1e-3,
+    uncertainty: float = 0.2,
+    eta: float | None = None,
+    workers: int | None = None,
+    seed: int = 0,
+    backend: str = "c",
+    progress: bool = False,
+) -> MonteCarloResult:
+    """Run ``runs`` seeded closed-loop simulations of ``scenario`` in parallel (see module doc)."""
+    scn = get_scenario(scenario)
+    if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
+        raise InputError(f"runs = {runs!r}: must be an integer >= 1")
+    for name, val in (("duration", duration), ("dt", dt)):
+        if not isinstance(val, (int, float)) or not math.isfinite(val) or val <= 0:
+            raise InputError(f"{name} = {val!r}: must be finite and > 0")
+    if not (0.0 <= uncertainty < 1.0):
+        raise InputError(f"uncertainty = {uncertainty}: must be in [0, 1)")
+    eta_bound = float(scn.perturbation.bound if eta is None else eta)
+    if not math.isfinite(eta_bound) or eta_bound < 0:
+        raise InputError(f"eta = {eta}: must be finite and >= 0")
+    workers = int(workers or os.cpu_count() or 1)
+    if workers < 1:
+        raise InputError(f"workers = {workers}: must be >= 1")
+    if not isinstance(seed, (int, np.integer)):
+        raise InputError(f"seed = {seed!r}: must be an integer")
+
+    F = load(backend)
+    chunk = F["rk4_chunk"].size2_in(1)
+    n_steps = int(math.ceil(duration / dt - 1e-9))
+    n_pad = -(-n_steps // chunk) * chunk
+    nominal = scn.plant_params()
+    ctrl = scn.controller_params().as_vector()
+    g = scn.gains.as_vector()
+    REF, _ = step_inputs(scn.with_(perturbation=NoPerturbation()), 0.0, dt, n_pad)  # shared by every run
+    y_d = scn.trajectory.table(np.arange(n_steps + 1) * dt)[:, :2]
+    keep = np.arange(0, n_steps + 1, DECIMATE)
+
+    children = np.random.SeedSequence(seed).spawn(runs)
+    rngs = [np.random.default_rng(c) for c in children]
+    params = np.array([sample_params(nominal, uncertainty, rng).as_vector() for rng in rngs])
+    seeds = np.array([int(rng.integers(0, 2**31 - 1)) for rng in rngs])
+
+    max_e = np.empty(runs)
+    fin_e = np.empty(runs)
+    max_tau = np.empty(runs)
+    hist = np.empty((runs, keep.size))
+    done = [0]
+    t0 = time.perf_counter()
+
+    def one(i: int) -> None:
+        pert = RandomPerturbation(bound=eta_bound, seed=int(seeds[i]), horizon=duration + 1.0) \
+            if eta_bound > 0 else NoPerturbation()
+        th = np.arange(2 * n_pad + 1) * (dt / 2)
+        E = pert(th)
+        ETA = np.concatenate([E[0:-1:2], E[1::2], E[2::2]], axis=1)
+        p = params[i]
+        xi0 = initial_state(scn, Params.from_vector(p))
+        XI, TAU, Y = rk4_run(F, REF, ETA, xi0, g, p, ctrl, dt, n_steps)
+        y = np.vstack([Y[:n_steps], np.asarray(F["output"](XI[n_steps, :4], p)).reshape(1, 2)])
+        en = np.hypot(*(y - y_d).T)
+        max_e[i] = en.max() if np.all(np.isfinite(en)) else math.inf
+        fin_e[i] = en[-1]
+        max_tau[i] = np.abs(TAU[:n_steps]).max()
+        hist[i] = en[keep]
+
+    def report() -> None:
+        if progress:
+            pct = 100 * done[0] // runs
+            sys.stderr.write(f"\rmonte carlo [{'#' * (pct // 5):<20}] {done[0]}/{runs} runs")
+            sys.stderr.flush()
+
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        for _ in pool.map(one, range(runs)):
+            done[0] += 1
+            if done[0] % max(1, runs // 100) == 0 or done[0] == runs:
+                report()
+    if progress:
+        sys.stderr.write("\n")
+    wall = time.perf_counter() - t0
+    return MonteCarloResult(scn, seeds, params, max_e, fin_e, max_tau, keep * dt, hist, eta_bound,
+                            float(uncertainty), n_steps * dt, float(dt), wall, workers)

@@ -1,0 +1,268 @@
+"""Benchmarks, side by side with the obvious alternatives. ``make bench`` runs it and rewrites
+the README section between ``<!-- bench:start -->`` and ``<!-- bench:end -->``.
+
+    python -m benchmarks.run [--quick] [--update-readme README.md]
+
+Every number is the median of repeated runs on this machine (the count is in the table).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import platform
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def median_time(fn: Callable[[], object], reps: int) -> float:
+    ts = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return statistics.median(ts)
+
+
+def fmt(seconds: float) -> str:
+    if seconds < 1e-6:
+        return f"{seconds * 1e9:.0f} ns"
+    if seconds < 1e-3:
+        return f"{seconds * 1e6:.2f} µs"
+    if seconds < 1:
+        return f"{seconds * 1e3:.2f} ms"
+    return f"{seconds:.2f} s"
+
+
+# --- the SymPy closed loop, for lambdify and solve_ivp ------------------------------------------------
+def sympy_closed_loop():
+    """The closed-loop right-hand side as one SymPy expression (lumped model, eta = 0, p_ctrl = p)."""
+    import sympy as sp
+
+    from derive import symbols as s
+    from derive.dynamics import derive
+
+    D = derive("paper")
+    ref = sp.Matrix(sp.symbols("yd1 yd2 dyd1 dyd2 ddyd1 ddyd2", real=True))
+    z = sp.Matrix(sp.symbols("z1 z2", real=True))
+    g = sp.Matrix(sp.symbols("kp1 kp2 kd1 kd2 ki1 ki2 g1 g2", real=True))
+    e = D.h - ref[0:2, :]
+    ed = D.Phi * s.delta - ref[2:4, :]
+    v = sp.Matrix([ref[4 + i] - g[i] * e[i] - g[2 + i] * ed[i] - g[4 + i] * z[i] for i in range(2)])
+    tau = D.torque.xreplace({s.v1: v[0], s.v2: v[1]})
+    xd = D.xdot.xreplace({s.tau_R: tau[0], s.tau_L: tau[1]})
+    zd = sp.Matrix([sp.atan(g[6 + i] * e[i]) for i in range(2)])
+    rhs = sp.Matrix.vstack(xd, zd).xreplace({s.theta: s.theta_of_q})
+    xi = list(s.q) + list(s.delta) + list(z)
+    return sp.lambdify([xi, list(ref), list(g), list(s.PARAMS)], rhs, modules="numpy", cse=True)
+
+
+def bench_derivation(reps: int) -> list[tuple[str, float, str]]:
+    import sympy as sp
+    from sympy.physics import mechanics as me
+
+    from derive import dynamics
+    from derive import symbols as s
+    from derive.models import PAPER
+
+    def ours():
+        dynamics._derive.cache_clear()
+        dynamics.derive(PAPER)
+
+    def lagranges():
+        t = me.dynamicsymbols._t
+        x, y, pR, pL = me.dynamicsymbols("x y phi_R phi_L")
+        xd, yd, pRd, pLd = (v.diff(t) for v in (x, y, pR, pL))
+        th = s.c * (pR - pL)
+        K = PAPER.kinetic_energy().xreplace({s.theta: th, s.dx_G: xd, s.dy_G: yd, s.dphi_R: pRd, s.dphi_L: pLd})
+        Lag = K + s.tau_R * pR + s.tau_L * pL  # the torques' generalized forces
+        cons = [-sp.sin(th) * xd + sp.cos(th) * yd, -sp.cos(th) * xd - sp.sin(th) * yd + s.r / 2 * (pRd + pLd)]
+        lm = me.LagrangesMethod(Lag, [x, y, pR, pL], nonhol_coneqs=cons)
+        lm.form_lagranges_equations()
+        lm.rhs()
+
+    return [("this pipeline: K → M, C, A, S, SᵀMS, Φ, Φ̇, torque law (`derive.dynamics.derive`)", median_time(ours, reps), f"{reps}"),
+            ("sympy.physics.mechanics LagrangesMethod: equations + `rhs()` (accelerations and λ)", median_time(lagranges, reps), f"{reps}")]
+
+
+def build_c_loop(tmp: Path) -> Path:
+    exe = tmp / "c_loop"
+    cc = os.environ.get("CC") or shutil.which("cc") or "gcc"
+    subprocess.run([cc, "-O3", "-std=c99", "-D_POSIX_C_SOURCE=199309L", f"-I{ROOT / 'generated' / 'c'}",
+                    str(ROOT / "benchmarks" / "c_loop.c"), str(ROOT / "generated" / "c" / "a4wd1.c"), "-lm", "-o", str(exe)],
+                   check=True)
+    return exe
+
+
+def run_c_loop(exe: Path, reps: int) -> tuple[float, np.ndarray]:
+    out = subprocess.run([str(exe), str(reps)], capture_output=True, text=True, check=True).stdout.split("\n")
+    med = float(out[0].split()[1])
+    final = np.array([float(v) for v in out[1].split()[1:]])
+    return med, final
+
+
+def bench_rhs_and_sim(quick: bool) -> tuple[list, list, dict]:
+    import a4wd1_codegen as a4
+    from a4wd1_codegen.native import native_function
+    from a4wd1_codegen.scenarios import SCENARIOS
+    from a4wd1_codegen.simulate import initial_state
+
+    scn = SCENARIOS["test3"]
+    P = scn.plant_params()
+    p, g = P.as_vector(), scn.gains.as_vector()
+    xi0 = initial_state(scn, P)
+    ref0 = scn.trajectory.table(np.array([0.0]))[0]
+    vm, cf = a4.load("casadi"), a4.load("c")
+    f_sym = sympy_closed_loop()
+    nat = native_function("closed_loop")
+    out_xi, out_tau = np.zeros(8), np.zeros(2)
+    eta0 = np.zeros(2)
+    n = 2000 if quick else 20000
+
+    def per_call(fn):
+        return median_time(lambda: [fn() for _ in range(n // 10)], 5) / (n // 10)
+
+    calls = [
+        ("sympy.lambdify (numpy), from Python", per_call(lambda: f_sym(xi0, ref0, g, p))),
+        ("CasADi VM (`load('casadi')`), from Python", per_call(lambda: vm.closed_loop(xi0, ref0, eta0, g, p, p))),
+        ("compiled C via `casadi.external`, from Python", per_call(lambda: cf.closed_loop(xi0, ref0, eta0, g, p, p))),
+        ("compiled C via ctypes, zero-copy (`a4wd1_codegen.native`), from Python",
+         per_call(lambda: nat([xi0, ref0, eta0, g, p, p], [out_xi, out_tau]))),
+    ]
+    with tempfile.TemporaryDirectory() as tmp:
+        exe = build_c_loop(Path(tmp))
+        c_med, c_final = run_c_loop(exe, 21)
+    calls.append(("compiled C in a C loop (`benchmarks/c_loop.c`, per RK4 stage)", c_med / (4 * 20000)))
+
+    # --- 20 s simulations at dt = 1 ms -------------------------------------------------------------
+    T, h = 20.0, 1e-3
+    steps = int(round(T / h))
+
+    def python_rk4():
+        xi = xi0.copy()
+        tt = np.arange(2 * steps + 1) * (h / 2)
+        R = scn.trajectory.table(tt)
+        for k in range(steps):
+            r0, r1, r2 = R[2 * k], R[2 * k + 1], R[2 * k + 2]
+            k1 = np.asarray(f_sym(xi, r0, g, p)).reshape(-1)
+            k2 = np.asarray(f_sym(xi + h / 2 * k1, r1, g, p)).reshape(-1)
+            k3 = np.asarray(f_sym(xi + h / 2 * k2, r1, g, p)).reshape(-1)
+            k4 = np.asarray(f_sym(xi + h * k3, r2, g, p)).reshape(-1)
+            xi = xi + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return xi
+
+    def scipy_ivp():
+        from scipy.integrate import solve_ivp
+
+        def rhs(t, xi):
+            return np.asarray(f_sym(xi, scn.trajectory.table(np.array([t]))[0], g, p)).reshape(-1)
+
+        sol = solve_ivp(rhs, (0.0, T), xi0, method="RK45", rtol=1e-8, atol=1e-10, t_eval=np.arange(steps + 1) * h)
+        return sol.y[:, -1]
+
+    slow_reps = 1 if quick else 3
+    ours_c = median_time(lambda: a4.simulate("test3", backend="c"), 21)
+    sims = [
+        ("Python RK4 loop over `sympy.lambdify`", median_time(python_rk4, slow_reps), slow_reps),
+        ("`scipy.integrate.solve_ivp` (RK45, rtol 1e-8) on `sympy.lambdify`", median_time(scipy_ivp, slow_reps), slow_reps),
+        ("`a4wd1_codegen.simulate`, CVODES (rtol 1e-10) on the CasADi VM", median_time(lambda: a4.simulate("test3", method="cvodes"), 5), 5),
+        ("`a4wd1_codegen.simulate`, RK4, CasADi VM backend", median_time(lambda: a4.simulate("test3", backend="casadi"), 5), 5),
+        ("`a4wd1_codegen.simulate`, RK4, C backend", ours_c, 21),
+        ("plain C loop over the generated `closed_loop` (the hardware limit)", c_med, 21),
+    ]
+    # the same trajectory: check our C path against the C loop
+    res = a4.simulate("test3", backend="c")
+    final = np.concatenate([res.x[-1], res.z[-1]])
+    info = {"c_loop": c_med, "ours": ours_c, "agree": float(np.abs(final - c_final).max())}
+    return calls, sims, info
+
+
+def bench_montecarlo(quick: bool) -> list:
+    from a4wd1_codegen.montecarlo import monte_carlo
+
+    runs = 200 if quick else 1000
+    rows = []
+    for w in (1, os.cpu_count() or 1):
+        r = monte_carlo("test4", runs=runs, workers=w, seed=0)
+        rows.append((w, r.runs, r.wall_time, r.throughput))
+    return rows
+
+
+def bench_make_derive(reps: int) -> float:
+    def once():
+        with tempfile.TemporaryDirectory() as tmp:
+            subprocess.run([sys.executable, "-m", "derive", "--out", str(Path(tmp) / "g"), "--quiet", "--build"],
+                           check=True, cwd=ROOT, env={**os.environ, "A4WD1_CACHE": str(Path(tmp) / "cache")})
+    return median_time(once, reps)
+
+
+def machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import casadi
+    return (f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, Python {platform.python_version()}, "
+            f"numpy {np.__version__}, casadi {casadi.__version__}")
+
+
+def markdown(deriv, make_s, calls, sims, info, mc, quick) -> str:
+    lines = ["<!-- bench:start -->", "", f"Measured by `make bench` (`python -m benchmarks.run{' --quick' if quick else ''}`) on: {machine()}.",
+             "Medians of repeated runs (the count is given).", "",
+             "**Derivation** (the same lumped model, nonholonomic constraints included):", "",
+             "| path | time | runs |", "|---|---|---|"]
+    lines += [f"| {n} | {fmt(t)} | {r} |" for n, t, r in deriv]
+    lines += [f"| `make derive` as a whole: derivation, conformance docs, code generation, C compile | {fmt(make_s)} | 3 |", "",
+              "**Closed-loop right-hand side, per call** (8 states; `closed_loop` of the generated code):", "",
+              "| path | per call |", "|---|---|"]
+    lines += [f"| {n} | {fmt(t)} |" for n, t in calls]
+    lines += ["", "**A 20 s closed-loop simulation at dt = 1 ms** (Test 3, 20 000 RK4 steps):", "",
+              "| path | time | runs | vs the C loop |", "|---|---|---|---|"]
+    lines += [f"| {n} | {fmt(t)} | {r} | {t / info['c_loop']:.1f}× |" for n, t, r in sims]
+    lines += ["", f"Our C path and the C loop end in the same state to {info['agree']:.1e}.", "",
+              "**Monte-Carlo throughput** (Test 4, 20 s runs at 1 ms, sampled plants and random η):", "",
+              "| threads | runs | wall time | robot-seconds per second |", "|---|---|---|---|"]
+    lines += [f"| {w} | {n} | {fmt(t)} | {thr:.0f} |" for w, n, t, thr in mc]
+    lines += ["", "<!-- bench:end -->"]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.run")
+    ap.add_argument("--quick", action="store_true", help="fewer repetitions and runs")
+    ap.add_argument("--update-readme", type=Path, help="rewrite this README's benchmark section")
+    args = ap.parse_args(argv)
+    deriv = bench_derivation(3 if args.quick else 5)
+    make_s = bench_make_derive(1 if args.quick else 3)
+    calls, sims, info = bench_rhs_and_sim(args.quick)
+    mc = bench_montecarlo(args.quick)
+    md = markdown(deriv, make_s, calls, sims, info, mc, args.quick)
+    print(md)
+    if args.update_readme:
+        text = args.update_readme.read_text()
+        new, n = re.subn(r"<!-- bench:start -->.*?<!-- bench:end -->", lambda _: md, text, flags=re.S)
+        if n != 1:
+            print("README has no <!-- bench:start --> ... <!-- bench:end --> section", file=sys.stderr)
+            return 1
+        args.update_readme.write_text(new)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
