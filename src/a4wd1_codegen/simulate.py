@@ -206,24 +206,26 @@ def simulate(
         XI, tau, y = _run_rk4(F, scn, xi0, g, p, pc, h, n_steps, bar)
     else:
         XI = _run_cvodes(scn, xi0, g, p, pc, t, bar)
-
-    bad = ~np.all(np.isfinite(XI), axis=1)
-    if bad.any():
-        k = int(np.argmax(bad))
-        raise SimulationError(f"{scn.name}: the state became non-finite at t = {t[k]:.4g} s")
-    if method != "rk4":
-        N = t.size
         ref = np.column_stack([y_d, yd_d, ydd_d]).T
-        tau = np.asarray(F["closed_loop"].map(N)(XI.T, ref, scn.perturbation(t).T, g, p, pc)[1]).T
-        y = np.asarray(F["output"].map(N)(XI[:, :4].T, p)).T
-    over = np.abs(tau).max(axis=1) > tau_limit
-    if over.any():
-        k = int(np.argmax(over))
-        raise SimulationError(
-            f"{scn.name}: runaway torque |tau| = {np.abs(tau[k]).max():.4g} N m > {tau_limit:g} N m at t = {t[k]:.4g} s"
-        )
+        tau = np.asarray(F["closed_loop"].map(t.size)(XI.T, ref, scn.perturbation(t).T, g, p, pc)[1]).T
+        y = np.asarray(F["output"].map(t.size)(XI[:, :4].T, p)).T
+    _check_run(scn.name, t, XI, tau, tau_limit)
     return SimResult(t=t, x=XI[:, :6], z=XI[:, 6:], y=y, y_d=y_d, e=y - y_d, tau=tau, scenario=scn,
                      method=method, backend=F.backend, plant=plant, controller=ctrl)
+
+
+def _check_run(name: str, t: np.ndarray, XI: np.ndarray, tau: np.ndarray, tau_limit: float) -> None:
+    """Raise on the earliest failure of a run: a non-finite state or a torque beyond the limit."""
+    bad = np.nonzero(~np.all(np.isfinite(XI), axis=1))[0]
+    with np.errstate(invalid="ignore"):
+        over = np.nonzero(np.abs(tau).max(axis=1) > tau_limit)[0]
+    k_bad = bad[0] if bad.size else None
+    k_over = over[0] if over.size else None
+    if k_over is not None and (k_bad is None or k_over <= k_bad):
+        raise SimulationError(f"{name}: runaway torque |tau| = {np.abs(tau[k_over]).max():.4g} N m > "
+                              f"{tau_limit:g} N m at t = {t[k_over]:.4g} s")
+    if k_bad is not None:
+        raise SimulationError(f"{name}: the state became non-finite at t = {t[k_bad]:.4g} s")
 
 
 def step_inputs(scn: Scenario, t0: float, h: float, n: int) -> tuple[np.ndarray, np.ndarray]:
