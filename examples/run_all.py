@@ -1,0 +1,28 @@
+"""``make examples``: build and run every example; outputs go to examples/out/."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+OUT = HERE / "out"
+
+
+def main() -> int:
+    OUT.mkdir(exist_ok=True)
+    print("== embedded C NPID loop (examples/embedded)")
+    subprocess.run(["make", "-s", "-C", str(HERE / "embedded"), f"OUT={OUT / 'embedded'}"], check=True)
+    with open(OUT / "embedded_trajectory.csv", "w") as fh:
+        res = subprocess.run([str(OUT / "embedded" / "npid_robot"), "20", "10"], stdout=fh, stderr=subprocess.PIPE,
+                             text=True, check=True)
+    print(res.stderr.strip())
+    print(f"trajectory: {OUT / 'embedded_trajectory.csv'}")
+    print("== NMPC (examples/nmpc.py)")
+    subprocess.run([sys.executable, str(HERE / "nmpc.py"), "--out", str(OUT / "nmpc.png")], check=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

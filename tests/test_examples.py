@@ -1,0 +1,70 @@
+"""The examples: the embedded C loop matches the Python simulation; NMPC tracks within its limits;
+a non-editable install loads both backends from any folder."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import a4wd1_codegen as a4
+
+ROOT = Path(__file__).resolve().parent.parent
+needs_cc = pytest.mark.skipif(shutil.which("cc") is None or shutil.which("make") is None, reason="no C compiler / make")
+
+
+@needs_cc
+def test_embedded_loop_builds_strictly_and_matches_python(tmp_path):
+    build = subprocess.run(["make", "-s", "-C", str(ROOT / "examples" / "embedded"), f"OUT={tmp_path}"],
+                           capture_output=True, text=True)
+    assert build.returncode == 0, build.stdout + build.stderr
+    assert "warning" not in build.stderr
+    run = subprocess.run([str(tmp_path / "npid_robot"), "20", "10"], capture_output=True, text=True, check=True)
+    assert "control step:" in run.stderr
+    data = np.loadtxt(run.stdout.splitlines()[1:], delimiter=",")
+    ref = a4.simulate("test2")  # same ellipse, gains and start; continuous control, RK4 integral
+    idx = np.rint(data[:, 0] / 1e-3).astype(int)
+    assert data.shape == (2001, 13)
+    # 1 kHz zero-order hold and an Euler integral differ from the continuous loop by ~3e-5 m
+    assert np.abs(data[:, 7:9] - ref.y[idx]).max() < 1e-4
+    assert np.abs(data[:, 9:11] - ref.e[idx]).max() < 1e-4
+    assert np.abs(data[:, 11:13] - ref.tau[idx]).max() < 1e-4
+    assert np.abs(data[-1, 9:11]).max() < 1e-5  # and it converges
+
+
+@pytest.mark.slow
+def test_nmpc_tracks_within_torque_limits():
+    sys.path.insert(0, str(ROOT / "examples"))
+    try:
+        import nmpc
+    finally:
+        sys.path.pop(0)
+    res = nmpc.run(3.0)
+    assert np.abs(res["tau"]).max() <= nmpc.TAU_MAX + 1e-7
+    en = np.hypot(*res["e"].T)
+    assert en[-1] < 2e-3 < en.max()
+
+
+@pytest.mark.slow
+def test_non_editable_install_loads_both_backends_anywhere(tmp_path):
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    py = venv / "bin" / "python"
+    inst = subprocess.run([str(py), "-m", "pip", "install", "-q", str(ROOT)], capture_output=True, text=True)
+    assert inst.returncode == 0, inst.stderr[-2000:]
+    code = ("import sys, numpy as np, a4wd1_codegen as a; "
+            "assert 'site-packages' in a.__file__, a.__file__; "
+            "vm, c = a.load('casadi'), a.load('c'); p = a.Params.paper().as_vector(); q = np.zeros(4); "
+            "assert np.allclose(np.asarray(vm.mass_matrix(q, p)), np.asarray(c.mass_matrix(q, p))); "
+            "r = a.simulate('test2', duration=1.0); assert 'sympy' not in sys.modules; print('ok', r.t.size)")
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "A4WD1_GENERATED")}
+    env["A4WD1_CACHE"] = str(tmp_path / "cache")
+    run = subprocess.run([str(py), "-c", code], capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert run.returncode == 0 and "ok 1001" in run.stdout, run.stderr[-2000:]
+    cli = subprocess.run([str(venv / "bin" / "a4wd1"), "list"], capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert cli.returncode == 0 and "test4" in cli.stdout
