@@ -23,8 +23,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.build:
         from a4wd1_codegen.artifacts import compile_library
 
-        for model in MODELS:
-            compile_library(model, args.out)
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor() as pool:  # one compiler process per model, in parallel
+            list(pool.map(lambda m: compile_library(m, args.out), MODELS))
     if not args.quiet:
         print(f"derive: wrote {args.out} in {time.perf_counter() - t0:.2f} s")
     return 0

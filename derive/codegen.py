@@ -9,12 +9,14 @@ composed function against the corresponding SymPy expression.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import casadi as ca
 import sympy as sp
 
 from . import symbols as s
-from .dynamics import Derivation
+from .dynamics import Derivation, derive
+from .models import Model
 from .kinematics import body_kinematics, front_point_kinematics, wheel_kinematics
 from .sym2casadi import Converter
 
@@ -62,12 +64,28 @@ INPUT_DOC = {
 }
 
 
-def compact(expr: sp.Matrix | sp.Expr) -> sp.Matrix | sp.Expr:
+#: blocks whose entries are large sums: pulled-out common factors are enough (factoring is slow)
+_TERMS_ONLY = ("K", "lam")
+
+
+def compact(expr: sp.Matrix | sp.Expr, how=sp.factor) -> sp.Matrix | sp.Expr:
     """Factored form of each entry: fewer operations and no cancellation between expanded terms
     (e.g. (dphi_R - dphi_L)^2 rather than dphi_R^2 - 2 dphi_R dphi_L + dphi_L^2)."""
     if isinstance(expr, sp.MatrixBase):
-        return expr.applyfunc(sp.factor)
-    return sp.factor(expr)
+        return expr.applyfunc(how)
+    return how(expr)
+
+
+@lru_cache(maxsize=None)
+def compact_block(model: Model, name: str) -> sp.Matrix | sp.Expr:
+    """The quantity ``name`` of the model's derivation in compact form, computed once."""
+    return compact(getattr(derive(model), name), sp.factor_terms if name in _TERMS_ONLY else sp.factor)
+
+
+def inv2_sx(A: ca.SX) -> ca.SX:
+    """Closed-form inverse of a 2x2 SX matrix."""
+    det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+    return ca.vertcat(ca.horzcat(A[1, 1], -A[0, 1]), ca.horzcat(-A[1, 0], A[0, 0])) / det
 
 
 class _Builder:
@@ -76,13 +94,17 @@ class _Builder:
     def __init__(self, D: Derivation):
         self.D = D
         self.p = ca.SX.sym("p", len(D.model.params))
-        self._compact: dict[str, sp.Matrix] = {}
+
+    def blocks(self, xq: ca.SX, xd: ca.SX, pp: ca.SX) -> dict[str, ca.SX]:
+        """The blocks the dynamics and the torque law are composed of, at (q, delta, p)."""
+        c2 = self.conv(xq, pp, delta=xd)
+        out = {k: c2(self.block(k)) for k in ("S", "SMS", "bias", "Phi", "Phi_inv", "Phi_dot", "h")}
+        out["SMS_inv"] = inv2_sx(out["SMS"])  # 2x2: cheaper here than factoring SymPy's inverse
+        return out
 
     def block(self, name: str) -> sp.Matrix:
-        """The derivation's quantity ``name`` in compact form (computed once)."""
-        if name not in self._compact:
-            self._compact[name] = compact(getattr(self.D, name))
-        return self._compact[name]
+        """The derivation's quantity ``name`` in compact form."""
+        return compact_block(self.D.model, name)
 
     def conv(self, q: ca.SX, p: ca.SX, qdot: ca.SX | None = None, delta: ca.SX | None = None,
              extra: dict | None = None) -> Converter:
@@ -101,8 +123,13 @@ class _Builder:
         return Converter(b)
 
 
-def build(D: Derivation) -> tuple[dict[str, ca.Function], dict[str, Spec]]:
-    """All generated functions of one model, with their metadata, in a fixed order."""
+def build(D: Derivation, controllers: tuple[Derivation, ...] = ()) -> tuple[dict[str, ca.Function], dict[str, Spec]]:
+    """All generated functions of one model (the plant), with their metadata, in a fixed order.
+
+    The closed loop is built with the controller on the same model, and once more for each
+    model in ``controllers`` (suffix ``_ctrl_<model>``): a controller designed on one model
+    running on a plant of another.
+    """
     B = _Builder(D)
     funcs: dict[str, ca.Function] = {}
     specs: dict[str, Spec] = {}
@@ -142,9 +169,7 @@ def build(D: Derivation) -> tuple[dict[str, ca.Function], dict[str, Spec]]:
     add("reduced_inertia", [("q", q), ("p", p)], [("SMS", cv(B.block("SMS")), "kg m^2, 2x2")],
         "(48)", "reduced inertia S^T M S")
 
-    def blocks(xq: ca.SX, xd: ca.SX, pp: ca.SX) -> dict[str, ca.SX]:
-        c2 = B.conv(xq, pp, delta=xd)
-        return {k: c2(B.block(k)) for k in ("S", "SMS", "SMS_inv", "bias", "Phi", "Phi_inv", "Phi_dot", "h")}
+    blocks = B.blocks
 
     def fd(xx: ca.SX, tt: ca.SX, pp: ca.SX) -> ca.SX:
         bl = blocks(xx[:4], xx[4:], pp)
@@ -215,11 +240,10 @@ def build(D: Derivation) -> tuple[dict[str, ca.Function], dict[str, Spec]]:
     xi = ca.SX.sym("xi", 8)
     ref = ca.SX.sym("ref", 6)
     eta = ca.SX.sym("eta", 2)
-    p_ctrl = ca.SX.sym("p_ctrl", len(D.model.params))
 
-    def closed_loop(xx: ca.SX, rr: ca.SX, et: ca.SX, g: ca.SX, pp: ca.SX, pc: ca.SX):
+    def closed_loop(xx: ca.SX, rr: ca.SX, et: ca.SX, g: ca.SX, pp: ca.SX, pc: ca.SX, Bc: _Builder):
         xs, zz = xx[:6], xx[6:]
-        bc = blocks(xs[:4], xs[4:], pc)
+        bc = Bc.blocks(xs[:4], xs[4:], pc)
         y = bc["h"]
         ydot = ca.mtimes(bc["Phi"], xs[4:])
         vv, zd = npid(y - rr[0:2], ydot - rr[2:4], zz, rr[4:6], g)
@@ -231,34 +255,39 @@ def build(D: Derivation) -> tuple[dict[str, ca.Function], dict[str, Spec]]:
         dx = ca.vertcat(ca.mtimes(bp["S"], xs[4:]), ca.mtimes(bp["SMS_inv"], tq + t_eta - bp["bias"]))
         return ca.vertcat(dx, zd), tq
 
-    xid, tq = closed_loop(xi, ref, eta, gains, p, p_ctrl)
-    add("closed_loop", [("xi", xi), ("ref", ref), ("eta", eta), ("gains", gains), ("p", p), ("p_ctrl", p_ctrl)],
-        [("xi_dot", xid, "SI"), ("tau", tq, "N m")],
-        "(49), (60)-(63)", "closed-loop right-hand side: plant (49) under the NPID (62) and torque law (60), perturbed by eta (63)")
-
     ref3 = ca.SX.sym("ref3", 18)
     eta3 = ca.SX.sym("eta3", 6)
     hh = ca.SX.sym("h")
-    f_cl = funcs["closed_loop"]
+    for Dc in (D, *(c for c in controllers if c.model.name != D.model.name)):
+        suffix = "" if Dc is D else f"_ctrl_{Dc.model.name}"
+        Bc = B if Dc is D else _Builder(Dc)
+        p_ctrl = ca.SX.sym("p_ctrl", len(Dc.model.params))
+        who = "" if Dc is D else f" (controller on the {Dc.model.name} model)"
+        xid, tq = closed_loop(xi, ref, eta, gains, p, p_ctrl, Bc)
+        add(f"closed_loop{suffix}", [("xi", xi), ("ref", ref), ("eta", eta), ("gains", gains), ("p", p), ("p_ctrl", p_ctrl)],
+            [("xi_dot", xid, "SI"), ("tau", tq, "N m")],
+            "(49), (60)-(63)", "closed-loop right-hand side: plant (49) under the NPID (62) and torque law (60), "
+            "perturbed by eta (63)" + who)
+        f_cl = funcs[f"closed_loop{suffix}"]
 
-    def rhs(xx, k):
-        return f_cl(xx, ref3[6 * k:6 * k + 6], eta3[2 * k:2 * k + 2], gains, p, p_ctrl)[0]
+        def rhs(xx, k):
+            return f_cl(xx, ref3[6 * k:6 * k + 6], eta3[2 * k:2 * k + 2], gains, p, p_ctrl)[0]
 
-    k1, tau0 = f_cl(xi, ref3[0:6], eta3[0:2], gains, p, p_ctrl)
-    k2 = rhs(xi + hh / 2 * k1, 1)
-    k3 = rhs(xi + hh / 2 * k2, 1)
-    k4 = rhs(xi + hh * k3, 2)
-    xn = xi + hh / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    y0 = funcs["output"](xi[:4], p)
-    add("rk4_step", [("xi", xi), ("ref3", ref3), ("eta3", eta3), ("gains", gains), ("p", p), ("p_ctrl", p_ctrl), ("h", hh)],
-        [("xi_next", xn, "SI"), ("tau", tau0, "N m, the controller's torque at xi"), ("y", y0, "m, the plant's F at xi")],
-        "(49), (60)-(63)", "one classical RK4 step of closed_loop; tau and y at the step's start")
+        k1, tau0 = f_cl(xi, ref3[0:6], eta3[0:2], gains, p, p_ctrl)
+        k2 = rhs(xi + hh / 2 * k1, 1)
+        k3 = rhs(xi + hh / 2 * k2, 1)
+        k4 = rhs(xi + hh * k3, 2)
+        xn = xi + hh / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        y0 = funcs["output"](xi[:4], p)
+        add(f"rk4_step{suffix}", [("xi", xi), ("ref3", ref3), ("eta3", eta3), ("gains", gains), ("p", p), ("p_ctrl", p_ctrl), ("h", hh)],
+            [("xi_next", xn, "SI"), ("tau", tau0, "N m, the controller's torque at xi"), ("y", y0, "m, the plant's F at xi")],
+            "(49), (60)-(63)", "one classical RK4 step of closed_loop; tau and y at the step's start" + who)
     return funcs, specs
 
 
-def build_chunk(step: ca.Function) -> ca.Function:
+def build_chunk(step: ca.Function, name: str = "rk4_chunk") -> ca.Function:
     """``rk4_chunk``: CHUNK RK4 steps in one call (a generated loop), state after each step."""
-    acc = step.mapaccum("rk4_acc", CHUNK)
+    acc = step.mapaccum(f"{name}_acc", CHUNK)
     xi0 = ca.MX.sym("xi0", 8)
     REF = ca.MX.sym("REF", 18, CHUNK)
     ETA = ca.MX.sym("ETA", 6, CHUNK)
@@ -268,6 +297,6 @@ def build_chunk(step: ca.Function) -> ca.Function:
     h = ca.MX.sym("h")
     X, TAU, Y = acc(xi0, REF, ETA, ca.repmat(g, 1, CHUNK), ca.repmat(p, 1, CHUNK), ca.repmat(pc, 1, CHUNK),
                     ca.repmat(h, 1, CHUNK))
-    return ca.Function("rk4_chunk", [xi0, REF, ETA, g, p, pc, h], [X, TAU, Y],
+    return ca.Function(name, [xi0, REF, ETA, g, p, pc, h], [X, TAU, Y],
                        ["xi0", "REF", "ETA", "gains", "p", "p_ctrl", "h"], ["XI", "TAU", "Y"])
 

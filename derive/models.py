@@ -11,7 +11,30 @@ from typing import Callable
 
 import sympy as sp
 
-from .symbols import I, I_w, PARAMS, c, d, dphi_L, dphi_R, dx_G, dy_G, m, m_c, theta
+from .symbols import (
+    PARAMS,
+    PARAMS_RIGID,
+    I,
+    I_c,
+    I_w,
+    I_wz,
+    a,
+    c,
+    d,
+    dphi_L,
+    dphi_R,
+    dx_G,
+    dy_G,
+    f_G,
+    l,
+    m,
+    m_c,
+    m_m,
+    m_w,
+    theta,
+    x_G,
+    y_G,
+)
 
 
 @dataclass(frozen=True)
@@ -55,6 +78,55 @@ def lumped_kinetic_energy() -> sp.Expr:
     )
 
 
+@dataclass(frozen=True)
+class Body:
+    """A rigid body of the robot, in the body frame (x ahead, y to the left, origin G).
+
+    ``offset`` is its mass centre; ``yaw_inertia`` its inertia about the vertical axis through
+    that centre; ``spin_inertia`` and ``spin_rate`` its rotation about its own lateral axle
+    (wheels). Vertical and axle axes are principal axes, so no cross terms arise.
+    """
+
+    name: str
+    mass: sp.Expr
+    offset: tuple[sp.Expr, sp.Expr]
+    yaw_inertia: sp.Expr
+    spin_inertia: sp.Expr = sp.S.Zero
+    spin_rate: sp.Expr = sp.S.Zero
+
+
+def rigid_bodies() -> tuple[Body, ...]:
+    """The A4WD1 with its arm: platform (mass centre d ahead of G, yaw inertia I_c about G, so
+    I_c - m_c d^2 about its own centre), four wheels at (+-a, +-l) spinning at dphi_R (right,
+    y = -l) and dphi_L (left, y = +l), and the arm as a point mass at F."""
+    wheels = tuple(
+        Body(f"wheel_{side}{end}", m_w, (sx * a, sy * l), I_wz, I_w, rate)
+        for side, sy, rate in (("R", -1, dphi_R), ("L", 1, dphi_L))
+        for end, sx in (("front", 1), ("rear", -1))
+    )
+    return (Body("platform", m_c, (d, sp.S.Zero), I_c - m_c * d**2), *wheels, Body("arm", m_m, (f_G, sp.S.Zero), sp.S.Zero))
+
+
+def kinetic_energy_of(bodies: tuple[Body, ...]) -> sp.Expr:
+    """Sum of 1/2 m |v|^2 + 1/2 I_yaw dtheta^2 + 1/2 I_spin spin^2 over the bodies, with every
+    velocity obtained by differentiating the body's world position (no lumped constants)."""
+    dth = c * (dphi_R - dphi_L)
+    K = sp.S.Zero
+    for b in bodies:
+        bx, by = b.offset
+        px = x_G + bx * sp.cos(theta) - by * sp.sin(theta)
+        py = y_G + bx * sp.sin(theta) + by * sp.cos(theta)
+        vx = sp.diff(px, x_G) * dx_G + sp.diff(px, theta) * dth
+        vy = sp.diff(py, y_G) * dy_G + sp.diff(py, theta) * dth
+        K += (b.mass * (vx**2 + vy**2) + b.yaw_inertia * dth**2 + b.spin_inertia * b.spin_rate**2) / 2
+    return sp.expand(K)
+
+
+def rigid_kinetic_energy() -> sp.Expr:
+    """K of the rigid-body model, assembled from :func:`rigid_bodies`."""
+    return kinetic_energy_of(rigid_bodies())
+
+
 PAPER = Model(
     name="paper",
     params=PARAMS,
@@ -63,5 +135,13 @@ PAPER = Model(
     description="the paper's lumped kinetic energy (39), with the cross-term offset d",
 )
 
-MODELS: dict[str, Model] = {PAPER.name: PAPER}
+RIGID_BODY = Model(
+    name="rigid_body",
+    params=PARAMS_RIGID,
+    kinetic_energy=rigid_kinetic_energy,
+    equation="(39), assembled from the bodies",
+    description="rigid bodies: platform, four wheels at (+-a, +-l) with spin and yaw inertia, arm mass at F",
+)
+
+MODELS: dict[str, Model] = {PAPER.name: PAPER, RIGID_BODY.name: RIGID_BODY}
 DEFAULT_MODEL = PAPER.name

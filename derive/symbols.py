@@ -16,6 +16,9 @@ f_G = sp.Symbol("f_G", real=True)  # F may sit behind G (f_G < 0); f_G = 0 is si
 m_c, m_w, m_m = sp.symbols("m_c m_w m_m", positive=True)
 I_c, I_w = sp.symbols("I_c I_w", positive=True)
 PARAMS: tuple[sp.Symbol, ...] = (r, L, f_G, d, m_c, m_w, m_m, I_c, I_w)
+# extra parameters of the rigid-body model: half wheelbase, wheel yaw inertia about a diameter
+a, I_wz = sp.symbols("a I_wz", positive=True)
+PARAMS_RIGID: tuple[sp.Symbol, ...] = PARAMS + (a, I_wz)
 
 l = L / 2  # half track, l = L/2
 c = r / L  # c = r/(2l), eq. (33)

@@ -47,16 +47,20 @@ def _sparsity_shape(f: ca.Function, i: int, out: bool) -> list[int]:
 def write_model(model_name: str, out: Path, subdir: str) -> dict:
     """Write one model's functions; returns its manifest entry (paths relative to ``out``)."""
     D = derive(model_name)
-    funcs, specs = codegen.build(D)
-    funcs["rk4_chunk"] = codegen.build_chunk(funcs["rk4_step"])
-    specs["rk4_chunk"] = codegen.Spec(
-        "rk4_chunk", specs["rk4_step"].equation,
-        f"{codegen.CHUNK} RK4 steps of closed_loop in one call; column k of XI is the state after step k+1",
-        tuple((n, codegen.INPUT_DOC[n]) for n in ("xi0", "REF", "ETA", "gains", "p", "p_ctrl", "h")),
-        (("XI", f"closed-loop states after each step (8 x {codegen.CHUNK})"),
-         ("TAU", f"controller torques at the start of each step (2 x {codegen.CHUNK})"),
-         ("Y", f"the plant's F at the start of each step (2 x {codegen.CHUNK})")),
-    )
+    others = tuple(derive(m) for m in MODELS if m != model_name)
+    funcs, specs = codegen.build(D, others)
+    for step in [n for n in funcs if n.startswith("rk4_step")]:
+        name = step.replace("rk4_step", "rk4_chunk")
+        funcs[name] = codegen.build_chunk(funcs[step], name)
+        specs[name] = codegen.Spec(
+            name, specs[step].equation,
+            f"{codegen.CHUNK} RK4 steps of {step.replace('rk4_step', 'closed_loop')} in one call; "
+            "column k of XI is the state after step k+1",
+            tuple((n, codegen.INPUT_DOC[n]) for n in ("xi0", "REF", "ETA", "gains", "p", "p_ctrl", "h")),
+            (("XI", f"closed-loop states after each step (8 x {codegen.CHUNK})"),
+             ("TAU", f"controller torques at the start of each step (2 x {codegen.CHUNK})"),
+             ("Y", f"the plant's F at the start of each step (2 x {codegen.CHUNK})")),
+        )
     cas_dir = out / "casadi" / subdir if subdir else out / "casadi"
     c_dir = out / "c" / subdir if subdir else out / "c"
     cas_dir.mkdir(parents=True, exist_ok=True)

@@ -364,6 +364,42 @@ int rk4_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_i
 #define rk4_step_SZ_RES 3
 #define rk4_step_SZ_IW 0
 #define rk4_step_SZ_W 0
+int closed_loop_ctrl_rigid_body(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int closed_loop_ctrl_rigid_body_checkout(void);
+void closed_loop_ctrl_rigid_body_release(int mem);
+void closed_loop_ctrl_rigid_body_incref(void);
+void closed_loop_ctrl_rigid_body_decref(void);
+casadi_int closed_loop_ctrl_rigid_body_n_in(void);
+casadi_int closed_loop_ctrl_rigid_body_n_out(void);
+casadi_real closed_loop_ctrl_rigid_body_default_in(casadi_int i);
+const char* closed_loop_ctrl_rigid_body_name_in(casadi_int i);
+const char* closed_loop_ctrl_rigid_body_name_out(casadi_int i);
+const casadi_int* closed_loop_ctrl_rigid_body_sparsity_in(casadi_int i);
+const casadi_int* closed_loop_ctrl_rigid_body_sparsity_out(casadi_int i);
+int closed_loop_ctrl_rigid_body_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int closed_loop_ctrl_rigid_body_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define closed_loop_ctrl_rigid_body_SZ_ARG 6
+#define closed_loop_ctrl_rigid_body_SZ_RES 2
+#define closed_loop_ctrl_rigid_body_SZ_IW 0
+#define closed_loop_ctrl_rigid_body_SZ_W 0
+int rk4_step_ctrl_rigid_body(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int rk4_step_ctrl_rigid_body_checkout(void);
+void rk4_step_ctrl_rigid_body_release(int mem);
+void rk4_step_ctrl_rigid_body_incref(void);
+void rk4_step_ctrl_rigid_body_decref(void);
+casadi_int rk4_step_ctrl_rigid_body_n_in(void);
+casadi_int rk4_step_ctrl_rigid_body_n_out(void);
+casadi_real rk4_step_ctrl_rigid_body_default_in(casadi_int i);
+const char* rk4_step_ctrl_rigid_body_name_in(casadi_int i);
+const char* rk4_step_ctrl_rigid_body_name_out(casadi_int i);
+const casadi_int* rk4_step_ctrl_rigid_body_sparsity_in(casadi_int i);
+const casadi_int* rk4_step_ctrl_rigid_body_sparsity_out(casadi_int i);
+int rk4_step_ctrl_rigid_body_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int rk4_step_ctrl_rigid_body_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define rk4_step_ctrl_rigid_body_SZ_ARG 7
+#define rk4_step_ctrl_rigid_body_SZ_RES 3
+#define rk4_step_ctrl_rigid_body_SZ_IW 0
+#define rk4_step_ctrl_rigid_body_SZ_W 0
 int rk4_chunk(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int rk4_chunk_checkout(void);
 void rk4_chunk_release(int mem);
@@ -382,6 +418,24 @@ int rk4_chunk_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_
 #define rk4_chunk_SZ_RES 15
 #define rk4_chunk_SZ_IW 0
 #define rk4_chunk_SZ_W 50110
+int rk4_chunk_ctrl_rigid_body(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int rk4_chunk_ctrl_rigid_body_checkout(void);
+void rk4_chunk_ctrl_rigid_body_release(int mem);
+void rk4_chunk_ctrl_rigid_body_incref(void);
+void rk4_chunk_ctrl_rigid_body_decref(void);
+casadi_int rk4_chunk_ctrl_rigid_body_n_in(void);
+casadi_int rk4_chunk_ctrl_rigid_body_n_out(void);
+casadi_real rk4_chunk_ctrl_rigid_body_default_in(casadi_int i);
+const char* rk4_chunk_ctrl_rigid_body_name_in(casadi_int i);
+const char* rk4_chunk_ctrl_rigid_body_name_out(casadi_int i);
+const casadi_int* rk4_chunk_ctrl_rigid_body_sparsity_in(casadi_int i);
+const casadi_int* rk4_chunk_ctrl_rigid_body_sparsity_out(casadi_int i);
+int rk4_chunk_ctrl_rigid_body_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int rk4_chunk_ctrl_rigid_body_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define rk4_chunk_ctrl_rigid_body_SZ_ARG 35
+#define rk4_chunk_ctrl_rigid_body_SZ_RES 15
+#define rk4_chunk_ctrl_rigid_body_SZ_IW 0
+#define rk4_chunk_ctrl_rigid_body_SZ_W 52331
 void a4wd1_casadi_version(int* major, int* minor, int* patch);
 int a4wd1_casadi_int_size(void);
 int a4wd1_casadi_real_size(void);

@@ -22,19 +22,25 @@ def _cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
-def _params(path: str | None):
-    from .params import load_params
+def _params(path: str | None, model: str):
+    from .params import load_params, params_class
 
-    return load_params(path) if path else None
+    return load_params(path, params_class(model).paper()) if path else None
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from .plots import plot_run
+    from .scenarios import get_scenario
     from .simulate import simulate
 
-    plant = _params(args.params)
-    ctrl = _params(args.controller_params)
-    res = simulate(args.scenario, duration=args.duration, dt=args.dt, method=args.method, backend=args.backend,
+    scn = get_scenario(args.scenario)
+    scn = scn.with_(plant_model=args.plant or scn.plant_model,
+                    controller_model=args.controller_model or args.plant or scn.controller_model)
+    if args.plant or args.controller_model:
+        scn = scn.with_(plant=None, controller=None)
+    plant = _params(args.params, scn.plant_model)
+    ctrl = _params(args.controller_params, scn.controller_model)
+    res = simulate(scn, duration=args.duration, dt=args.dt, method=args.method, backend=args.backend,
                    params=plant, controller_params=ctrl, progress=args.progress or (args.duration or 0) > 60)
     if args.csv:
         res.to_csv(args.csv)
@@ -94,6 +100,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--backend", default="c", help="c (compiled generated C) or casadi (CasADi VM)")
     s.add_argument("--params", help="TOML file whose [robot] table overrides the paper preset (SI)")
     s.add_argument("--controller-params", help="TOML file for the controller's model (default: the plant's)")
+    s.add_argument("--plant", help="plant model: paper (lumped K of eq. 39) or rigid_body (default: the scenario's)")
+    s.add_argument("--controller-model", help="the model the controller's torque law uses (default: the plant's)")
     s.add_argument("--csv", help="write the samples to this CSV file")
     s.add_argument("--plot", help="write the figure to this PNG file")
     s.add_argument("--progress", action="store_true", help="show a progress bar")

@@ -27,7 +27,7 @@ import numpy as np
 from .artifacts import load
 from .errors import InputError
 from .iohelpers import atomic_write_text
-from .params import PARAM_NAMES, Params
+from .params import Params
 from .scenarios import Scenario, get_scenario
 from .signals import NoPerturbation, RandomPerturbation
 from .simulate import initial_state, rk4_run, step_inputs
@@ -68,12 +68,14 @@ class MonteCarloResult:
         """Run ``i`` as a scenario that :func:`simulate` replays exactly."""
         pert = RandomPerturbation(bound=self.eta_bound, seed=int(self.seeds[i]), horizon=self.duration + 1.0) \
             if self.eta_bound > 0 else NoPerturbation()
+        cls = type(self.scenario.plant_params())
         return self.scenario.with_(name=f"{self.scenario.name}-mc{i}", perturbation=pert,
-                                   plant=Params.from_vector(self.params[i]), controller=self.scenario.controller_params())
+                                   plant=cls.from_vector(self.params[i]), controller=self.scenario.controller_params())
 
     def to_csv(self, path: str) -> None:
         buf = io.StringIO()
-        buf.write(",".join(["run", "eta_seed", *PARAM_NAMES, "max_e", "final_e", "max_tau"]) + "\n")
+        names = type(self.scenario.plant_params()).NAMES
+        buf.write(",".join(["run", "eta_seed", *names, "max_e", "final_e", "max_tau"]) + "\n")
         for i in range(self.runs):
             vals = [str(i), str(int(self.seeds[i]))] + [f"{v:.10g}" for v in self.params[i]] + \
                    [f"{self.max_error[i]:.10g}", f"{self.final_error[i]:.10g}", f"{self.max_torque[i]:.10g}"]
@@ -103,12 +105,12 @@ def sample_params(nominal: Params, uncertainty: float, rng: np.random.Generator)
     """Nominal parameters, the :data:`UNCERTAIN` ones scaled by factors uniform in [1 - u, 1 + u],
     redrawn until valid."""
     base = nominal.as_vector()
-    mask = np.array([n in UNCERTAIN for n in PARAM_NAMES])
+    mask = np.array([n in UNCERTAIN for n in nominal.NAMES])
     for _ in range(100):
         factors = rng.uniform(1.0 - uncertainty, 1.0 + uncertainty, size=base.size)
         p = np.where(mask, base * factors, base)
         try:
-            return Params.from_vector(p)
+            return type(nominal).from_vector(p)
         except InputError:
             continue
     raise InputError(f"uncertainty = {uncertainty}: no valid plant found in 100 draws")
@@ -145,8 +147,9 @@ def monte_carlo(
     if not isinstance(seed, (int, np.integer)):
         raise InputError(f"seed = {seed!r}: must be an integer")
 
-    F = load(backend)
-    chunk = F["rk4_chunk"].size2_in(1)
+    F = load(backend, model=scn.plant_model)
+    suffix = "" if scn.plant_model == scn.controller_model else f"_ctrl_{scn.controller_model}"
+    chunk = F["rk4_chunk" + suffix].size2_in(1)
     n_steps = int(math.ceil(duration / dt - 1e-9))
     n_pad = -(-n_steps // chunk) * chunk
     nominal = scn.plant_params()
@@ -175,8 +178,8 @@ def monte_carlo(
         E = pert(th)
         ETA = np.concatenate([E[0:-1:2], E[1::2], E[2::2]], axis=1)
         p = params[i]
-        xi0 = initial_state(scn, Params.from_vector(p))
-        XI, TAU, Y = rk4_run(F, REF, ETA, xi0, g, p, ctrl, dt, n_steps)
+        xi0 = initial_state(scn, type(nominal).from_vector(p))
+        XI, TAU, Y = rk4_run(F, REF, ETA, xi0, g, p, ctrl, dt, n_steps, suffix=suffix)
         y = np.vstack([Y[:n_steps], np.asarray(F["output"](XI[n_steps, :4], p)).reshape(1, 2)])
         en = np.hypot(*(y - y_d).T)
         max_e[i] = en.max() if np.all(np.isfinite(en)) else math.inf

@@ -10,7 +10,7 @@ import math
 import tomllib
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, ClassVar, Mapping
 
 import numpy as np
 
@@ -30,7 +30,11 @@ PARAM_UNITS: dict[str, str] = {
     "m_m": "kg",
     "I_c": "kg*m^2",
     "I_w": "kg*m^2",
+    "a": "m",
+    "I_wz": "kg*m^2",
 }
+#: parameter vector of the rigid-body model: the contract's nine, then a and I_wz
+RIGID_PARAM_NAMES: tuple[str, ...] = PARAM_NAMES + ("a", "I_wz")
 
 CM = 1e-2  # m per cm
 KG_CM2 = 1e-4  # kg*m^2 per kg*cm^2
@@ -63,6 +67,9 @@ class Params:
     I_w : float
         Spin inertia of each wheel plus rotor about its axle [kg m^2].
     """
+
+    NAMES: ClassVar[tuple[str, ...]] = PARAM_NAMES
+    MODEL: ClassVar[str] = "paper"
 
     r: float
     L: float
@@ -102,14 +109,23 @@ class Params:
                 "parameter f_G = 0.0: makes the decoupling matrix Phi singular "
                 "(det Phi = -r^2 f_G / L); choose f_G != 0"
             )
+        self._validate_model()
         # M(q) is positive definite iff this margin is positive (tests/test_symbolic.py
         # proves it); the parallel-axis theorem (I_c >= m_c d^2) guarantees it for a real body.
         if self.mass_matrix_margin <= 0.0:
+            yaw, spin, cross = self._lumped()
             raise InputError(
-                f"parameters give an indefinite mass matrix: I + I_w/(2 c^2) = "
-                f"{self.I + self.I_w / (2 * self.c**2):.6g} must exceed m_c^2 d^2 / m = "
-                f"{self.m_c**2 * self.d**2 / self.m:.6g} [kg m^2] (lower d or raise I_c)"
+                f"parameters give an indefinite mass matrix: yaw inertia + spin/(2 c^2) = "
+                f"{yaw + spin / (2 * self.c**2):.6g} must exceed (cross term)^2 / m = "
+                f"{cross**2 / self.m:.6g} [kg m^2] (lower d or raise I_c)"
             )
+
+    def _validate_model(self) -> None:
+        """Rules of the model beyond the contract's (none for the paper's lumped model)."""
+
+    def _lumped(self) -> tuple[float, float, float]:
+        """(yaw inertia about G, spin inertia per side, cross-term coefficient) of K."""
+        return self.I, self.I_w, self.m_c * self.d
 
     # --- derived quantities (paper, after eq. 39) -------------------------------------------
     @property
@@ -129,31 +145,32 @@ class Params:
 
     @property
     def mass_matrix_margin(self) -> float:
-        """``I + I_w/(2c^2) - m_c^2 d^2/m`` [kg m^2]: M(q) is positive definite iff > 0."""
-        return self.I + self.I_w / (2.0 * self.c**2) - self.m_c**2 * self.d**2 / self.m
+        """``I + I_w/(2c^2) - m_c^2 d^2/m`` [kg m^2] (lumped model): M(q) is positive definite iff > 0."""
+        yaw, spin, cross = self._lumped()
+        return yaw + spin / (2.0 * self.c**2) - cross**2 / self.m
 
     # --- conversions --------------------------------------------------------------------------
     def as_vector(self) -> np.ndarray:
         """The parameter vector ``p`` in the contract's order (SI)."""
-        return np.array([getattr(self, n) for n in PARAM_NAMES], dtype=float)
+        return np.array([getattr(self, n) for n in self.NAMES], dtype=float)
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
 
     def replace(self, **changes: float) -> "Params":
-        unknown = sorted(set(changes) - set(PARAM_NAMES))
+        unknown = sorted(set(changes) - set(self.NAMES))
         if unknown:
             raise InputError(
-                f"unknown parameter name(s) {', '.join(unknown)}: expected any of {', '.join(PARAM_NAMES)}"
+                f"unknown parameter name(s) {', '.join(unknown)}: expected any of {', '.join(self.NAMES)}"
             )
         return replace(self, **changes)
 
     @classmethod
     def from_vector(cls, p: Any) -> "Params":
         arr = np.asarray(p, dtype=float).reshape(-1)
-        if arr.shape != (len(PARAM_NAMES),):
-            raise InputError(f"parameter vector has shape {np.shape(p)}: expected ({len(PARAM_NAMES)},)")
-        return cls(**dict(zip(PARAM_NAMES, arr.tolist())))
+        if arr.shape != (len(cls.NAMES),):
+            raise InputError(f"parameter vector has shape {np.shape(p)}: expected ({len(cls.NAMES)},)")
+        return cls(**dict(zip(cls.NAMES, arr.tolist())))
 
     @classmethod
     def paper(cls) -> "Params":
@@ -187,14 +204,74 @@ class Params:
         )
 
 
+@dataclass(frozen=True)
+class RigidBodyParams(Params):
+    """Parameters of the rigid-body model: the contract's nine, plus
+
+    Attributes
+    ----------
+    a : float
+        Half wheelbase: the wheels sit at (+-a, +-L/2) from G in the body frame [m].
+    I_wz : float
+        Yaw inertia of each wheel about its vertical diameter [kg m^2].
+
+    Here ``I_c`` is the platform's yaw inertia about G (so ``I_c - m_c d^2`` about its own mass
+    centre, which must not be negative) and ``I_w`` the spin inertia of each of the four wheels.
+    """
+
+    NAMES: ClassVar[tuple[str, ...]] = RIGID_PARAM_NAMES
+    MODEL: ClassVar[str] = "rigid_body"
+
+    a: float
+    I_wz: float
+
+    def _validate_model(self) -> None:
+        for name in ("a", "I_wz"):
+            if getattr(self, name) <= 0.0:
+                raise InputError(f"parameter {name} = {getattr(self, name)}: must be > 0 [{PARAM_UNITS[name]}]")
+        if self.I_c < self.m_c * self.d**2:
+            raise InputError(
+                f"parameter I_c = {self.I_c:.6g}: the platform's inertia about G must be >= m_c d^2 = "
+                f"{self.m_c * self.d**2:.6g} kg m^2 (parallel-axis theorem)"
+            )
+
+    @property
+    def yaw_inertia(self) -> float:
+        """Yaw inertia about G of the whole robot [kg m^2]: I_c + 4 m_w (a^2 + l^2) + 4 I_wz + m_m f_G^2."""
+        return self.I_c + 4 * self.m_w * (self.a**2 + (self.L / 2) ** 2) + 4 * self.I_wz + self.m_m * self.f_G**2
+
+    def _lumped(self) -> tuple[float, float, float]:
+        return self.yaw_inertia, 2 * self.I_w, self.m_c * self.d + self.m_m * self.f_G
+
+    @classmethod
+    def paper(cls) -> "RigidBodyParams":
+        """The paper preset, plus the two bodies' dimensions the paper does not give (assumptions):
+        a = 0.095 m (a 19 cm wheelbase), and the yaw inertia of a 0.332 kg wheel of radius 6 cm
+        and width 6 cm as a solid cylinder, m (3 r^2 + w^2)/12 = 3.98e-4 kg m^2."""
+        base = Params.paper()
+        w = 0.06
+        return cls(**base.as_dict(), a=0.095, I_wz=base.m_w * (3 * base.r**2 + w**2) / 12)
+
+
+#: the parameter class of each model
+MODEL_PARAMS: dict[str, type[Params]] = {"paper": Params, "rigid_body": RigidBodyParams}
+
+
+def params_class(model: str) -> type[Params]:
+    try:
+        return MODEL_PARAMS[model]
+    except KeyError:
+        raise InputError(f"unknown model {model!r}: expected one of {', '.join(MODEL_PARAMS)}") from None
+
+
 def params_from_mapping(table: Mapping[str, Any], base: Params | None = None, where: str = "[robot]") -> Params:
     """Override ``base`` (default: the paper preset) with the entries of ``table``."""
     base = Params.paper() if base is None else base
-    unknown = sorted(set(table) - set(PARAM_NAMES))
+    unknown = sorted(set(table) - set(base.NAMES))
     if unknown:
         raise InputError(
             f"{where}: unknown parameter name(s) {', '.join(unknown)}; "
-            f"expected any of {', '.join(PARAM_NAMES)}"
+            f"expected any of {', '.join(base.NAMES)}"
         )
     return base.replace(**dict(table))
 

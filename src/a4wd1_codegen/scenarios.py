@@ -18,7 +18,7 @@ from typing import Any
 
 from .errors import InputError
 from .gains import Gains
-from .params import Params
+from .params import Params, params_class
 from .signals import (
     Circle,
     ConstantPerturbation,
@@ -49,7 +49,10 @@ class Scenario:
     """A closed-loop run: trajectory, gains, perturbation, initial condition, models.
 
     ``start_offset`` [m] moves F off ``y_d(0)``; ``heading_offset`` [rad] turns the robot off the
-    path's tangent. ``plant`` defaults to the paper preset, ``controller`` to the plant.
+    path's tangent. ``plant_model`` and ``controller_model`` name the models of the plant and of
+    the controller's torque law ("paper" or "rigid_body"). ``plant`` defaults to the plant
+    model's paper preset; ``controller`` to the plant's parameters when both models are the
+    same, else to the controller model's paper preset.
     """
 
     name: str
@@ -64,12 +67,18 @@ class Scenario:
     plant: Params | None = None
     controller: Params | None = None
     claim: Claim | None = None
+    plant_model: str = "paper"
+    controller_model: str = "paper"
 
     def plant_params(self) -> Params:
-        return self.plant or Params.paper()
+        return self.plant or params_class(self.plant_model).paper()
 
     def controller_params(self) -> Params:
-        return self.controller or self.plant_params()
+        if self.controller is not None:
+            return self.controller
+        if self.controller_model == self.plant_model:
+            return self.plant_params()
+        return params_class(self.controller_model).paper()
 
     def with_(self, **changes: Any) -> "Scenario":
         return replace(self, **changes)
@@ -117,6 +126,12 @@ SCENARIOS: dict[str, Scenario] = {
                  controller=Params.paper().replace(
                      m_c=0.8 * 0.575, m_w=0.8 * 0.332, m_m=0.8 * 0.595,
                      I_c=0.8 * 4.15e-4, I_w=0.8 * 6.609e-4)),
+        Scenario("test2-rigid", "Test 2 on the rigid-body plant, the controller on the paper's lumped model (39)",
+                 PAPER_ELLIPSE, Gains(k_p=6, k_i=2, k_d=3, gamma=3), plant_model="rigid_body", controller_model="paper"),
+        Scenario("test3-rigid", "Test 3 on the rigid-body plant, the controller on the paper's lumped model (39)",
+                 PAPER_ELLIPSE, _TEST34_GAINS, plant_model="rigid_body", controller_model="paper"),
+        Scenario("test2-rigid-matched", "Test 2 on the rigid-body plant with a rigid-body controller",
+                 PAPER_ELLIPSE, Gains(k_p=6, k_i=2, k_d=3, gamma=3), plant_model="rigid_body", controller_model="rigid_body"),
     )
 }
 

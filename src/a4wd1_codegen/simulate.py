@@ -20,7 +20,7 @@ import numpy as np
 from .artifacts import Functions, load
 from .errors import InputError, SimulationError
 from .iohelpers import atomic_write_text
-from .params import Params
+from .params import Params, params_class
 from .scenarios import Scenario, get_scenario
 
 METHODS = ("rk4", "cvodes")
@@ -185,16 +185,20 @@ def simulate(
         raise InputError(f"dt = {h} s is longer than the duration {T} s")
     tau_limit = _positive_finite("tau_limit", tau_limit)
     plant = params or scn.plant_params()
-    ctrl = controller_params or (params if params is not None and scn.controller is None else scn.controller_params())
-    for label, p_ in (("params", plant), ("controller_params", ctrl)):
-        if not isinstance(p_, Params):
-            raise InputError(f"{label} = {p_!r}: expected a Params")
-    F = functions or load(backend)
+    same = scn.plant_model == scn.controller_model
+    ctrl = controller_params or (params if params is not None and scn.controller is None and same else scn.controller_params())
+    for label, p_, model in (("params", plant, scn.plant_model), ("controller_params", ctrl, scn.controller_model)):
+        want = params_class(model)
+        if type(p_) is not want:
+            raise InputError(f"{label} = {p_!r}: expected a {want.__name__} (the {model} model)")
+    F = functions or load(backend, model=scn.plant_model)
+    suffix = "" if same else f"_ctrl_{scn.controller_model}"
     p, pc = plant.as_vector(), ctrl.as_vector()
     g = scn.gains.as_vector()
     xi0 = initial_state(scn, plant) if x0 is None else _check_state(x0)
 
-    det = float(np.linalg.det(np.asarray(F["decoupling_matrix"](xi0[:4], pc))))
+    Fc = F if same else load(F.backend, model=scn.controller_model)
+    det = float(np.linalg.det(np.asarray(Fc["decoupling_matrix"](xi0[:4], pc))))
     if abs(det) < DET_PHI_MIN:
         raise InputError(f"decoupling matrix nearly singular: |det Phi| = {abs(det):.3g} < {DET_PHI_MIN} (f_G = {ctrl.f_G} m)")
 
@@ -203,11 +207,11 @@ def simulate(
     bar = _Progress(progress, n_steps * h, f"{scn.name} {method}")
     y_d, yd_d, ydd_d = scn.trajectory(t)
     if method == "rk4":
-        XI, tau, y = _run_rk4(F, scn, xi0, g, p, pc, h, n_steps, bar)
+        XI, tau, y = _run_rk4(F, scn, xi0, g, p, pc, h, n_steps, bar, suffix)
     else:
-        XI = _run_cvodes(scn, xi0, g, p, pc, t, bar)
+        XI = _run_cvodes(scn, xi0, g, p, pc, t, bar, suffix)
         ref = np.column_stack([y_d, yd_d, ydd_d]).T
-        tau = np.asarray(F["closed_loop"].map(t.size)(XI.T, ref, scn.perturbation(t).T, g, p, pc)[1]).T
+        tau = np.asarray(F["closed_loop" + suffix].map(t.size)(XI.T, ref, scn.perturbation(t).T, g, p, pc)[1]).T
         y = np.asarray(F["output"].map(t.size)(XI[:, :4].T, p)).T
     _check_run(scn.name, t, XI, tau, tau_limit)
     return SimResult(t=t, x=XI[:, :6], z=XI[:, 6:], y=y, y_d=y_d, e=y - y_d, tau=tau, scenario=scn,
@@ -242,15 +246,17 @@ def step_inputs(scn: Scenario, t0: float, h: float, n: int) -> tuple[np.ndarray,
 
 
 def rk4_run(F: Functions, REF: np.ndarray, ETA: np.ndarray, xi0: np.ndarray, g: np.ndarray, p: np.ndarray,
-            pc: np.ndarray, h: float, n_steps: int, bar: Callable[[float], None] | None = None
+            pc: np.ndarray, h: float, n_steps: int, bar: Callable[[float], None] | None = None, suffix: str = ""
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Run the generated ``rk4_chunk`` over ``n_steps``; REF/ETA have at least n_steps rows (whole chunks).
 
     Returns padded arrays ``XI`` (n_pad + 1, 8), ``TAU`` (n_pad, 2), ``Y`` (n_pad, 2) where row k of
     TAU and Y belongs to the state XI[k]. With the ``c`` backend the generated C is called on the
-    numpy buffers directly (:mod:`a4wd1_codegen.native`), with no copies.
+    numpy buffers directly (:mod:`a4wd1_codegen.native`), with no copies. ``suffix`` selects the
+    controller's model (``"_ctrl_<model>"``; empty: the plant's).
     """
-    chunk = F["rk4_chunk"].size2_in(1)
+    name = "rk4_chunk" + suffix
+    chunk = F[name].size2_in(1)
     n_calls = -(-n_steps // chunk)
     n_pad = n_calls * chunk
     if REF.shape[0] < n_pad or ETA.shape[0] < n_pad:
@@ -262,7 +268,7 @@ def rk4_run(F: Functions, REF: np.ndarray, ETA: np.ndarray, xi0: np.ndarray, g: 
     if F.backend == "c":
         from .native import as_buffer, native_function
 
-        fn = native_function("rk4_chunk", F.model)
+        fn = native_function(name, F.model)
         REF, ETA = as_buffer(REF), as_buffer(ETA)
         g_, p_, pc_, h_ = as_buffer(g), as_buffer(p), as_buffer(pc), np.array([h])
 
@@ -271,7 +277,7 @@ def rk4_run(F: Functions, REF: np.ndarray, ETA: np.ndarray, xi0: np.ndarray, g: 
             fn([XI[k * chunk], REF[rows], ETA[rows], g_, p_, pc_, h_],
                [XI[k * chunk + 1:(k + 1) * chunk + 1], TAU[rows], Y[rows]])
     else:
-        f = F["rk4_chunk"]
+        f = F[name]
 
         def call(k: int) -> None:
             rows = slice(k * chunk, (k + 1) * chunk)
@@ -289,11 +295,12 @@ def rk4_run(F: Functions, REF: np.ndarray, ETA: np.ndarray, xi0: np.ndarray, g: 
 
 
 def _run_rk4(F: Functions, scn: Scenario, xi0: np.ndarray, g: np.ndarray, p: np.ndarray, pc: np.ndarray,
-             h: float, n_steps: int, bar: Callable[[float], None]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+             h: float, n_steps: int, bar: Callable[[float], None], suffix: str
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """States, torques and outputs at every sample."""
-    chunk = F["rk4_chunk"].size2_in(1)
+    chunk = F["rk4_chunk" + suffix].size2_in(1)
     REF, ETA = step_inputs(scn, 0.0, h, -(-n_steps // chunk) * chunk)
-    XI, TAU, Y = rk4_run(F, REF, ETA, xi0, g, p, pc, h, n_steps, bar)
+    XI, TAU, Y = rk4_run(F, REF, ETA, xi0, g, p, pc, h, n_steps, bar, suffix)
     XI = XI[: n_steps + 1]
     TAU = np.vstack([TAU[:n_steps], np.full((1, 2), np.nan)])
     Y = np.vstack([Y[:n_steps], np.full((1, 2), np.nan)])
@@ -301,17 +308,18 @@ def _run_rk4(F: Functions, scn: Scenario, xi0: np.ndarray, g: np.ndarray, p: np.
     if np.all(np.isfinite(xi)):  # the last sample's torque and output
         ref_end = np.concatenate(scn.trajectory(np.array([n_steps * h])), axis=1).reshape(-1)
         eta_end = scn.perturbation(np.array([n_steps * h])).reshape(-1)
-        TAU[-1] = np.asarray(F["closed_loop"](xi, ref_end, eta_end, g, p, pc)[1]).reshape(-1)
+        TAU[-1] = np.asarray(F["closed_loop" + suffix](xi, ref_end, eta_end, g, p, pc)[1]).reshape(-1)
         Y[-1] = np.asarray(F["output"](xi[:4], p)).reshape(-1)
     return XI, TAU, Y
 
 
 def _run_cvodes(scn: Scenario, xi0: np.ndarray, g: np.ndarray, p: np.ndarray, pc: np.ndarray,
-                t: np.ndarray, bar: Callable[[float], None], rtol: float = 1e-10, atol: float = 1e-10) -> np.ndarray:
-    vm = load("casadi")
+                t: np.ndarray, bar: Callable[[float], None], suffix: str = "",
+                rtol: float = 1e-10, atol: float = 1e-10) -> np.ndarray:
+    vm = load("casadi", model=scn.plant_model)
     ts = ca.MX.sym("t")
     xi = ca.MX.sym("xi", 8)
-    ode = vm["closed_loop"](xi, scn.trajectory.symbolic(ts), scn.perturbation.symbolic(ts), g, p, pc)[0]
+    ode = vm["closed_loop" + suffix](xi, scn.trajectory.symbolic(ts), scn.perturbation.symbolic(ts), g, p, pc)[0]
     integ = ca.integrator("closed_loop_cvodes", "cvodes", {"x": xi, "t": ts, "ode": ode}, 0.0, t[1:].tolist(),
                           {"abstol": atol, "reltol": rtol, "max_num_steps": 1_000_000})
     X = np.asarray(integ(x0=xi0)["xf"]).T
