@@ -123,5 +123,80 @@ def run_report(out: str | Path, backend: str = "c", progress: bool = False) -> l
                f"slowest decay rate {a.decay_rate:.4f} 1/s (2 % settling of the linearised error ≈ {_fmt_t(a.settling_time_2pct)})",
                f"* measured: max |e| {r.max_error * 1e3:.1f} mm, final |e| {r.final_error * 1e3:.3f} mm, max |τ| {r.max_torque:.3f} N m",
                "", f"![{name}]({name}.png)", ""]
+    md += models_section(out, backend)
     atomic_write_text(out / "report.md", "\n".join(md))
     return rows
+
+
+def _bias_coefficient(F, p: np.ndarray) -> float:
+    """kappa in n = kappa [dphi_L (dphi_R - dphi_L), dphi_R (dphi_L - dphi_R)], from the generated functions."""
+    x = np.array([0.0, 0.0, 0.0, 0.0, 2.0, 1.0])
+    dd0 = np.asarray(F["forward_dynamics"](x, np.zeros(2), p)).reshape(-1)[4:]
+    n = -np.asarray(F["reduced_inertia"](x[:4], p)) @ dd0  # tau = SMS ddelta + n with tau = 0
+    return float(n[0] / (x[5] * (x[4] - x[5])))
+
+
+def models_section(out: Path, backend: str = "c") -> list[str]:
+    """The paper's lumped model (39) against the rigid-body model: inertia, bias, torques, tracking."""
+    from .artifacts import load
+    from .params import Params, RigidBodyParams
+
+    Fp, Fr = load(backend, "paper"), load(backend, "rigid_body")
+    pp, pr = Params.paper(), RigidBodyParams.paper()
+    Sp = np.asarray(Fp["reduced_inertia"](np.zeros(4), pp.as_vector()))
+    Sr = np.asarray(Fr["reduced_inertia"](np.zeros(4), pr.as_vector()))
+    runs = {name: simulate(name, backend=backend) for name in ("test2", "test2-rigid-matched", "test2-rigid", "test3", "test3-rigid")}
+
+    def tau_stats(r: SimResult) -> str:
+        half = r.t >= r.t[-1] / 2
+        return f"{np.abs(r.tau).max():.4f} N m max, {np.sqrt(np.mean(r.tau[half] ** 2)):.4f} N m RMS (second half)"
+
+    plot_models(runs, out / "models.png")
+    md = ["## The paper's lumped model (39) and the rigid-body model", "",
+          "The rigid-body model assembles K from the platform, the four wheels at (±a, ±l) and the arm mass at F",
+          "(`derive/models.py`); the controller is built on the model it is given. Plant and controller parameters:",
+          f"the paper preset, with a = {pr.a} m and I_wz = {pr.I_wz:.4g} kg m² for the rigid body.", "",
+          "| | lumped (39) | rigid body |", "|---|---|---|",
+          f"| yaw inertia about G [kg m²] | I = I_c + 4 I_w = {pp.I:.4g} | I_c + 4 m_w (a² + l²) + 4 I_wz + m_m f_G² = {pr.yaw_inertia:.4g} ({pr.yaw_inertia / pp.I:.1f}×) |",
+          f"| SᵀMS [kg m²] | [[{Sp[0, 0]:.4g}, {Sp[0, 1]:.4g}], [{Sp[1, 0]:.4g}, {Sp[1, 1]:.4g}]] | "
+          f"[[{Sr[0, 0]:.4g}, {Sr[0, 1]:.4g}], [{Sr[1, 0]:.4g}, {Sr[1, 1]:.4g}]] |",
+          f"| bias n = κ [φ̇_L(φ̇_R − φ̇_L), φ̇_R(φ̇_L − φ̇_R)], κ [kg m²] | m_c d r³/L² = {_bias_coefficient(Fp, pp.as_vector()):.4g} | "
+          f"(m_c d + m_m f_G) r³/L² = {_bias_coefficient(Fr, pr.as_vector()):.4g} |",
+          f"| torque for the ellipse, Test 2 gains, matched controller | {tau_stats(runs['test2'])} | {tau_stats(runs['test2-rigid-matched'])} |",
+          "", "Tracking when the paper's lumped controller drives the rigid-body plant (model mismatch):", "",
+          "| scenario | max \\|e\\| | final \\|e\\| | max \\|τ\\| |", "|---|---|---|---|"]
+    for name in ("test2", "test2-rigid", "test3", "test3-rigid"):
+        r = runs[name]
+        md.append(f"| {name} ({r.scenario.plant_model} plant, {r.scenario.controller_model} controller) | "
+                  f"{r.error_norm.max() * 1e3:.1f} mm | {r.error_norm[-1] * 1e3:.2f} mm | {np.abs(r.tau).max():.4f} N m |")
+    md += ["", "![models](models.png)", ""]
+    return md
+
+
+def plot_models(runs: dict[str, SimResult], path: Path) -> None:
+    from .plots import _figure
+
+    plt = _figure()
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.5), constrained_layout=True)
+    for name, style in (("test2", "tab:blue"), ("test2-rigid", "tab:red"), ("test3", "tab:green"), ("test3-rigid", "tab:orange")):
+        r = runs[name]
+        ax.semilogy(r.t, np.maximum(r.error_norm, 1e-9), color=style,
+                    label=f"{name}: {r.scenario.plant_model} plant, {r.scenario.controller_model} controller")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("|e| [m]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    ax.set_title("tracking error under model mismatch")
+    for name, style in (("test2", "tab:blue"), ("test2-rigid-matched", "tab:red")):
+        r = runs[name]
+        bx.plot(r.t, r.tau[:, 0], color=style, label=f"{r.scenario.plant_model} model: " + r"$\tau_R$")
+        bx.plot(r.t, r.tau[:, 1], color=style, ls=":", label=f"{r.scenario.plant_model} model: " + r"$\tau_L$")
+    bx.set_xlabel("t [s]")
+    bx.set_ylabel("torque [N m]")
+    bx.grid(alpha=0.3)
+    bx.legend(fontsize=8)
+    bx.set_title("torques for the same motion (Test 2 gains, matched controller)")
+    from .iohelpers import atomic_write
+
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    plt.close(fig)
