@@ -79,6 +79,13 @@ def equations_md() -> str:
              "τ = n + SᵀMS Φ⁻¹ (v − Φ̇ δ), which gives ÿ = v (58).", ""]
     for number, lhs, expr, rhs in items:
         lines += [f"### {number}", "", "$$", f"{lhs} = {tex(expr)}{(' ' + rhs) if rhs else ''}", "$$", ""]
+    R = derive("rigid_body")
+    lines += ["## The rigid-body model", "",
+              "K assembled from the platform, the four wheels at (±a, ±l) and the arm mass at F (`derive/models.py`);",
+              "A, S, h and Φ are those above. The quantities that differ:", ""]
+    for lhs, expr in (("K", nice(R.K)), (r"\mathbf M", nice_matrix(R.M)), (r"\mathbf C", nice_matrix(R.C)),
+                      (r"\mathbf S^T\mathbf M\mathbf S", nice_matrix(R.SMS)), (r"\mathbf n", nice_matrix(R.bias))):
+        lines += ["$$", f"{lhs} = {tex(expr)}", "$$", ""]
     return "\n".join(lines)
 
 
