@@ -142,8 +142,7 @@ def errata_md() -> str:
         lines.append("| " + " | ".join(_md_cell(c) for c in row) + " |")
     lines += ["", "## Readings of OCR-garbled symbols (not errata)", ""] + readings + [
         "* (1): `a` in q = [x_G, y_G, a] read as θ.",
-        "* (31): d/dx read as d/dt.",
-        "* (47): φ_R, φ̇_I read as φ̇_R, φ̇_L.",
+        "* (24), (25), (34): coordinate vectors (definitions, nothing to check); (26) is A q̇ = 0 with A of (27).",
         "* Table 1: the parameter column is lost; the reading of its values is in `a4wd1_codegen/params.py` (`Params.paper`).",
         "* (30) carries +Aᵀλ and (44) −Aᵀλ: a sign convention for the unknown λ, not an erratum; we follow (44).", ""]
     return "\n".join(lines)

@@ -192,6 +192,14 @@ def equations() -> tuple[Printed, ...]:
                 consequence="with the printed equations the reduced dynamics would have the wrong coupling; the "
                             "lambda-free form (48) is unaffected by the multiplier error once A is corrected",
                 reading="theta'' in (40)-(41) is c (phi_R'' - phi_L''); theta_R'', theta_L'' in (42)-(43) read as phi_R'', phi_L''"))
+    # (31): d/dt dK/dqdot_i - dK/dq_i = Q_i - a_1i lambda_1 - a_2i lambda_2, with Q = E tau and a_ji of A
+    el31 = sp.Matrix([s.ddt(sp.diff(D.K, s.qdot[i])) - s.dq(D.K, i) for i in range(4)])
+    Q = D.E * s.tau
+    add(Printed("(31)", "Lagrange equations with multipliers, i = 1..4",
+                el31 - (Q - D.A.T * s.lam), D.M * s.qddot + D.C - D.E * s.tau + D.A.T * s.lam, "agrees",
+                "test_printed_equations_that_agree",
+                reading="d/dx read as d/dt; a_ji taken from the reduced A (i runs over the four coordinates of (34)), "
+                        "corrected as in (38)"))
     add(Printed("(44) M", "inertia matrix M(q)",
                 _M([m, 0, -mc * c * sin, mc * c * sin], [0, m, mc * c * cos, -mc * c * cos],
                    [-mc * c * sin, mc * c * cos, I * c**2 + Iw, -I * c**2],
@@ -214,6 +222,9 @@ def equations() -> tuple[Printed, ...]:
     # --- reduced dynamics (48)-(50) -------------------------------------------------------------
     on = {s.dx_G: (D.S * s.delta)[0], s.dy_G: (D.S * s.delta)[1]}
     lhs48 = (D.S.T * D.M * (D.S * s.ddelta + D.S_dot * s.delta) + D.S.T * D.C).xreplace(on)
+    add(Printed("(46)-(47)", "qdot = S delta with delta = [dphi_R, dphi_L]: the last two rows of S delta are delta",
+                (D.S * s.delta)[2:, :], s.delta, "agrees", "test_printed_equations_that_agree",
+                reading="(47) printed as [phi_R, dphi_I]: read as [dphi_R, dphi_L]"))
     add(Printed("(48)", "S^T M (S ddelta + Sdot delta) + S^T C = tau (lambda eliminated)",
                 lhs48, D.SMS * s.ddelta + D.bias, "agrees", "test_eq48_to_50_reduction",
                 reading="valid because S^T E = I and S^T A^T = 0 hold for the corrected A of (38)"))
@@ -247,6 +258,11 @@ def equations() -> tuple[Printed, ...]:
     add(Printed("(60)", "torque law tau = S^T (M Sdot delta + C) + S^T M S u",
                 (D.S.T * (D.M * D.S_dot * s.delta + D.C)).xreplace(on) + D.SMS * u,
                 D.bias + D.SMS * u, "agrees", "test_eq60_inverts_49"))
+
+    yd_dd = sp.Matrix(sp.symbols("ydd_d1 ydd_d2", real=True))
+    add(Printed("(61)", "error dynamics: with e = y - y_d and (58), edd = v - ydd_d",
+                s.v - yd_dd, (D.Phi_dot * s.delta + D.Phi * D.u_law) - yd_dd, "agrees",
+                "test_printed_equations_that_agree"))
 
     # --- control law (62) ---------------------------------------------------------------------
     e1, e2, ed1, ed2, z1, z2, yd1, yd2 = sp.symbols("e1 e2 edot1 edot2 z1 z2 yddd1 yddd2", real=True)
