@@ -1,13 +1,14 @@
-"""``python -m derive --out generated``: regenerate every generated file."""
+"""``python -m derive --out generated [--build]``: regenerate every generated file."""
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import sys
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
-from .models import MODELS
 from .writer import write_all
 
 
@@ -19,16 +20,24 @@ def main(argv: list[str] | None = None) -> int:
                     help="also compile the generated C into the runtime's cached shared library")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    write_all(args.out)
     if args.build:
-        from a4wd1_codegen.artifacts import compile_library
+        from a4wd1_codegen.artifacts import build_library, library_path
 
-        from concurrent.futures import ThreadPoolExecutor
+        # compile each model's C as soon as it is written, while the rest is generated
+        with ThreadPoolExecutor() as pool:
+            jobs: list[Future] = []
 
-        with ThreadPoolExecutor() as pool:  # one compiler process per model, in parallel
-            list(pool.map(lambda m: compile_library(m, args.out), MODELS))
+            def build(model: str, src: Path) -> None:
+                digest = hashlib.sha256(src.read_bytes()).hexdigest()
+                jobs.append(pool.submit(build_library, src, library_path(model, digest)))
+
+            write_all(args.out, build)
+            for job in jobs:
+                job.result()
+    else:
+        write_all(args.out)
     if not args.quiet:
-        print(f"derive: wrote {args.out} in {time.perf_counter() - t0:.2f} s")
+        print(f"derive: wrote {args.out}{' and compiled its C' if args.build else ''} in {time.perf_counter() - t0:.2f} s")
     return 0
 
 

@@ -12,6 +12,7 @@ import os
 import shutil
 import tempfile
 from pathlib import Path
+from typing import Callable
 
 import casadi as ca
 import sympy as sp
@@ -44,8 +45,12 @@ def _sparsity_shape(f: ca.Function, i: int, out: bool) -> list[int]:
     return [f.size1_out(i), f.size2_out(i)] if out else [f.size1_in(i), f.size2_in(i)]
 
 
-def write_model(model_name: str, out: Path, subdir: str) -> dict:
-    """Write one model's functions; returns its manifest entry (paths relative to ``out``)."""
+def write_model(model_name: str, out: Path, subdir: str,
+                on_c_source: Callable[[str, Path], None] | None = None) -> dict:
+    """Write one model's functions; returns its manifest entry (paths relative to ``out``).
+
+    ``on_c_source(model, path)`` is called as soon as the C source is written (to start
+    compiling it while the rest is generated)."""
     D = derive(model_name)
     others = tuple(derive(m) for m in MODELS if m != model_name)
     funcs, specs = codegen.build(D, others)
@@ -95,12 +100,14 @@ def write_model(model_name: str, out: Path, subdir: str) -> dict:
         for suffix in (".c", ".h"):
             text = (Path(tmp) / f"{C_NAME}{suffix}").read_text()
             (c_dir / f"{C_NAME}{suffix}").write_text(c_banner() + text)
+    if on_c_source is not None:
+        on_c_source(model_name, c_dir / f"{C_NAME}.c")
     entry["c_source"] = (c_dir / f"{C_NAME}.c").relative_to(out).as_posix()
     entry["c_header"] = (c_dir / f"{C_NAME}.h").relative_to(out).as_posix()
     return entry
 
 
-def write_all(out: Path) -> None:
+def write_all(out: Path, on_c_source: Callable[[str, Path], None] | None = None) -> None:
     """Regenerate ``out`` from scratch (it is emptied first)."""
     out = Path(out)
     if out.exists():
@@ -112,7 +119,7 @@ def write_all(out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     models = {}
     for name in MODELS:
-        models[name] = write_model(name, out, "" if name == DEFAULT_MODEL else name)
+        models[name] = write_model(name, out, "" if name == DEFAULT_MODEL else name, on_c_source)
 
     from . import docs  # the docs need the whole derivation and the printed equations
 

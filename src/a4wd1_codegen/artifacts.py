@@ -91,13 +91,13 @@ def cache_dir() -> Path:
     return Path(base) / "a4wd1_codegen"
 
 
-def compile_library(model: str = "paper", folder: Path | None = None) -> Path:
-    """Compile the model's generated C into a shared library, cached by the source's hash."""
-    folder = folder or generated_dir()
-    entry = model_entry(model, folder)
-    src = verify_file(folder, entry["c_source"])
-    digest = manifest(folder)["files"][entry["c_source"]][:16]
-    out = cache_dir() / f"a4wd1_{model}_{digest}.so"
+def library_path(model: str, source_sha256: str) -> Path:
+    """Where the compiled library of a C source is cached (keyed by the source's hash)."""
+    return cache_dir() / f"a4wd1_{model}_{source_sha256[:16]}.so"
+
+
+def build_library(src: Path, out: Path) -> Path:
+    """Compile ``src`` into the shared library ``out``, atomically (a no-op if it exists)."""
     if out.is_file():
         return out
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
@@ -115,6 +115,14 @@ def compile_library(model: str = "paper", folder: Path | None = None) -> Path:
         if os.path.exists(tmp):
             os.unlink(tmp)
     return out
+
+
+def compile_library(model: str = "paper", folder: Path | None = None) -> Path:
+    """Compile the model's generated C into a shared library, cached by the source's hash."""
+    folder = folder or generated_dir()
+    entry = model_entry(model, folder)
+    src = verify_file(folder, entry["c_source"])
+    return build_library(src, library_path(model, manifest(folder)["files"][entry["c_source"]]))
 
 
 class Functions(Mapping[str, ca.Function]):

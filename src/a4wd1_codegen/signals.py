@@ -216,6 +216,9 @@ class NoPerturbation(Perturbation):
     def formula(self, t, xp):
         return (0 * t, 0 * t)
 
+    def describe(self) -> str:
+        return "no perturbation"
+
 
 @dataclass(frozen=True)
 class ConstantPerturbation(Perturbation):
@@ -283,10 +286,15 @@ class RandomPerturbation(Perturbation):
 
     def __call__(self, t: np.ndarray) -> np.ndarray:
         t = np.asarray(t, dtype=float).reshape(-1)
-        if t.size and t.max() > self.horizon:
-            raise InputError(f"random perturbation defined up to {self.horizon} s, asked for t = {t.max()} s")
-        grid, vals = self._knots()
-        return np.stack([np.interp(t, grid, vals[:, i]) for i in range(2)], axis=1)
+        if t.size and (t.max() > self.horizon or t.min() < 0):
+            raise InputError(f"random perturbation defined on [0, {self.horizon}] s, asked for t in "
+                             f"[{t.min()}, {t.max()}] s")
+        _, vals = self._knots()
+        # linear interpolation on the uniform grid of knots
+        u = t / self.hold
+        k = np.minimum(u.astype(np.intp), vals.shape[0] - 2)
+        w = (u - k)[:, None]
+        return vals[k] * (1.0 - w) + vals[k + 1] * w
 
     def symbolic(self, t: ca.MX) -> ca.MX:
         grid, vals = self._knots()

@@ -261,9 +261,9 @@ def rk4_run(F: Functions, REF: np.ndarray, ETA: np.ndarray, xi0: np.ndarray, g: 
     n_pad = n_calls * chunk
     if REF.shape[0] < n_pad or ETA.shape[0] < n_pad:
         raise InputError(f"REF/ETA have {REF.shape[0]} rows, need {n_pad} (whole chunks of {chunk})")
-    XI = np.full((n_pad + 1, 8), np.nan)
-    TAU = np.full((n_pad, 2), np.nan)
-    Y = np.full((n_pad, 2), np.nan)
+    XI = np.empty((n_pad + 1, 8))
+    TAU = np.empty((n_pad, 2))
+    Y = np.empty((n_pad, 2))
     XI[0] = xi0
     if F.backend == "c":
         from .native import as_buffer, native_function
@@ -287,8 +287,11 @@ def rk4_run(F: Functions, REF: np.ndarray, ETA: np.ndarray, xi0: np.ndarray, g: 
     for k in range(n_calls):
         call(k)
         last = XI[min((k + 1) * chunk, n_steps)]
-        if not np.all(np.isfinite(last)):
-            break  # the caller reports the time
+        if not np.all(np.isfinite(last)):  # stop; the caller reports the time of the first bad sample
+            XI[(k + 1) * chunk + 1:] = np.nan
+            TAU[(k + 1) * chunk:] = np.nan
+            Y[(k + 1) * chunk:] = np.nan
+            break
         if bar is not None:
             bar(min((k + 1) * chunk, n_steps) * h)
     return XI, TAU, Y

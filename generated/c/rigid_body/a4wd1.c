@@ -57,7 +57,11 @@ extern "C" {
 #define casadi_f26 CASADI_PREFIX(f26)
 #define casadi_f27 CASADI_PREFIX(f27)
 #define casadi_f28 CASADI_PREFIX(f28)
+#define casadi_f29 CASADI_PREFIX(f29)
 #define casadi_f3 CASADI_PREFIX(f3)
+#define casadi_f30 CASADI_PREFIX(f30)
+#define casadi_f31 CASADI_PREFIX(f31)
+#define casadi_f32 CASADI_PREFIX(f32)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_f6 CASADI_PREFIX(f6)
@@ -5560,12 +5564,1028 @@ CASADI_SYMBOL_EXPORT int rk4_step_ctrl_paper_work_bytes(casadi_int *sz_arg, casa
   return 0;
 }
 
-/* rk4_step_acc10:(xi[8],ref3[18x10],eta3[6x10],gains[8x10],p[11x10],p_ctrl[11x10],h[1x10])->(xi_next[8x10],tau[2x10],y[2x10]) */
-static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *w00=w+95, *w02=w+103, *w03=w+109, w06, *w07=w+117, *w08=w+125, *w09=w+127, *w10=w+129, *w11=w+131, *w12=w+133, *w13=w+135;
-  casadi_real *w14=w+137, *w15=w+139, *w16=w+141, *w17=w+143, *w18=w+145, *w19=w+147, *w20=w+149, *w21=w+151, *w22=w+153, *w23=w+155, *w24=w+157, *w25=w+159;
-  casadi_real *w26=w+161, *w27=w+163;
-  const casadi_real **arg1=arg+7, *wr00, *wr01, *wr03, *wr04, *wr05, *wr07;
+/* rk4_chunk_constants:(i0[8],i1[11],i2[11],i3)->(o0[28]) */
+static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20;
+  a00=arg[1]? arg[1][0] : 0;
+  a01=arg[1]? arg[1][1] : 0;
+  a02=(a00/a01);
+  if (res[0]!=0) res[0][0]=a02;
+  a02=arg[3]? arg[3][0] : 0;
+  a03=2.;
+  a03=(a02/a03);
+  if (res[0]!=0) res[0][1]=a03;
+  a03=arg[2]? arg[2][0] : 0;
+  a04=arg[2]? arg[2][1] : 0;
+  a05=(a03/a04);
+  if (res[0]!=0) res[0][2]=a05;
+  a05=-2.;
+  a06=arg[2]? arg[2][2] : 0;
+  a07=(a05*a06);
+  if (res[0]!=0) res[0][3]=a07;
+  a07=(a06*a03);
+  if (res[0]!=0) res[0][4]=a07;
+  a07=(2.*a04);
+  if (res[0]!=0) res[0][5]=a07;
+  a07=(2.*a06);
+  if (res[0]!=0) res[0][6]=a07;
+  a08=casadi_sq(a03);
+  if (res[0]!=0) res[0][7]=a08;
+  a04=casadi_sq(a04);
+  a09=(2.*a04);
+  if (res[0]!=0) res[0][8]=a09;
+  a07=(a07*a03);
+  if (res[0]!=0) res[0][9]=a07;
+  a07=-5.0000000000000000e-01;
+  a07=(a07*a08);
+  if (res[0]!=0) res[0][10]=a07;
+  if (res[0]!=0) res[0][11]=a04;
+  a07=4.;
+  a09=arg[2]? arg[2][7] : 0;
+  a09=(a07*a09);
+  a10=(a09*a08);
+  a11=8.;
+  a12=arg[2]? arg[2][8] : 0;
+  a12=(a11*a12);
+  a12=(a12*a04);
+  a10=(a10+a12);
+  a12=16.;
+  a13=arg[2]? arg[2][10] : 0;
+  a13=(a12*a13);
+  a14=(a13*a08);
+  a10=(a10+a14);
+  a14=arg[2]? arg[2][4] : 0;
+  a15=(a14*a04);
+  a16=(a15*a08);
+  a10=(a10+a16);
+  a16=arg[2]? arg[2][6] : 0;
+  a17=(a16*a04);
+  a18=(a17*a08);
+  a10=(a10+a18);
+  a18=(a07*a16);
+  a19=casadi_sq(a06);
+  a18=(a18*a19);
+  a19=(a18*a08);
+  a10=(a10+a19);
+  a19=arg[2]? arg[2][5] : 0;
+  a20=(a11*a19);
+  a20=(a20*a04);
+  a20=(a20*a08);
+  a10=(a10+a20);
+  a19=(a12*a19);
+  a20=arg[2]? arg[2][9] : 0;
+  a20=casadi_sq(a20);
+  a19=(a19*a20);
+  a20=(a19*a08);
+  a10=(a10+a20);
+  a20=(a07*a04);
+  a10=(a10/a20);
+  if (res[0]!=0) res[0][12]=a10;
+  a10=-2.5000000000000000e-01;
+  a20=(a10*a08);
+  a09=(a09+a13);
+  a09=(a09-a15);
+  a09=(a09-a17);
+  a09=(a09+a18);
+  a09=(a09+a19);
+  a20=(a20*a09);
+  a20=(a20/a04);
+  if (res[0]!=0) res[0][13]=a20;
+  a03=(a03*a08);
+  if (res[0]!=0) res[0][14]=a03;
+  a06=(a06*a16);
+  a16=arg[2]? arg[2][3] : 0;
+  a16=(a16*a14);
+  a06=(a06+a16);
+  if (res[0]!=0) res[0][15]=a06;
+  a06=arg[1]? arg[1][2] : 0;
+  a05=(a05*a06);
+  if (res[0]!=0) res[0][16]=a05;
+  a05=(a06*a00);
+  if (res[0]!=0) res[0][17]=a05;
+  a05=(2.*a06);
+  if (res[0]!=0) res[0][18]=a05;
+  a05=(a05*a00);
+  if (res[0]!=0) res[0][19]=a05;
+  a05=arg[1]? arg[1][7] : 0;
+  a05=(a07*a05);
+  a16=casadi_sq(a00);
+  a14=(a05*a16);
+  a03=arg[1]? arg[1][8] : 0;
+  a03=(a11*a03);
+  a01=casadi_sq(a01);
+  a03=(a03*a01);
+  a14=(a14+a03);
+  a03=arg[1]? arg[1][10] : 0;
+  a03=(a12*a03);
+  a08=(a03*a16);
+  a14=(a14+a08);
+  a08=arg[1]? arg[1][4] : 0;
+  a20=(a08*a01);
+  a04=(a20*a16);
+  a14=(a14+a04);
+  a04=arg[1]? arg[1][6] : 0;
+  a09=(a04*a01);
+  a19=(a09*a16);
+  a14=(a14+a19);
+  a19=(a07*a04);
+  a18=casadi_sq(a06);
+  a19=(a19*a18);
+  a18=(a19*a16);
+  a14=(a14+a18);
+  a18=arg[1]? arg[1][5] : 0;
+  a11=(a11*a18);
+  a11=(a11*a01);
+  a11=(a11*a16);
+  a14=(a14+a11);
+  a12=(a12*a18);
+  a18=arg[1]? arg[1][9] : 0;
+  a18=casadi_sq(a18);
+  a12=(a12*a18);
+  a18=(a12*a16);
+  a14=(a14+a18);
+  a07=(a07*a01);
+  a14=(a14/a07);
+  if (res[0]!=0) res[0][20]=a14;
+  a10=(a10*a16);
+  a05=(a05+a03);
+  a05=(a05-a20);
+  a05=(a05-a09);
+  a05=(a05+a19);
+  a05=(a05+a12);
+  a10=(a10*a05);
+  a10=(a10/a01);
+  if (res[0]!=0) res[0][21]=a10;
+  a00=(a00*a16);
+  if (res[0]!=0) res[0][22]=a00;
+  a06=(a06*a04);
+  a04=arg[1]? arg[1][3] : 0;
+  a04=(a04*a08);
+  a06=(a06+a04);
+  if (res[0]!=0) res[0][23]=a06;
+  if (res[0]!=0) res[0][24]=a01;
+  a01=casadi_sq(a14);
+  a06=casadi_sq(a10);
+  a01=(a01-a06);
+  a14=(a14/a01);
+  if (res[0]!=0) res[0][25]=a14;
+  a10=(a10/a01);
+  if (res[0]!=0) res[0][26]=a10;
+  a10=6.;
+  a02=(a02/a10);
+  if (res[0]!=0) res[0][27]=a02;
+  return 0;
+}
+
+/* rk4_chunk_step:(i0[8],i1[18],i2[6],i3[28],i4[8],i5[11],i6[11],i7)->(o0[8],o1[2],o2[2]) */
+static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
+  casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
+  casadi_real a72, a73, a74, a75, a76, a77, a78, a79, a80, a81, a82, a83;
+  casadi_real a84, a85, a86, a87, a88, a89, a90, a91, a92, a93;
+  a00=arg[0]? arg[0][0] : 0;
+  a01=arg[3]? arg[3][27] : 0;
+  a02=arg[5]? arg[5][0] : 0;
+  a03=arg[3]? arg[3][0] : 0;
+  a04=arg[0]? arg[0][2] : 0;
+  a05=arg[0]? arg[0][3] : 0;
+  a06=(a04-a05);
+  a07=(a03*a06);
+  a08=cos(a07);
+  a09=(a02*a08);
+  a10=2.;
+  a09=(a09/a10);
+  a11=arg[0]? arg[0][4] : 0;
+  a12=(a09*a11);
+  a13=arg[0]? arg[0][5] : 0;
+  a09=(a09*a13);
+  a12=(a12+a09);
+  a09=arg[3]? arg[3][1] : 0;
+  a14=(a09*a11);
+  a14=(a04+a14);
+  a15=(a09*a13);
+  a15=(a05+a15);
+  a14=(a14-a15);
+  a15=(a03*a14);
+  a16=cos(a15);
+  a17=(a02*a16);
+  a17=(a17/a10);
+  a18=arg[3]? arg[3][25] : 0;
+  a19=arg[3]? arg[3][12] : 0;
+  a20=-5.0000000000000000e-01;
+  a21=arg[6]? arg[6][1] : 0;
+  a22=arg[3]? arg[3][2] : 0;
+  a06=(a22*a06);
+  a23=sin(a06);
+  a24=(a21*a23);
+  a25=arg[3]? arg[3][3] : 0;
+  a06=cos(a06);
+  a26=(a25*a06);
+  a26=(a24+a26);
+  a27=(a20*a26);
+  a28=arg[3]? arg[3][4] : 0;
+  a27=(a27/a28);
+  a29=arg[1]? arg[1][4] : 0;
+  a30=arg[4]? arg[4][0] : 0;
+  a31=arg[6]? arg[6][2] : 0;
+  a32=(a31*a06);
+  a32=(a00+a32);
+  a33=arg[1]? arg[1][0] : 0;
+  a32=(a32-a33);
+  a33=(a30*a32);
+  a29=(a29-a33);
+  a33=arg[4]? arg[4][2] : 0;
+  a34=arg[6]? arg[6][0] : 0;
+  a35=(a21*a06);
+  a36=(a25*a23);
+  a36=(a35+a36);
+  a37=(a34*a36);
+  a38=arg[3]? arg[3][5] : 0;
+  a37=(a37/a38);
+  a37=(a37*a11);
+  a39=arg[3]? arg[3][6] : 0;
+  a40=(a39*a23);
+  a35=(a35+a40);
+  a40=(a34*a35);
+  a40=(a40/a38);
+  a40=(a40*a13);
+  a37=(a37+a40);
+  a40=arg[1]? arg[1][2] : 0;
+  a37=(a37-a40);
+  a37=(a33*a37);
+  a29=(a29-a37);
+  a37=arg[4]? arg[4][4] : 0;
+  a40=arg[0]? arg[0][6] : 0;
+  a41=(a37*a40);
+  a29=(a29-a41);
+  a41=arg[3]? arg[3][7] : 0;
+  a42=(a13-a11);
+  a43=(a41*a42);
+  a06=(a39*a06);
+  a24=(a24+a06);
+  a06=(a43*a24);
+  a44=arg[3]? arg[3][8] : 0;
+  a06=(a06/a44);
+  a06=(a06*a11);
+  a43=(a43*a26);
+  a43=(a43/a44);
+  a43=(a43*a13);
+  a06=(a06+a43);
+  a29=(a29-a06);
+  a27=(a27*a29);
+  a06=arg[3]? arg[3][9] : 0;
+  a43=(a35/a06);
+  a45=arg[1]? arg[1][5] : 0;
+  a46=arg[4]? arg[4][1] : 0;
+  a47=arg[0]? arg[0][1] : 0;
+  a23=(a31*a23);
+  a23=(a47+a23);
+  a48=arg[1]? arg[1][1] : 0;
+  a23=(a23-a48);
+  a48=(a46*a23);
+  a45=(a45-a48);
+  a48=arg[4]? arg[4][3] : 0;
+  a49=(a34*a24);
+  a49=(a49/a38);
+  a49=(a49*a11);
+  a26=(a34*a26);
+  a26=(a26/a38);
+  a26=(a26*a13);
+  a49=(a49+a26);
+  a26=arg[1]? arg[1][3] : 0;
+  a49=(a49-a26);
+  a49=(a48*a49);
+  a45=(a45-a49);
+  a49=arg[4]? arg[4][5] : 0;
+  a26=arg[0]? arg[0][7] : 0;
+  a50=(a49*a26);
+  a45=(a45-a50);
+  a50=arg[3]? arg[3][10] : 0;
+  a51=(a50*a42);
+  a52=(a51*a36);
+  a53=arg[3]? arg[3][11] : 0;
+  a52=(a52/a53);
+  a52=(a52*a11);
+  a51=(a51*a35);
+  a51=(a51/a53);
+  a51=(a51*a13);
+  a52=(a52+a51);
+  a45=(a45-a52);
+  a43=(a43*a45);
+  a27=(a27+a43);
+  a43=(a19*a27);
+  a52=arg[3]? arg[3][13] : 0;
+  a24=(a24/a06);
+  a24=(a24*a29);
+  a36=(a20*a36);
+  a36=(a36/a28);
+  a36=(a36*a45);
+  a24=(a24+a36);
+  a36=(a52*a24);
+  a43=(a43+a36);
+  a36=arg[3]? arg[3][14] : 0;
+  a45=(a13*a36);
+  a45=(a45*a42);
+  a29=arg[3]? arg[3][15] : 0;
+  a45=(a45*a29);
+  a45=(a45/a53);
+  a43=(a43-a45);
+  a45=arg[3]? arg[3][20] : 0;
+  a51=arg[5]? arg[5][1] : 0;
+  a07=sin(a07);
+  a35=(a51*a07);
+  a54=arg[3]? arg[3][16] : 0;
+  a55=(a54*a08);
+  a55=(a35+a55);
+  a55=(a20*a55);
+  a56=arg[3]? arg[3][17] : 0;
+  a55=(a55/a56);
+  a57=arg[2]? arg[2][0] : 0;
+  a55=(a55*a57);
+  a58=(a51*a08);
+  a59=arg[3]? arg[3][18] : 0;
+  a60=(a59*a07);
+  a60=(a58+a60);
+  a61=arg[3]? arg[3][19] : 0;
+  a60=(a60/a61);
+  a62=arg[2]? arg[2][1] : 0;
+  a60=(a60*a62);
+  a55=(a55+a60);
+  a60=(a45*a55);
+  a63=arg[3]? arg[3][21] : 0;
+  a64=(a59*a08);
+  a35=(a35+a64);
+  a35=(a35/a61);
+  a35=(a35*a57);
+  a57=(a54*a07);
+  a58=(a58+a57);
+  a58=(a20*a58);
+  a58=(a58/a56);
+  a58=(a58*a62);
+  a35=(a35+a58);
+  a58=(a63*a35);
+  a60=(a60+a58);
+  a60=(a43+a60);
+  a58=arg[3]? arg[3][22] : 0;
+  a62=(a13*a58);
+  a62=(a62*a42);
+  a57=arg[3]? arg[3][23] : 0;
+  a62=(a62*a57);
+  a64=arg[3]? arg[3][24] : 0;
+  a62=(a62/a64);
+  a60=(a60+a62);
+  a62=(a18*a60);
+  a65=arg[3]? arg[3][26] : 0;
+  a66=(a11*a36);
+  a66=(a66*a42);
+  a66=(a66*a29);
+  a66=(a66/a53);
+  a27=(a52*a27);
+  a24=(a19*a24);
+  a27=(a27+a24);
+  a66=(a66+a27);
+  a55=(a63*a55);
+  a35=(a45*a35);
+  a55=(a55+a35);
+  a55=(a66+a55);
+  a35=(a11*a58);
+  a35=(a35*a42);
+  a35=(a35*a57);
+  a35=(a35/a64);
+  a55=(a55-a35);
+  a35=(a65*a55);
+  a62=(a62-a35);
+  a35=(a09*a62);
+  a35=(a11+a35);
+  a42=(a17*a35);
+  a55=(a18*a55);
+  a60=(a65*a60);
+  a55=(a55-a60);
+  a60=(a09*a55);
+  a60=(a13+a60);
+  a17=(a17*a60);
+  a42=(a42+a17);
+  a17=(2.*a42);
+  a17=(a12+a17);
+  a27=(a09*a35);
+  a27=(a04+a27);
+  a24=(a09*a60);
+  a24=(a05+a24);
+  a27=(a27-a24);
+  a24=(a03*a27);
+  a67=cos(a24);
+  a68=(a02*a67);
+  a68=(a68/a10);
+  a14=(a22*a14);
+  a69=sin(a14);
+  a70=(a21*a69);
+  a14=cos(a14);
+  a71=(a25*a14);
+  a71=(a70+a71);
+  a72=(a20*a71);
+  a72=(a72/a28);
+  a73=arg[1]? arg[1][10] : 0;
+  a12=(a09*a12);
+  a12=(a00+a12);
+  a74=(a31*a14);
+  a12=(a12+a74);
+  a74=arg[1]? arg[1][6] : 0;
+  a12=(a12-a74);
+  a75=(a30*a12);
+  a75=(a73-a75);
+  a76=(a21*a14);
+  a77=(a25*a69);
+  a77=(a76+a77);
+  a78=(a34*a77);
+  a78=(a78/a38);
+  a78=(a78*a35);
+  a79=(a39*a69);
+  a76=(a76+a79);
+  a79=(a34*a76);
+  a79=(a79/a38);
+  a79=(a79*a60);
+  a78=(a78+a79);
+  a79=arg[1]? arg[1][8] : 0;
+  a78=(a78-a79);
+  a78=(a33*a78);
+  a75=(a75-a78);
+  a78=arg[4]? arg[4][6] : 0;
+  a32=(a78*a32);
+  a32=atan(a32);
+  a80=(a09*a32);
+  a80=(a40+a80);
+  a80=(a37*a80);
+  a75=(a75-a80);
+  a80=(a60-a35);
+  a81=(a41*a80);
+  a14=(a39*a14);
+  a70=(a70+a14);
+  a14=(a81*a70);
+  a14=(a14/a44);
+  a14=(a14*a35);
+  a81=(a81*a71);
+  a81=(a81/a44);
+  a81=(a81*a60);
+  a14=(a14+a81);
+  a75=(a75-a14);
+  a72=(a72*a75);
+  a14=(a76/a06);
+  a81=arg[1]? arg[1][11] : 0;
+  a82=(a02*a07);
+  a82=(a82/a10);
+  a83=(a82*a11);
+  a82=(a82*a13);
+  a83=(a83+a82);
+  a82=(a09*a83);
+  a82=(a47+a82);
+  a69=(a31*a69);
+  a82=(a82+a69);
+  a69=arg[1]? arg[1][7] : 0;
+  a82=(a82-a69);
+  a84=(a46*a82);
+  a84=(a81-a84);
+  a85=(a34*a70);
+  a85=(a85/a38);
+  a85=(a85*a35);
+  a71=(a34*a71);
+  a71=(a71/a38);
+  a71=(a71*a60);
+  a85=(a85+a71);
+  a71=arg[1]? arg[1][9] : 0;
+  a85=(a85-a71);
+  a85=(a48*a85);
+  a84=(a84-a85);
+  a85=arg[4]? arg[4][7] : 0;
+  a23=(a85*a23);
+  a23=atan(a23);
+  a86=(a09*a23);
+  a86=(a26+a86);
+  a86=(a49*a86);
+  a84=(a84-a86);
+  a86=(a50*a80);
+  a87=(a86*a77);
+  a87=(a87/a53);
+  a87=(a87*a35);
+  a86=(a86*a76);
+  a86=(a86/a53);
+  a86=(a86*a60);
+  a87=(a87+a86);
+  a84=(a84-a87);
+  a14=(a14*a84);
+  a72=(a72+a14);
+  a14=(a19*a72);
+  a70=(a70/a06);
+  a70=(a70*a75);
+  a77=(a20*a77);
+  a77=(a77/a28);
+  a77=(a77*a84);
+  a70=(a70+a77);
+  a77=(a52*a70);
+  a14=(a14+a77);
+  a77=(a60*a36);
+  a77=(a77*a80);
+  a77=(a77*a29);
+  a77=(a77/a53);
+  a14=(a14-a77);
+  a15=sin(a15);
+  a77=(a51*a15);
+  a84=(a54*a16);
+  a84=(a77+a84);
+  a84=(a20*a84);
+  a84=(a84/a56);
+  a75=arg[2]? arg[2][2] : 0;
+  a84=(a84*a75);
+  a87=(a51*a16);
+  a86=(a59*a15);
+  a86=(a87+a86);
+  a86=(a86/a61);
+  a76=arg[2]? arg[2][3] : 0;
+  a86=(a86*a76);
+  a84=(a84+a86);
+  a86=(a45*a84);
+  a16=(a59*a16);
+  a77=(a77+a16);
+  a77=(a77/a61);
+  a77=(a77*a75);
+  a16=(a54*a15);
+  a87=(a87+a16);
+  a87=(a20*a87);
+  a87=(a87/a56);
+  a87=(a87*a76);
+  a77=(a77+a87);
+  a87=(a63*a77);
+  a86=(a86+a87);
+  a14=(a14+a86);
+  a86=(a60*a58);
+  a86=(a86*a80);
+  a86=(a86*a57);
+  a86=(a86/a64);
+  a14=(a14+a86);
+  a86=(a18*a14);
+  a87=(a35*a36);
+  a87=(a87*a80);
+  a87=(a87*a29);
+  a87=(a87/a53);
+  a72=(a52*a72);
+  a70=(a19*a70);
+  a72=(a72+a70);
+  a87=(a87+a72);
+  a84=(a63*a84);
+  a77=(a45*a77);
+  a84=(a84+a77);
+  a87=(a87+a84);
+  a84=(a35*a58);
+  a84=(a84*a80);
+  a84=(a84*a57);
+  a84=(a84/a64);
+  a87=(a87-a84);
+  a84=(a65*a87);
+  a86=(a86-a84);
+  a84=(a09*a86);
+  a84=(a11+a84);
+  a80=(a68*a84);
+  a87=(a18*a87);
+  a14=(a65*a14);
+  a87=(a87-a14);
+  a14=(a09*a87);
+  a14=(a13+a14);
+  a68=(a68*a14);
+  a80=(a80+a68);
+  a68=(2.*a80);
+  a17=(a17+a68);
+  a68=arg[7]? arg[7][0] : 0;
+  a77=(a68*a84);
+  a77=(a04+a77);
+  a72=(a68*a14);
+  a72=(a05+a72);
+  a77=(a77-a72);
+  a03=(a03*a77);
+  a72=cos(a03);
+  a70=(a02*a72);
+  a70=(a70/a10);
+  a27=(a22*a27);
+  a16=sin(a27);
+  a88=(a21*a16);
+  a27=cos(a27);
+  a89=(a25*a27);
+  a89=(a88+a89);
+  a90=(a20*a89);
+  a90=(a90/a28);
+  a42=(a09*a42);
+  a42=(a00+a42);
+  a91=(a31*a27);
+  a42=(a42+a91);
+  a42=(a42-a74);
+  a74=(a30*a42);
+  a73=(a73-a74);
+  a74=(a21*a27);
+  a91=(a25*a16);
+  a91=(a74+a91);
+  a92=(a34*a91);
+  a92=(a92/a38);
+  a92=(a92*a84);
+  a93=(a39*a16);
+  a74=(a74+a93);
+  a93=(a34*a74);
+  a93=(a93/a38);
+  a93=(a93*a14);
+  a92=(a92+a93);
+  a92=(a92-a79);
+  a92=(a33*a92);
+  a73=(a73-a92);
+  a12=(a78*a12);
+  a12=atan(a12);
+  a92=(a09*a12);
+  a92=(a40+a92);
+  a92=(a37*a92);
+  a73=(a73-a92);
+  a92=(a14-a84);
+  a79=(a41*a92);
+  a27=(a39*a27);
+  a88=(a88+a27);
+  a27=(a79*a88);
+  a27=(a27/a44);
+  a27=(a27*a84);
+  a79=(a79*a89);
+  a79=(a79/a44);
+  a79=(a79*a14);
+  a27=(a27+a79);
+  a73=(a73-a27);
+  a90=(a90*a73);
+  a27=(a74/a06);
+  a15=(a02*a15);
+  a15=(a15/a10);
+  a79=(a15*a35);
+  a15=(a15*a60);
+  a79=(a79+a15);
+  a15=(a09*a79);
+  a15=(a47+a15);
+  a16=(a31*a16);
+  a15=(a15+a16);
+  a15=(a15-a69);
+  a69=(a46*a15);
+  a81=(a81-a69);
+  a69=(a34*a88);
+  a69=(a69/a38);
+  a69=(a69*a84);
+  a89=(a34*a89);
+  a89=(a89/a38);
+  a89=(a89*a14);
+  a69=(a69+a89);
+  a69=(a69-a71);
+  a69=(a48*a69);
+  a81=(a81-a69);
+  a82=(a85*a82);
+  a82=atan(a82);
+  a09=(a09*a82);
+  a09=(a26+a09);
+  a09=(a49*a09);
+  a81=(a81-a09);
+  a09=(a50*a92);
+  a69=(a09*a91);
+  a69=(a69/a53);
+  a69=(a69*a84);
+  a09=(a09*a74);
+  a09=(a09/a53);
+  a09=(a09*a14);
+  a69=(a69+a09);
+  a81=(a81-a69);
+  a27=(a27*a81);
+  a90=(a90+a27);
+  a27=(a19*a90);
+  a88=(a88/a06);
+  a88=(a88*a73);
+  a91=(a20*a91);
+  a91=(a91/a28);
+  a91=(a91*a81);
+  a88=(a88+a91);
+  a91=(a52*a88);
+  a27=(a27+a91);
+  a91=(a14*a36);
+  a91=(a91*a92);
+  a91=(a91*a29);
+  a91=(a91/a53);
+  a27=(a27-a91);
+  a24=sin(a24);
+  a91=(a51*a24);
+  a81=(a54*a67);
+  a81=(a91+a81);
+  a81=(a20*a81);
+  a81=(a81/a56);
+  a81=(a81*a75);
+  a73=(a51*a67);
+  a69=(a59*a24);
+  a69=(a73+a69);
+  a69=(a69/a61);
+  a69=(a69*a76);
+  a81=(a81+a69);
+  a69=(a45*a81);
+  a67=(a59*a67);
+  a91=(a91+a67);
+  a91=(a91/a61);
+  a91=(a91*a75);
+  a75=(a54*a24);
+  a73=(a73+a75);
+  a73=(a20*a73);
+  a73=(a73/a56);
+  a73=(a73*a76);
+  a91=(a91+a73);
+  a73=(a63*a91);
+  a69=(a69+a73);
+  a27=(a27+a69);
+  a69=(a14*a58);
+  a69=(a69*a92);
+  a69=(a69*a57);
+  a69=(a69/a64);
+  a27=(a27+a69);
+  a69=(a18*a27);
+  a73=(a84*a36);
+  a73=(a73*a92);
+  a73=(a73*a29);
+  a73=(a73/a53);
+  a90=(a52*a90);
+  a88=(a19*a88);
+  a90=(a90+a88);
+  a73=(a73+a90);
+  a81=(a63*a81);
+  a91=(a45*a91);
+  a81=(a81+a91);
+  a73=(a73+a81);
+  a81=(a84*a58);
+  a81=(a81*a92);
+  a81=(a81*a57);
+  a81=(a81/a64);
+  a73=(a73-a81);
+  a81=(a65*a73);
+  a69=(a69-a81);
+  a81=(a68*a69);
+  a81=(a11+a81);
+  a92=(a70*a81);
+  a73=(a18*a73);
+  a27=(a65*a27);
+  a73=(a73-a27);
+  a27=(a68*a73);
+  a27=(a13+a27);
+  a70=(a70*a27);
+  a92=(a92+a70);
+  a17=(a17+a92);
+  a17=(a01*a17);
+  a17=(a00+a17);
+  if (res[0]!=0) res[0][0]=a17;
+  a79=(2.*a79);
+  a83=(a83+a79);
+  a24=(a02*a24);
+  a24=(a24/a10);
+  a79=(a24*a84);
+  a24=(a24*a14);
+  a79=(a79+a24);
+  a24=(2.*a79);
+  a83=(a83+a24);
+  a03=sin(a03);
+  a02=(a02*a03);
+  a02=(a02/a10);
+  a10=(a02*a81);
+  a02=(a02*a27);
+  a10=(a10+a02);
+  a83=(a83+a10);
+  a83=(a01*a83);
+  a83=(a47+a83);
+  if (res[0]!=0) res[0][1]=a83;
+  a35=(2.*a35);
+  a35=(a11+a35);
+  a84=(2.*a84);
+  a35=(a35+a84);
+  a35=(a35+a81);
+  a35=(a01*a35);
+  a04=(a04+a35);
+  if (res[0]!=0) res[0][2]=a04;
+  a60=(2.*a60);
+  a60=(a13+a60);
+  a14=(2.*a14);
+  a60=(a60+a14);
+  a60=(a60+a27);
+  a60=(a01*a60);
+  a05=(a05+a60);
+  if (res[0]!=0) res[0][3]=a05;
+  a86=(2.*a86);
+  a62=(a62+a86);
+  a69=(2.*a69);
+  a62=(a62+a69);
+  a22=(a22*a77);
+  a77=sin(a22);
+  a69=(a21*a77);
+  a22=cos(a22);
+  a86=(a25*a22);
+  a86=(a69+a86);
+  a05=(a20*a86);
+  a05=(a05/a28);
+  a60=arg[1]? arg[1][16] : 0;
+  a80=(a68*a80);
+  a80=(a00+a80);
+  a14=(a31*a22);
+  a80=(a80+a14);
+  a14=arg[1]? arg[1][12] : 0;
+  a80=(a80-a14);
+  a30=(a30*a80);
+  a60=(a60-a30);
+  a21=(a21*a22);
+  a25=(a25*a77);
+  a25=(a21+a25);
+  a30=(a34*a25);
+  a30=(a30/a38);
+  a30=(a30*a81);
+  a14=(a39*a77);
+  a21=(a21+a14);
+  a14=(a34*a21);
+  a14=(a14/a38);
+  a14=(a14*a27);
+  a30=(a30+a14);
+  a14=arg[1]? arg[1][14] : 0;
+  a30=(a30-a14);
+  a33=(a33*a30);
+  a60=(a60-a33);
+  a42=(a78*a42);
+  a42=atan(a42);
+  a33=(a68*a42);
+  a33=(a40+a33);
+  a37=(a37*a33);
+  a60=(a60-a37);
+  a37=(a27-a81);
+  a41=(a41*a37);
+  a39=(a39*a22);
+  a69=(a69+a39);
+  a39=(a41*a69);
+  a39=(a39/a44);
+  a39=(a39*a81);
+  a41=(a41*a86);
+  a41=(a41/a44);
+  a41=(a41*a27);
+  a39=(a39+a41);
+  a60=(a60-a39);
+  a05=(a05*a60);
+  a39=(a21/a06);
+  a41=arg[1]? arg[1][17] : 0;
+  a79=(a68*a79);
+  a79=(a47+a79);
+  a31=(a31*a77);
+  a79=(a79+a31);
+  a31=arg[1]? arg[1][13] : 0;
+  a79=(a79-a31);
+  a46=(a46*a79);
+  a41=(a41-a46);
+  a46=(a34*a69);
+  a46=(a46/a38);
+  a46=(a46*a81);
+  a34=(a34*a86);
+  a34=(a34/a38);
+  a34=(a34*a27);
+  a46=(a46+a34);
+  a34=arg[1]? arg[1][15] : 0;
+  a46=(a46-a34);
+  a48=(a48*a46);
+  a41=(a41-a48);
+  a15=(a85*a15);
+  a15=atan(a15);
+  a68=(a68*a15);
+  a68=(a26+a68);
+  a49=(a49*a68);
+  a41=(a41-a49);
+  a50=(a50*a37);
+  a49=(a50*a25);
+  a49=(a49/a53);
+  a49=(a49*a81);
+  a50=(a50*a21);
+  a50=(a50/a53);
+  a50=(a50*a27);
+  a49=(a49+a50);
+  a41=(a41-a49);
+  a39=(a39*a41);
+  a05=(a05+a39);
+  a39=(a19*a05);
+  a69=(a69/a06);
+  a69=(a69*a60);
+  a25=(a20*a25);
+  a25=(a25/a28);
+  a25=(a25*a41);
+  a69=(a69+a25);
+  a25=(a52*a69);
+  a39=(a39+a25);
+  a25=(a27*a36);
+  a25=(a25*a37);
+  a25=(a25*a29);
+  a25=(a25/a53);
+  a39=(a39-a25);
+  a25=(a51*a03);
+  a41=(a54*a72);
+  a41=(a25+a41);
+  a41=(a20*a41);
+  a41=(a41/a56);
+  a28=arg[2]? arg[2][4] : 0;
+  a41=(a41*a28);
+  a51=(a51*a72);
+  a60=(a59*a03);
+  a60=(a51+a60);
+  a60=(a60/a61);
+  a06=arg[2]? arg[2][5] : 0;
+  a60=(a60*a06);
+  a41=(a41+a60);
+  a60=(a45*a41);
+  a59=(a59*a72);
+  a25=(a25+a59);
+  a25=(a25/a61);
+  a25=(a25*a28);
+  a54=(a54*a03);
+  a51=(a51+a54);
+  a20=(a20*a51);
+  a20=(a20/a56);
+  a20=(a20*a06);
+  a25=(a25+a20);
+  a20=(a63*a25);
+  a60=(a60+a20);
+  a39=(a39+a60);
+  a27=(a27*a58);
+  a27=(a27*a37);
+  a27=(a27*a57);
+  a27=(a27/a64);
+  a39=(a39+a27);
+  a27=(a18*a39);
+  a36=(a81*a36);
+  a36=(a36*a37);
+  a36=(a36*a29);
+  a36=(a36/a53);
+  a52=(a52*a05);
+  a19=(a19*a69);
+  a52=(a52+a19);
+  a36=(a36+a52);
+  a63=(a63*a41);
+  a45=(a45*a25);
+  a63=(a63+a45);
+  a36=(a36+a63);
+  a81=(a81*a58);
+  a81=(a81*a37);
+  a81=(a81*a57);
+  a81=(a81/a64);
+  a36=(a36-a81);
+  a81=(a65*a36);
+  a27=(a27-a81);
+  a62=(a62+a27);
+  a62=(a01*a62);
+  a11=(a11+a62);
+  if (res[0]!=0) res[0][4]=a11;
+  a87=(2.*a87);
+  a55=(a55+a87);
+  a73=(2.*a73);
+  a55=(a55+a73);
+  a18=(a18*a36);
+  a65=(a65*a39);
+  a18=(a18-a65);
+  a55=(a55+a18);
+  a55=(a01*a55);
+  a13=(a13+a55);
+  if (res[0]!=0) res[0][5]=a13;
+  a12=(2.*a12);
+  a32=(a32+a12);
+  a42=(2.*a42);
+  a32=(a32+a42);
+  a78=(a78*a80);
+  a78=atan(a78);
+  a32=(a32+a78);
+  a32=(a01*a32);
+  a40=(a40+a32);
+  if (res[0]!=0) res[0][6]=a40;
+  a82=(2.*a82);
+  a23=(a23+a82);
+  a15=(2.*a15);
+  a23=(a23+a15);
+  a85=(a85*a79);
+  a85=atan(a85);
+  a23=(a23+a85);
+  a01=(a01*a23);
+  a26=(a26+a01);
+  if (res[0]!=0) res[0][7]=a26;
+  if (res[1]!=0) res[1][0]=a43;
+  if (res[1]!=0) res[1][1]=a66;
+  a66=arg[5]? arg[5][2] : 0;
+  a08=(a66*a08);
+  a00=(a00+a08);
+  if (res[2]!=0) res[2][0]=a00;
+  a66=(a66*a07);
+  a47=(a47+a66);
+  if (res[2]!=0) res[2][1]=a47;
+  return 0;
+}
+
+/* rk4_chunk_step_acc10:(i0[8],i1[18x10],i2[6x10],i3[28x10],i4[8x10],i5[11x10],i6[11x10],i7[1x10])->(o0[8x10],o1[2x10],o2[2x10]) */
+static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real **res1=res+3, *w00=w+94, *w02=w+102, *w04=w+108, w07, *w08=w+116, *w09=w+124, *w10=w+126, *w11=w+128, *w12=w+130, *w13=w+132, *w14=w+134;
+  casadi_real *w15=w+136, *w16=w+138, *w17=w+140, *w18=w+142, *w19=w+144, *w20=w+146, *w21=w+148, *w22=w+150, *w23=w+152, *w24=w+154, *w25=w+156, *w26=w+158;
+  casadi_real *w27=w+160, *w28=w+162;
+  const casadi_real **arg1=arg+8, *wr00, *wr01, *wr03, *wr04, *wr05, *wr06, *wr08;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
   /* #1: @1 = input[1][0] */
@@ -5579,303 +6599,333 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   /* #5: @5 = input[5][0] */
   wr05 = arg[5] ? arg[5] : casadi_zeros;
   /* #6: @6 = input[6][0] */
-  w06 = arg[6] ? arg[6][0] : 0;
-  /* #7: {@7, @8, @9} = rk4_step(@0, @1, @2, @3, @4, @5, @6) */
+  wr06 = arg[6] ? arg[6] : casadi_zeros;
+  /* #7: @7 = input[7][0] */
+  w07 = arg[7] ? arg[7][0] : 0;
+  /* #8: {@8, @9, @10} = rk4_chunk_step(@0, @1, @2, @3, @4, @5, @6, @7) */
   arg1[0]=wr00;
   arg1[1]=wr01;
   arg1[2]=w02;
   arg1[3]=wr03;
   arg1[4]=wr04;
   arg1[5]=wr05;
-  arg1[6]=(&w06);
-  res1[0]=w07;
-  res1[1]=w08;
-  res1[2]=w09;
-  if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
-  /* #8: output[0][0] = @7 */
-  casadi_copy(w07, 8, res[0]);
-  /* #9: @1 = input[1][1] */
+  arg1[6]=wr06;
+  arg1[7]=(&w07);
+  res1[0]=w08;
+  res1[1]=w09;
+  res1[2]=w10;
+  if (casadi_f26(arg1, res1, iw, w, 0)) return 1;
+  /* #9: output[0][0] = @8 */
+  casadi_copy(w08, 8, res[0]);
+  /* #10: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+18 : casadi_zeros;
-  /* #10: @2 = input[2][1] */
+  /* #11: @2 = input[2][1] */
   casadi_copy(arg[2] ? arg[2]+6 : 0, 6, w02);
-  /* #11: @0 = input[3][1] */
-  wr00 = arg[3] ? arg[3]+8 : casadi_zeros;
-  /* #12: @4 = input[4][1] */
-  wr04 = arg[4] ? arg[4]+11 : casadi_zeros;
-  /* #13: @5 = input[5][1] */
+  /* #12: @3 = input[3][1] */
+  wr03 = arg[3] ? arg[3]+28 : casadi_zeros;
+  /* #13: @0 = input[4][1] */
+  wr00 = arg[4] ? arg[4]+8 : casadi_zeros;
+  /* #14: @5 = input[5][1] */
   wr05 = arg[5] ? arg[5]+11 : casadi_zeros;
-  /* #14: @6 = input[6][1] */
-  w06 = arg[6] ? arg[6][1] : 0;
-  /* #15: {@3, @10, @11} = rk4_step(@7, @1, @2, @0, @4, @5, @6) */
-  arg1[0]=w07;
+  /* #15: @6 = input[6][1] */
+  wr06 = arg[6] ? arg[6]+11 : casadi_zeros;
+  /* #16: @7 = input[7][1] */
+  w07 = arg[7] ? arg[7][1] : 0;
+  /* #17: {@4, @11, @12} = rk4_chunk_step(@8, @1, @2, @3, @0, @5, @6, @7) */
+  arg1[0]=w08;
   arg1[1]=wr01;
   arg1[2]=w02;
-  arg1[3]=wr00;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr00;
   arg1[5]=wr05;
-  arg1[6]=(&w06);
-  res1[0]=w03;
-  res1[1]=w10;
-  res1[2]=w11;
-  if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
-  /* #16: output[0][1] = @3 */
-  if (res[0]) casadi_copy(w03, 8, res[0]+8);
-  /* #17: @1 = input[1][2] */
+  arg1[6]=wr06;
+  arg1[7]=(&w07);
+  res1[0]=w04;
+  res1[1]=w11;
+  res1[2]=w12;
+  if (casadi_f26(arg1, res1, iw, w, 0)) return 1;
+  /* #18: output[0][1] = @4 */
+  if (res[0]) casadi_copy(w04, 8, res[0]+8);
+  /* #19: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+36 : casadi_zeros;
-  /* #18: @2 = input[2][2] */
+  /* #20: @2 = input[2][2] */
   casadi_copy(arg[2] ? arg[2]+12 : 0, 6, w02);
-  /* #19: @7 = input[3][2] */
-  wr07 = arg[3] ? arg[3]+16 : casadi_zeros;
-  /* #20: @4 = input[4][2] */
-  wr04 = arg[4] ? arg[4]+22 : casadi_zeros;
-  /* #21: @5 = input[5][2] */
+  /* #21: @3 = input[3][2] */
+  wr03 = arg[3] ? arg[3]+56 : casadi_zeros;
+  /* #22: @8 = input[4][2] */
+  wr08 = arg[4] ? arg[4]+16 : casadi_zeros;
+  /* #23: @5 = input[5][2] */
   wr05 = arg[5] ? arg[5]+22 : casadi_zeros;
-  /* #22: @6 = input[6][2] */
-  w06 = arg[6] ? arg[6][2] : 0;
-  /* #23: {@0, @12, @13} = rk4_step(@3, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w03;
+  /* #24: @6 = input[6][2] */
+  wr06 = arg[6] ? arg[6]+22 : casadi_zeros;
+  /* #25: @7 = input[7][2] */
+  w07 = arg[7] ? arg[7][2] : 0;
+  /* #26: {@0, @13, @14} = rk4_chunk_step(@4, @1, @2, @3, @8, @5, @6, @7) */
+  arg1[0]=w04;
   arg1[1]=wr01;
   arg1[2]=w02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
   arg1[5]=wr05;
-  arg1[6]=(&w06);
+  arg1[6]=wr06;
+  arg1[7]=(&w07);
   res1[0]=w00;
-  res1[1]=w12;
-  res1[2]=w13;
-  if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
-  /* #24: output[0][2] = @0 */
+  res1[1]=w13;
+  res1[2]=w14;
+  if (casadi_f26(arg1, res1, iw, w, 0)) return 1;
+  /* #27: output[0][2] = @0 */
   if (res[0]) casadi_copy(w00, 8, res[0]+16);
-  /* #25: @1 = input[1][3] */
+  /* #28: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+54 : casadi_zeros;
-  /* #26: @2 = input[2][3] */
+  /* #29: @2 = input[2][3] */
   casadi_copy(arg[2] ? arg[2]+18 : 0, 6, w02);
-  /* #27: @3 = input[3][3] */
-  wr03 = arg[3] ? arg[3]+24 : casadi_zeros;
-  /* #28: @4 = input[4][3] */
-  wr04 = arg[4] ? arg[4]+33 : casadi_zeros;
-  /* #29: @5 = input[5][3] */
+  /* #30: @3 = input[3][3] */
+  wr03 = arg[3] ? arg[3]+84 : casadi_zeros;
+  /* #31: @4 = input[4][3] */
+  wr04 = arg[4] ? arg[4]+24 : casadi_zeros;
+  /* #32: @5 = input[5][3] */
   wr05 = arg[5] ? arg[5]+33 : casadi_zeros;
-  /* #30: @6 = input[6][3] */
-  w06 = arg[6] ? arg[6][3] : 0;
-  /* #31: {@7, @14, @15} = rk4_step(@0, @1, @2, @3, @4, @5, @6) */
+  /* #33: @6 = input[6][3] */
+  wr06 = arg[6] ? arg[6]+33 : casadi_zeros;
+  /* #34: @7 = input[7][3] */
+  w07 = arg[7] ? arg[7][3] : 0;
+  /* #35: {@8, @15, @16} = rk4_chunk_step(@0, @1, @2, @3, @4, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=w02;
   arg1[3]=wr03;
   arg1[4]=wr04;
   arg1[5]=wr05;
-  arg1[6]=(&w06);
-  res1[0]=w07;
-  res1[1]=w14;
-  res1[2]=w15;
-  if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
-  /* #32: output[0][3] = @7 */
-  if (res[0]) casadi_copy(w07, 8, res[0]+24);
-  /* #33: @1 = input[1][4] */
+  arg1[6]=wr06;
+  arg1[7]=(&w07);
+  res1[0]=w08;
+  res1[1]=w15;
+  res1[2]=w16;
+  if (casadi_f26(arg1, res1, iw, w, 0)) return 1;
+  /* #36: output[0][3] = @8 */
+  if (res[0]) casadi_copy(w08, 8, res[0]+24);
+  /* #37: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+72 : casadi_zeros;
-  /* #34: @2 = input[2][4] */
+  /* #38: @2 = input[2][4] */
   casadi_copy(arg[2] ? arg[2]+24 : 0, 6, w02);
-  /* #35: @0 = input[3][4] */
-  wr00 = arg[3] ? arg[3]+32 : casadi_zeros;
-  /* #36: @4 = input[4][4] */
-  wr04 = arg[4] ? arg[4]+44 : casadi_zeros;
-  /* #37: @5 = input[5][4] */
+  /* #39: @3 = input[3][4] */
+  wr03 = arg[3] ? arg[3]+112 : casadi_zeros;
+  /* #40: @0 = input[4][4] */
+  wr00 = arg[4] ? arg[4]+32 : casadi_zeros;
+  /* #41: @5 = input[5][4] */
   wr05 = arg[5] ? arg[5]+44 : casadi_zeros;
-  /* #38: @6 = input[6][4] */
-  w06 = arg[6] ? arg[6][4] : 0;
-  /* #39: {@3, @16, @17} = rk4_step(@7, @1, @2, @0, @4, @5, @6) */
-  arg1[0]=w07;
+  /* #42: @6 = input[6][4] */
+  wr06 = arg[6] ? arg[6]+44 : casadi_zeros;
+  /* #43: @7 = input[7][4] */
+  w07 = arg[7] ? arg[7][4] : 0;
+  /* #44: {@4, @17, @18} = rk4_chunk_step(@8, @1, @2, @3, @0, @5, @6, @7) */
+  arg1[0]=w08;
   arg1[1]=wr01;
   arg1[2]=w02;
-  arg1[3]=wr00;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr00;
   arg1[5]=wr05;
-  arg1[6]=(&w06);
-  res1[0]=w03;
-  res1[1]=w16;
-  res1[2]=w17;
-  if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
-  /* #40: output[0][4] = @3 */
-  if (res[0]) casadi_copy(w03, 8, res[0]+32);
-  /* #41: @1 = input[1][5] */
+  arg1[6]=wr06;
+  arg1[7]=(&w07);
+  res1[0]=w04;
+  res1[1]=w17;
+  res1[2]=w18;
+  if (casadi_f26(arg1, res1, iw, w, 0)) return 1;
+  /* #45: output[0][4] = @4 */
+  if (res[0]) casadi_copy(w04, 8, res[0]+32);
+  /* #46: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+90 : casadi_zeros;
-  /* #42: @2 = input[2][5] */
+  /* #47: @2 = input[2][5] */
   casadi_copy(arg[2] ? arg[2]+30 : 0, 6, w02);
-  /* #43: @7 = input[3][5] */
-  wr07 = arg[3] ? arg[3]+40 : casadi_zeros;
-  /* #44: @4 = input[4][5] */
-  wr04 = arg[4] ? arg[4]+55 : casadi_zeros;
-  /* #45: @5 = input[5][5] */
+  /* #48: @3 = input[3][5] */
+  wr03 = arg[3] ? arg[3]+140 : casadi_zeros;
+  /* #49: @8 = input[4][5] */
+  wr08 = arg[4] ? arg[4]+40 : casadi_zeros;
+  /* #50: @5 = input[5][5] */
   wr05 = arg[5] ? arg[5]+55 : casadi_zeros;
-  /* #46: @6 = input[6][5] */
-  w06 = arg[6] ? arg[6][5] : 0;
-  /* #47: {@0, @18, @19} = rk4_step(@3, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w03;
+  /* #51: @6 = input[6][5] */
+  wr06 = arg[6] ? arg[6]+55 : casadi_zeros;
+  /* #52: @7 = input[7][5] */
+  w07 = arg[7] ? arg[7][5] : 0;
+  /* #53: {@0, @19, @20} = rk4_chunk_step(@4, @1, @2, @3, @8, @5, @6, @7) */
+  arg1[0]=w04;
   arg1[1]=wr01;
   arg1[2]=w02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
   arg1[5]=wr05;
-  arg1[6]=(&w06);
+  arg1[6]=wr06;
+  arg1[7]=(&w07);
   res1[0]=w00;
-  res1[1]=w18;
-  res1[2]=w19;
-  if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
-  /* #48: output[0][5] = @0 */
+  res1[1]=w19;
+  res1[2]=w20;
+  if (casadi_f26(arg1, res1, iw, w, 0)) return 1;
+  /* #54: output[0][5] = @0 */
   if (res[0]) casadi_copy(w00, 8, res[0]+40);
-  /* #49: @1 = input[1][6] */
+  /* #55: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+108 : casadi_zeros;
-  /* #50: @2 = input[2][6] */
+  /* #56: @2 = input[2][6] */
   casadi_copy(arg[2] ? arg[2]+36 : 0, 6, w02);
-  /* #51: @3 = input[3][6] */
-  wr03 = arg[3] ? arg[3]+48 : casadi_zeros;
-  /* #52: @4 = input[4][6] */
-  wr04 = arg[4] ? arg[4]+66 : casadi_zeros;
-  /* #53: @5 = input[5][6] */
+  /* #57: @3 = input[3][6] */
+  wr03 = arg[3] ? arg[3]+168 : casadi_zeros;
+  /* #58: @4 = input[4][6] */
+  wr04 = arg[4] ? arg[4]+48 : casadi_zeros;
+  /* #59: @5 = input[5][6] */
   wr05 = arg[5] ? arg[5]+66 : casadi_zeros;
-  /* #54: @6 = input[6][6] */
-  w06 = arg[6] ? arg[6][6] : 0;
-  /* #55: {@7, @20, @21} = rk4_step(@0, @1, @2, @3, @4, @5, @6) */
+  /* #60: @6 = input[6][6] */
+  wr06 = arg[6] ? arg[6]+66 : casadi_zeros;
+  /* #61: @7 = input[7][6] */
+  w07 = arg[7] ? arg[7][6] : 0;
+  /* #62: {@8, @21, @22} = rk4_chunk_step(@0, @1, @2, @3, @4, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=w02;
   arg1[3]=wr03;
   arg1[4]=wr04;
   arg1[5]=wr05;
-  arg1[6]=(&w06);
-  res1[0]=w07;
-  res1[1]=w20;
-  res1[2]=w21;
-  if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
-  /* #56: output[0][6] = @7 */
-  if (res[0]) casadi_copy(w07, 8, res[0]+48);
-  /* #57: @1 = input[1][7] */
+  arg1[6]=wr06;
+  arg1[7]=(&w07);
+  res1[0]=w08;
+  res1[1]=w21;
+  res1[2]=w22;
+  if (casadi_f26(arg1, res1, iw, w, 0)) return 1;
+  /* #63: output[0][6] = @8 */
+  if (res[0]) casadi_copy(w08, 8, res[0]+48);
+  /* #64: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+126 : casadi_zeros;
-  /* #58: @2 = input[2][7] */
+  /* #65: @2 = input[2][7] */
   casadi_copy(arg[2] ? arg[2]+42 : 0, 6, w02);
-  /* #59: @0 = input[3][7] */
-  wr00 = arg[3] ? arg[3]+56 : casadi_zeros;
-  /* #60: @4 = input[4][7] */
-  wr04 = arg[4] ? arg[4]+77 : casadi_zeros;
-  /* #61: @5 = input[5][7] */
+  /* #66: @3 = input[3][7] */
+  wr03 = arg[3] ? arg[3]+196 : casadi_zeros;
+  /* #67: @0 = input[4][7] */
+  wr00 = arg[4] ? arg[4]+56 : casadi_zeros;
+  /* #68: @5 = input[5][7] */
   wr05 = arg[5] ? arg[5]+77 : casadi_zeros;
-  /* #62: @6 = input[6][7] */
-  w06 = arg[6] ? arg[6][7] : 0;
-  /* #63: {@3, @22, @23} = rk4_step(@7, @1, @2, @0, @4, @5, @6) */
-  arg1[0]=w07;
+  /* #69: @6 = input[6][7] */
+  wr06 = arg[6] ? arg[6]+77 : casadi_zeros;
+  /* #70: @7 = input[7][7] */
+  w07 = arg[7] ? arg[7][7] : 0;
+  /* #71: {@4, @23, @24} = rk4_chunk_step(@8, @1, @2, @3, @0, @5, @6, @7) */
+  arg1[0]=w08;
   arg1[1]=wr01;
   arg1[2]=w02;
-  arg1[3]=wr00;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr00;
   arg1[5]=wr05;
-  arg1[6]=(&w06);
-  res1[0]=w03;
-  res1[1]=w22;
-  res1[2]=w23;
-  if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
-  /* #64: output[0][7] = @3 */
-  if (res[0]) casadi_copy(w03, 8, res[0]+56);
-  /* #65: @1 = input[1][8] */
+  arg1[6]=wr06;
+  arg1[7]=(&w07);
+  res1[0]=w04;
+  res1[1]=w23;
+  res1[2]=w24;
+  if (casadi_f26(arg1, res1, iw, w, 0)) return 1;
+  /* #72: output[0][7] = @4 */
+  if (res[0]) casadi_copy(w04, 8, res[0]+56);
+  /* #73: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+144 : casadi_zeros;
-  /* #66: @2 = input[2][8] */
+  /* #74: @2 = input[2][8] */
   casadi_copy(arg[2] ? arg[2]+48 : 0, 6, w02);
-  /* #67: @7 = input[3][8] */
-  wr07 = arg[3] ? arg[3]+64 : casadi_zeros;
-  /* #68: @4 = input[4][8] */
-  wr04 = arg[4] ? arg[4]+88 : casadi_zeros;
-  /* #69: @5 = input[5][8] */
+  /* #75: @3 = input[3][8] */
+  wr03 = arg[3] ? arg[3]+224 : casadi_zeros;
+  /* #76: @8 = input[4][8] */
+  wr08 = arg[4] ? arg[4]+64 : casadi_zeros;
+  /* #77: @5 = input[5][8] */
   wr05 = arg[5] ? arg[5]+88 : casadi_zeros;
-  /* #70: @6 = input[6][8] */
-  w06 = arg[6] ? arg[6][8] : 0;
-  /* #71: {@0, @24, @25} = rk4_step(@3, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w03;
+  /* #78: @6 = input[6][8] */
+  wr06 = arg[6] ? arg[6]+88 : casadi_zeros;
+  /* #79: @7 = input[7][8] */
+  w07 = arg[7] ? arg[7][8] : 0;
+  /* #80: {@0, @25, @26} = rk4_chunk_step(@4, @1, @2, @3, @8, @5, @6, @7) */
+  arg1[0]=w04;
   arg1[1]=wr01;
   arg1[2]=w02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
   arg1[5]=wr05;
-  arg1[6]=(&w06);
+  arg1[6]=wr06;
+  arg1[7]=(&w07);
   res1[0]=w00;
-  res1[1]=w24;
-  res1[2]=w25;
-  if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
-  /* #72: output[0][8] = @0 */
+  res1[1]=w25;
+  res1[2]=w26;
+  if (casadi_f26(arg1, res1, iw, w, 0)) return 1;
+  /* #81: output[0][8] = @0 */
   if (res[0]) casadi_copy(w00, 8, res[0]+64);
-  /* #73: @1 = input[1][9] */
+  /* #82: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+162 : casadi_zeros;
-  /* #74: @2 = input[2][9] */
+  /* #83: @2 = input[2][9] */
   casadi_copy(arg[2] ? arg[2]+54 : 0, 6, w02);
-  /* #75: @3 = input[3][9] */
-  wr03 = arg[3] ? arg[3]+72 : casadi_zeros;
-  /* #76: @4 = input[4][9] */
-  wr04 = arg[4] ? arg[4]+99 : casadi_zeros;
-  /* #77: @5 = input[5][9] */
+  /* #84: @3 = input[3][9] */
+  wr03 = arg[3] ? arg[3]+252 : casadi_zeros;
+  /* #85: @4 = input[4][9] */
+  wr04 = arg[4] ? arg[4]+72 : casadi_zeros;
+  /* #86: @5 = input[5][9] */
   wr05 = arg[5] ? arg[5]+99 : casadi_zeros;
-  /* #78: @6 = input[6][9] */
-  w06 = arg[6] ? arg[6][9] : 0;
-  /* #79: {@7, @26, @27} = rk4_step(@0, @1, @2, @3, @4, @5, @6) */
+  /* #87: @6 = input[6][9] */
+  wr06 = arg[6] ? arg[6]+99 : casadi_zeros;
+  /* #88: @7 = input[7][9] */
+  w07 = arg[7] ? arg[7][9] : 0;
+  /* #89: {@8, @27, @28} = rk4_chunk_step(@0, @1, @2, @3, @4, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=w02;
   arg1[3]=wr03;
   arg1[4]=wr04;
   arg1[5]=wr05;
-  arg1[6]=(&w06);
-  res1[0]=w07;
-  res1[1]=w26;
-  res1[2]=w27;
-  if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
-  /* #80: output[0][9] = @7 */
-  if (res[0]) casadi_copy(w07, 8, res[0]+72);
-  /* #81: output[1][0] = @8 */
-  casadi_copy(w08, 2, res[1]);
-  /* #82: output[1][1] = @10 */
-  if (res[1]) casadi_copy(w10, 2, res[1]+2);
-  /* #83: output[1][2] = @12 */
-  if (res[1]) casadi_copy(w12, 2, res[1]+4);
-  /* #84: output[1][3] = @14 */
-  if (res[1]) casadi_copy(w14, 2, res[1]+6);
-  /* #85: output[1][4] = @16 */
-  if (res[1]) casadi_copy(w16, 2, res[1]+8);
-  /* #86: output[1][5] = @18 */
-  if (res[1]) casadi_copy(w18, 2, res[1]+10);
-  /* #87: output[1][6] = @20 */
-  if (res[1]) casadi_copy(w20, 2, res[1]+12);
-  /* #88: output[1][7] = @22 */
-  if (res[1]) casadi_copy(w22, 2, res[1]+14);
-  /* #89: output[1][8] = @24 */
-  if (res[1]) casadi_copy(w24, 2, res[1]+16);
-  /* #90: output[1][9] = @26 */
-  if (res[1]) casadi_copy(w26, 2, res[1]+18);
-  /* #91: output[2][0] = @9 */
-  casadi_copy(w09, 2, res[2]);
-  /* #92: output[2][1] = @11 */
-  if (res[2]) casadi_copy(w11, 2, res[2]+2);
-  /* #93: output[2][2] = @13 */
-  if (res[2]) casadi_copy(w13, 2, res[2]+4);
-  /* #94: output[2][3] = @15 */
-  if (res[2]) casadi_copy(w15, 2, res[2]+6);
-  /* #95: output[2][4] = @17 */
-  if (res[2]) casadi_copy(w17, 2, res[2]+8);
-  /* #96: output[2][5] = @19 */
-  if (res[2]) casadi_copy(w19, 2, res[2]+10);
-  /* #97: output[2][6] = @21 */
-  if (res[2]) casadi_copy(w21, 2, res[2]+12);
-  /* #98: output[2][7] = @23 */
-  if (res[2]) casadi_copy(w23, 2, res[2]+14);
-  /* #99: output[2][8] = @25 */
-  if (res[2]) casadi_copy(w25, 2, res[2]+16);
-  /* #100: output[2][9] = @27 */
-  if (res[2]) casadi_copy(w27, 2, res[2]+18);
+  arg1[6]=wr06;
+  arg1[7]=(&w07);
+  res1[0]=w08;
+  res1[1]=w27;
+  res1[2]=w28;
+  if (casadi_f26(arg1, res1, iw, w, 0)) return 1;
+  /* #90: output[0][9] = @8 */
+  if (res[0]) casadi_copy(w08, 8, res[0]+72);
+  /* #91: output[1][0] = @9 */
+  casadi_copy(w09, 2, res[1]);
+  /* #92: output[1][1] = @11 */
+  if (res[1]) casadi_copy(w11, 2, res[1]+2);
+  /* #93: output[1][2] = @13 */
+  if (res[1]) casadi_copy(w13, 2, res[1]+4);
+  /* #94: output[1][3] = @15 */
+  if (res[1]) casadi_copy(w15, 2, res[1]+6);
+  /* #95: output[1][4] = @17 */
+  if (res[1]) casadi_copy(w17, 2, res[1]+8);
+  /* #96: output[1][5] = @19 */
+  if (res[1]) casadi_copy(w19, 2, res[1]+10);
+  /* #97: output[1][6] = @21 */
+  if (res[1]) casadi_copy(w21, 2, res[1]+12);
+  /* #98: output[1][7] = @23 */
+  if (res[1]) casadi_copy(w23, 2, res[1]+14);
+  /* #99: output[1][8] = @25 */
+  if (res[1]) casadi_copy(w25, 2, res[1]+16);
+  /* #100: output[1][9] = @27 */
+  if (res[1]) casadi_copy(w27, 2, res[1]+18);
+  /* #101: output[2][0] = @10 */
+  casadi_copy(w10, 2, res[2]);
+  /* #102: output[2][1] = @12 */
+  if (res[2]) casadi_copy(w12, 2, res[2]+2);
+  /* #103: output[2][2] = @14 */
+  if (res[2]) casadi_copy(w14, 2, res[2]+4);
+  /* #104: output[2][3] = @16 */
+  if (res[2]) casadi_copy(w16, 2, res[2]+6);
+  /* #105: output[2][4] = @18 */
+  if (res[2]) casadi_copy(w18, 2, res[2]+8);
+  /* #106: output[2][5] = @20 */
+  if (res[2]) casadi_copy(w20, 2, res[2]+10);
+  /* #107: output[2][6] = @22 */
+  if (res[2]) casadi_copy(w22, 2, res[2]+12);
+  /* #108: output[2][7] = @24 */
+  if (res[2]) casadi_copy(w24, 2, res[2]+14);
+  /* #109: output[2][8] = @26 */
+  if (res[2]) casadi_copy(w26, 2, res[2]+16);
+  /* #110: output[2][9] = @28 */
+  if (res[2]) casadi_copy(w28, 2, res[2]+18);
   return 0;
 }
 
-/* rk4_step_acc10_acc10:(xi[8],ref3[18x100],eta3[6x100],gains[8x100],p[11x100],p_ctrl[11x100],h[1x100])->(xi_next[8x100],tau[2x100],y[2x100]) */
-static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *w00=w+206, *w03=w+214, *w07=w+294, *w08=w+374, *w09=w+394, *w10=w+414, *w11=w+434, *w12=w+454, *w13=w+474, *w14=w+494, *w15=w+514;
-  casadi_real *w16=w+534, *w17=w+554, *w18=w+574, *w19=w+594, *w20=w+614, *w21=w+634, *w22=w+654, *w23=w+674, *w24=w+694, *w25=w+714, *w26=w+734, *w27=w+754;
-  const casadi_real **arg1=arg+7, *wr00, *wr01, *wr02, *wr03, *wr04, *wr05, *wr06, *wr07;
+/* rk4_chunk_step_acc10_acc10:(i0[8],i1[18x100],i2[6x100],i3[28x100],i4[8x100],i5[11x100],i6[11x100],i7[1x100])->(o0[8x100],o1[2x100],o2[2x100]) */
+static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real **res1=res+3, *w00=w+233, *w04=w+241, *w08=w+321, *w09=w+401, *w10=w+421, *w11=w+441, *w12=w+461, *w13=w+481, *w14=w+501, *w15=w+521, *w16=w+541;
+  casadi_real *w17=w+561, *w18=w+581, *w19=w+601, *w20=w+621, *w21=w+641, *w22=w+661, *w23=w+681, *w24=w+701, *w25=w+721, *w26=w+741, *w27=w+761, *w28=w+781;
+  const casadi_real **arg1=arg+8, *wr00, *wr01, *wr02, *wr03, *wr04, *wr05, *wr06, *wr07, *wr08;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
   /* #1: @1 = input[1][0] */
@@ -5890,7 +6940,9 @@ static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw
   wr05 = arg[5] ? arg[5] : casadi_zeros;
   /* #6: @6 = input[6][0] */
   wr06 = arg[6] ? arg[6] : casadi_zeros;
-  /* #7: {@7, @8, @9} = rk4_step_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  /* #7: @7 = input[7][0] */
+  wr07 = arg[7] ? arg[7] : casadi_zeros;
+  /* #8: {@8, @9, @10} = rk4_chunk_step_acc10(@0, @1, @2, @3, @4, @5, @6, @7) */
   arg1[0]=wr00;
   arg1[1]=wr01;
   arg1[2]=wr02;
@@ -5898,55 +6950,61 @@ static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[4]=wr04;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w07;
-  res1[1]=w08;
-  res1[2]=w09;
-  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
-  /* #8: output[0][0] = @7 */
-  casadi_copy(w07, 80, res[0]);
-  /* #9: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w07+72, 8, w00);
-  /* #10: @1 = input[1][1] */
+  arg1[7]=wr07;
+  res1[0]=w08;
+  res1[1]=w09;
+  res1[2]=w10;
+  if (casadi_f25(arg1, res1, iw, w, 0)) return 1;
+  /* #9: output[0][0] = @8 */
+  casadi_copy(w08, 80, res[0]);
+  /* #10: {NULL, @0} = horzsplit(@8) */
+  casadi_copy(w08+72, 8, w00);
+  /* #11: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+180 : casadi_zeros;
-  /* #11: @2 = input[2][1] */
+  /* #12: @2 = input[2][1] */
   wr02 = arg[2] ? arg[2]+60 : casadi_zeros;
-  /* #12: @7 = input[3][1] */
-  wr07 = arg[3] ? arg[3]+80 : casadi_zeros;
-  /* #13: @4 = input[4][1] */
-  wr04 = arg[4] ? arg[4]+110 : casadi_zeros;
-  /* #14: @5 = input[5][1] */
+  /* #13: @3 = input[3][1] */
+  wr03 = arg[3] ? arg[3]+280 : casadi_zeros;
+  /* #14: @8 = input[4][1] */
+  wr08 = arg[4] ? arg[4]+80 : casadi_zeros;
+  /* #15: @5 = input[5][1] */
   wr05 = arg[5] ? arg[5]+110 : casadi_zeros;
-  /* #15: @6 = input[6][1] */
-  wr06 = arg[6] ? arg[6]+10 : casadi_zeros;
-  /* #16: {@3, @10, @11} = rk4_step_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  /* #16: @6 = input[6][1] */
+  wr06 = arg[6] ? arg[6]+110 : casadi_zeros;
+  /* #17: @7 = input[7][1] */
+  wr07 = arg[7] ? arg[7]+10 : casadi_zeros;
+  /* #18: {@4, @11, @12} = rk4_chunk_step_acc10(@0, @1, @2, @3, @8, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=wr02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w03;
-  res1[1]=w10;
-  res1[2]=w11;
-  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
-  /* #17: output[0][1] = @3 */
-  if (res[0]) casadi_copy(w03, 80, res[0]+80);
-  /* #18: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w03+72, 8, w00);
-  /* #19: @1 = input[1][2] */
+  arg1[7]=wr07;
+  res1[0]=w04;
+  res1[1]=w11;
+  res1[2]=w12;
+  if (casadi_f25(arg1, res1, iw, w, 0)) return 1;
+  /* #19: output[0][1] = @4 */
+  if (res[0]) casadi_copy(w04, 80, res[0]+80);
+  /* #20: {NULL, @0} = horzsplit(@4) */
+  casadi_copy(w04+72, 8, w00);
+  /* #21: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+360 : casadi_zeros;
-  /* #20: @2 = input[2][2] */
+  /* #22: @2 = input[2][2] */
   wr02 = arg[2] ? arg[2]+120 : casadi_zeros;
-  /* #21: @3 = input[3][2] */
-  wr03 = arg[3] ? arg[3]+160 : casadi_zeros;
-  /* #22: @4 = input[4][2] */
-  wr04 = arg[4] ? arg[4]+220 : casadi_zeros;
-  /* #23: @5 = input[5][2] */
+  /* #23: @3 = input[3][2] */
+  wr03 = arg[3] ? arg[3]+560 : casadi_zeros;
+  /* #24: @4 = input[4][2] */
+  wr04 = arg[4] ? arg[4]+160 : casadi_zeros;
+  /* #25: @5 = input[5][2] */
   wr05 = arg[5] ? arg[5]+220 : casadi_zeros;
-  /* #24: @6 = input[6][2] */
-  wr06 = arg[6] ? arg[6]+20 : casadi_zeros;
-  /* #25: {@7, @12, @13} = rk4_step_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  /* #26: @6 = input[6][2] */
+  wr06 = arg[6] ? arg[6]+220 : casadi_zeros;
+  /* #27: @7 = input[7][2] */
+  wr07 = arg[7] ? arg[7]+20 : casadi_zeros;
+  /* #28: {@8, @13, @14} = rk4_chunk_step_acc10(@0, @1, @2, @3, @4, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=wr02;
@@ -5954,55 +7012,61 @@ static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[4]=wr04;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w07;
-  res1[1]=w12;
-  res1[2]=w13;
-  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
-  /* #26: output[0][2] = @7 */
-  if (res[0]) casadi_copy(w07, 80, res[0]+160);
-  /* #27: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w07+72, 8, w00);
-  /* #28: @1 = input[1][3] */
+  arg1[7]=wr07;
+  res1[0]=w08;
+  res1[1]=w13;
+  res1[2]=w14;
+  if (casadi_f25(arg1, res1, iw, w, 0)) return 1;
+  /* #29: output[0][2] = @8 */
+  if (res[0]) casadi_copy(w08, 80, res[0]+160);
+  /* #30: {NULL, @0} = horzsplit(@8) */
+  casadi_copy(w08+72, 8, w00);
+  /* #31: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+540 : casadi_zeros;
-  /* #29: @2 = input[2][3] */
+  /* #32: @2 = input[2][3] */
   wr02 = arg[2] ? arg[2]+180 : casadi_zeros;
-  /* #30: @7 = input[3][3] */
-  wr07 = arg[3] ? arg[3]+240 : casadi_zeros;
-  /* #31: @4 = input[4][3] */
-  wr04 = arg[4] ? arg[4]+330 : casadi_zeros;
-  /* #32: @5 = input[5][3] */
+  /* #33: @3 = input[3][3] */
+  wr03 = arg[3] ? arg[3]+840 : casadi_zeros;
+  /* #34: @8 = input[4][3] */
+  wr08 = arg[4] ? arg[4]+240 : casadi_zeros;
+  /* #35: @5 = input[5][3] */
   wr05 = arg[5] ? arg[5]+330 : casadi_zeros;
-  /* #33: @6 = input[6][3] */
-  wr06 = arg[6] ? arg[6]+30 : casadi_zeros;
-  /* #34: {@3, @14, @15} = rk4_step_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  /* #36: @6 = input[6][3] */
+  wr06 = arg[6] ? arg[6]+330 : casadi_zeros;
+  /* #37: @7 = input[7][3] */
+  wr07 = arg[7] ? arg[7]+30 : casadi_zeros;
+  /* #38: {@4, @15, @16} = rk4_chunk_step_acc10(@0, @1, @2, @3, @8, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=wr02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w03;
-  res1[1]=w14;
-  res1[2]=w15;
-  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
-  /* #35: output[0][3] = @3 */
-  if (res[0]) casadi_copy(w03, 80, res[0]+240);
-  /* #36: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w03+72, 8, w00);
-  /* #37: @1 = input[1][4] */
+  arg1[7]=wr07;
+  res1[0]=w04;
+  res1[1]=w15;
+  res1[2]=w16;
+  if (casadi_f25(arg1, res1, iw, w, 0)) return 1;
+  /* #39: output[0][3] = @4 */
+  if (res[0]) casadi_copy(w04, 80, res[0]+240);
+  /* #40: {NULL, @0} = horzsplit(@4) */
+  casadi_copy(w04+72, 8, w00);
+  /* #41: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+720 : casadi_zeros;
-  /* #38: @2 = input[2][4] */
+  /* #42: @2 = input[2][4] */
   wr02 = arg[2] ? arg[2]+240 : casadi_zeros;
-  /* #39: @3 = input[3][4] */
-  wr03 = arg[3] ? arg[3]+320 : casadi_zeros;
-  /* #40: @4 = input[4][4] */
-  wr04 = arg[4] ? arg[4]+440 : casadi_zeros;
-  /* #41: @5 = input[5][4] */
+  /* #43: @3 = input[3][4] */
+  wr03 = arg[3] ? arg[3]+1120 : casadi_zeros;
+  /* #44: @4 = input[4][4] */
+  wr04 = arg[4] ? arg[4]+320 : casadi_zeros;
+  /* #45: @5 = input[5][4] */
   wr05 = arg[5] ? arg[5]+440 : casadi_zeros;
-  /* #42: @6 = input[6][4] */
-  wr06 = arg[6] ? arg[6]+40 : casadi_zeros;
-  /* #43: {@7, @16, @17} = rk4_step_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  /* #46: @6 = input[6][4] */
+  wr06 = arg[6] ? arg[6]+440 : casadi_zeros;
+  /* #47: @7 = input[7][4] */
+  wr07 = arg[7] ? arg[7]+40 : casadi_zeros;
+  /* #48: {@8, @17, @18} = rk4_chunk_step_acc10(@0, @1, @2, @3, @4, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=wr02;
@@ -6010,55 +7074,61 @@ static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[4]=wr04;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w07;
-  res1[1]=w16;
-  res1[2]=w17;
-  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
-  /* #44: output[0][4] = @7 */
-  if (res[0]) casadi_copy(w07, 80, res[0]+320);
-  /* #45: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w07+72, 8, w00);
-  /* #46: @1 = input[1][5] */
+  arg1[7]=wr07;
+  res1[0]=w08;
+  res1[1]=w17;
+  res1[2]=w18;
+  if (casadi_f25(arg1, res1, iw, w, 0)) return 1;
+  /* #49: output[0][4] = @8 */
+  if (res[0]) casadi_copy(w08, 80, res[0]+320);
+  /* #50: {NULL, @0} = horzsplit(@8) */
+  casadi_copy(w08+72, 8, w00);
+  /* #51: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+900 : casadi_zeros;
-  /* #47: @2 = input[2][5] */
+  /* #52: @2 = input[2][5] */
   wr02 = arg[2] ? arg[2]+300 : casadi_zeros;
-  /* #48: @7 = input[3][5] */
-  wr07 = arg[3] ? arg[3]+400 : casadi_zeros;
-  /* #49: @4 = input[4][5] */
-  wr04 = arg[4] ? arg[4]+550 : casadi_zeros;
-  /* #50: @5 = input[5][5] */
+  /* #53: @3 = input[3][5] */
+  wr03 = arg[3] ? arg[3]+1400 : casadi_zeros;
+  /* #54: @8 = input[4][5] */
+  wr08 = arg[4] ? arg[4]+400 : casadi_zeros;
+  /* #55: @5 = input[5][5] */
   wr05 = arg[5] ? arg[5]+550 : casadi_zeros;
-  /* #51: @6 = input[6][5] */
-  wr06 = arg[6] ? arg[6]+50 : casadi_zeros;
-  /* #52: {@3, @18, @19} = rk4_step_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  /* #56: @6 = input[6][5] */
+  wr06 = arg[6] ? arg[6]+550 : casadi_zeros;
+  /* #57: @7 = input[7][5] */
+  wr07 = arg[7] ? arg[7]+50 : casadi_zeros;
+  /* #58: {@4, @19, @20} = rk4_chunk_step_acc10(@0, @1, @2, @3, @8, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=wr02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w03;
-  res1[1]=w18;
-  res1[2]=w19;
-  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
-  /* #53: output[0][5] = @3 */
-  if (res[0]) casadi_copy(w03, 80, res[0]+400);
-  /* #54: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w03+72, 8, w00);
-  /* #55: @1 = input[1][6] */
+  arg1[7]=wr07;
+  res1[0]=w04;
+  res1[1]=w19;
+  res1[2]=w20;
+  if (casadi_f25(arg1, res1, iw, w, 0)) return 1;
+  /* #59: output[0][5] = @4 */
+  if (res[0]) casadi_copy(w04, 80, res[0]+400);
+  /* #60: {NULL, @0} = horzsplit(@4) */
+  casadi_copy(w04+72, 8, w00);
+  /* #61: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+1080 : casadi_zeros;
-  /* #56: @2 = input[2][6] */
+  /* #62: @2 = input[2][6] */
   wr02 = arg[2] ? arg[2]+360 : casadi_zeros;
-  /* #57: @3 = input[3][6] */
-  wr03 = arg[3] ? arg[3]+480 : casadi_zeros;
-  /* #58: @4 = input[4][6] */
-  wr04 = arg[4] ? arg[4]+660 : casadi_zeros;
-  /* #59: @5 = input[5][6] */
+  /* #63: @3 = input[3][6] */
+  wr03 = arg[3] ? arg[3]+1680 : casadi_zeros;
+  /* #64: @4 = input[4][6] */
+  wr04 = arg[4] ? arg[4]+480 : casadi_zeros;
+  /* #65: @5 = input[5][6] */
   wr05 = arg[5] ? arg[5]+660 : casadi_zeros;
-  /* #60: @6 = input[6][6] */
-  wr06 = arg[6] ? arg[6]+60 : casadi_zeros;
-  /* #61: {@7, @20, @21} = rk4_step_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  /* #66: @6 = input[6][6] */
+  wr06 = arg[6] ? arg[6]+660 : casadi_zeros;
+  /* #67: @7 = input[7][6] */
+  wr07 = arg[7] ? arg[7]+60 : casadi_zeros;
+  /* #68: {@8, @21, @22} = rk4_chunk_step_acc10(@0, @1, @2, @3, @4, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=wr02;
@@ -6066,55 +7136,61 @@ static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[4]=wr04;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w07;
-  res1[1]=w20;
-  res1[2]=w21;
-  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
-  /* #62: output[0][6] = @7 */
-  if (res[0]) casadi_copy(w07, 80, res[0]+480);
-  /* #63: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w07+72, 8, w00);
-  /* #64: @1 = input[1][7] */
+  arg1[7]=wr07;
+  res1[0]=w08;
+  res1[1]=w21;
+  res1[2]=w22;
+  if (casadi_f25(arg1, res1, iw, w, 0)) return 1;
+  /* #69: output[0][6] = @8 */
+  if (res[0]) casadi_copy(w08, 80, res[0]+480);
+  /* #70: {NULL, @0} = horzsplit(@8) */
+  casadi_copy(w08+72, 8, w00);
+  /* #71: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+1260 : casadi_zeros;
-  /* #65: @2 = input[2][7] */
+  /* #72: @2 = input[2][7] */
   wr02 = arg[2] ? arg[2]+420 : casadi_zeros;
-  /* #66: @7 = input[3][7] */
-  wr07 = arg[3] ? arg[3]+560 : casadi_zeros;
-  /* #67: @4 = input[4][7] */
-  wr04 = arg[4] ? arg[4]+770 : casadi_zeros;
-  /* #68: @5 = input[5][7] */
+  /* #73: @3 = input[3][7] */
+  wr03 = arg[3] ? arg[3]+1960 : casadi_zeros;
+  /* #74: @8 = input[4][7] */
+  wr08 = arg[4] ? arg[4]+560 : casadi_zeros;
+  /* #75: @5 = input[5][7] */
   wr05 = arg[5] ? arg[5]+770 : casadi_zeros;
-  /* #69: @6 = input[6][7] */
-  wr06 = arg[6] ? arg[6]+70 : casadi_zeros;
-  /* #70: {@3, @22, @23} = rk4_step_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  /* #76: @6 = input[6][7] */
+  wr06 = arg[6] ? arg[6]+770 : casadi_zeros;
+  /* #77: @7 = input[7][7] */
+  wr07 = arg[7] ? arg[7]+70 : casadi_zeros;
+  /* #78: {@4, @23, @24} = rk4_chunk_step_acc10(@0, @1, @2, @3, @8, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=wr02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w03;
-  res1[1]=w22;
-  res1[2]=w23;
-  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
-  /* #71: output[0][7] = @3 */
-  if (res[0]) casadi_copy(w03, 80, res[0]+560);
-  /* #72: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w03+72, 8, w00);
-  /* #73: @1 = input[1][8] */
+  arg1[7]=wr07;
+  res1[0]=w04;
+  res1[1]=w23;
+  res1[2]=w24;
+  if (casadi_f25(arg1, res1, iw, w, 0)) return 1;
+  /* #79: output[0][7] = @4 */
+  if (res[0]) casadi_copy(w04, 80, res[0]+560);
+  /* #80: {NULL, @0} = horzsplit(@4) */
+  casadi_copy(w04+72, 8, w00);
+  /* #81: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1440 : casadi_zeros;
-  /* #74: @2 = input[2][8] */
+  /* #82: @2 = input[2][8] */
   wr02 = arg[2] ? arg[2]+480 : casadi_zeros;
-  /* #75: @3 = input[3][8] */
-  wr03 = arg[3] ? arg[3]+640 : casadi_zeros;
-  /* #76: @4 = input[4][8] */
-  wr04 = arg[4] ? arg[4]+880 : casadi_zeros;
-  /* #77: @5 = input[5][8] */
+  /* #83: @3 = input[3][8] */
+  wr03 = arg[3] ? arg[3]+2240 : casadi_zeros;
+  /* #84: @4 = input[4][8] */
+  wr04 = arg[4] ? arg[4]+640 : casadi_zeros;
+  /* #85: @5 = input[5][8] */
   wr05 = arg[5] ? arg[5]+880 : casadi_zeros;
-  /* #78: @6 = input[6][8] */
-  wr06 = arg[6] ? arg[6]+80 : casadi_zeros;
-  /* #79: {@7, @24, @25} = rk4_step_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  /* #86: @6 = input[6][8] */
+  wr06 = arg[6] ? arg[6]+880 : casadi_zeros;
+  /* #87: @7 = input[7][8] */
+  wr07 = arg[7] ? arg[7]+80 : casadi_zeros;
+  /* #88: {@8, @25, @26} = rk4_chunk_step_acc10(@0, @1, @2, @3, @4, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=wr02;
@@ -6122,88 +7198,92 @@ static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[4]=wr04;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w07;
-  res1[1]=w24;
-  res1[2]=w25;
-  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
-  /* #80: output[0][8] = @7 */
-  if (res[0]) casadi_copy(w07, 80, res[0]+640);
-  /* #81: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w07+72, 8, w00);
-  /* #82: @1 = input[1][9] */
+  arg1[7]=wr07;
+  res1[0]=w08;
+  res1[1]=w25;
+  res1[2]=w26;
+  if (casadi_f25(arg1, res1, iw, w, 0)) return 1;
+  /* #89: output[0][8] = @8 */
+  if (res[0]) casadi_copy(w08, 80, res[0]+640);
+  /* #90: {NULL, @0} = horzsplit(@8) */
+  casadi_copy(w08+72, 8, w00);
+  /* #91: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1620 : casadi_zeros;
-  /* #83: @2 = input[2][9] */
+  /* #92: @2 = input[2][9] */
   wr02 = arg[2] ? arg[2]+540 : casadi_zeros;
-  /* #84: @7 = input[3][9] */
-  wr07 = arg[3] ? arg[3]+720 : casadi_zeros;
-  /* #85: @4 = input[4][9] */
-  wr04 = arg[4] ? arg[4]+990 : casadi_zeros;
-  /* #86: @5 = input[5][9] */
+  /* #93: @3 = input[3][9] */
+  wr03 = arg[3] ? arg[3]+2520 : casadi_zeros;
+  /* #94: @8 = input[4][9] */
+  wr08 = arg[4] ? arg[4]+720 : casadi_zeros;
+  /* #95: @5 = input[5][9] */
   wr05 = arg[5] ? arg[5]+990 : casadi_zeros;
-  /* #87: @6 = input[6][9] */
-  wr06 = arg[6] ? arg[6]+90 : casadi_zeros;
-  /* #88: {@3, @26, @27} = rk4_step_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  /* #96: @6 = input[6][9] */
+  wr06 = arg[6] ? arg[6]+990 : casadi_zeros;
+  /* #97: @7 = input[7][9] */
+  wr07 = arg[7] ? arg[7]+90 : casadi_zeros;
+  /* #98: {@4, @27, @28} = rk4_chunk_step_acc10(@0, @1, @2, @3, @8, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=wr02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w03;
-  res1[1]=w26;
-  res1[2]=w27;
-  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
-  /* #89: output[0][9] = @3 */
-  if (res[0]) casadi_copy(w03, 80, res[0]+720);
-  /* #90: output[1][0] = @8 */
-  casadi_copy(w08, 20, res[1]);
-  /* #91: output[1][1] = @10 */
-  if (res[1]) casadi_copy(w10, 20, res[1]+20);
-  /* #92: output[1][2] = @12 */
-  if (res[1]) casadi_copy(w12, 20, res[1]+40);
-  /* #93: output[1][3] = @14 */
-  if (res[1]) casadi_copy(w14, 20, res[1]+60);
-  /* #94: output[1][4] = @16 */
-  if (res[1]) casadi_copy(w16, 20, res[1]+80);
-  /* #95: output[1][5] = @18 */
-  if (res[1]) casadi_copy(w18, 20, res[1]+100);
-  /* #96: output[1][6] = @20 */
-  if (res[1]) casadi_copy(w20, 20, res[1]+120);
-  /* #97: output[1][7] = @22 */
-  if (res[1]) casadi_copy(w22, 20, res[1]+140);
-  /* #98: output[1][8] = @24 */
-  if (res[1]) casadi_copy(w24, 20, res[1]+160);
-  /* #99: output[1][9] = @26 */
-  if (res[1]) casadi_copy(w26, 20, res[1]+180);
-  /* #100: output[2][0] = @9 */
-  casadi_copy(w09, 20, res[2]);
-  /* #101: output[2][1] = @11 */
-  if (res[2]) casadi_copy(w11, 20, res[2]+20);
-  /* #102: output[2][2] = @13 */
-  if (res[2]) casadi_copy(w13, 20, res[2]+40);
-  /* #103: output[2][3] = @15 */
-  if (res[2]) casadi_copy(w15, 20, res[2]+60);
-  /* #104: output[2][4] = @17 */
-  if (res[2]) casadi_copy(w17, 20, res[2]+80);
-  /* #105: output[2][5] = @19 */
-  if (res[2]) casadi_copy(w19, 20, res[2]+100);
-  /* #106: output[2][6] = @21 */
-  if (res[2]) casadi_copy(w21, 20, res[2]+120);
-  /* #107: output[2][7] = @23 */
-  if (res[2]) casadi_copy(w23, 20, res[2]+140);
-  /* #108: output[2][8] = @25 */
-  if (res[2]) casadi_copy(w25, 20, res[2]+160);
-  /* #109: output[2][9] = @27 */
-  if (res[2]) casadi_copy(w27, 20, res[2]+180);
+  arg1[7]=wr07;
+  res1[0]=w04;
+  res1[1]=w27;
+  res1[2]=w28;
+  if (casadi_f25(arg1, res1, iw, w, 0)) return 1;
+  /* #99: output[0][9] = @4 */
+  if (res[0]) casadi_copy(w04, 80, res[0]+720);
+  /* #100: output[1][0] = @9 */
+  casadi_copy(w09, 20, res[1]);
+  /* #101: output[1][1] = @11 */
+  if (res[1]) casadi_copy(w11, 20, res[1]+20);
+  /* #102: output[1][2] = @13 */
+  if (res[1]) casadi_copy(w13, 20, res[1]+40);
+  /* #103: output[1][3] = @15 */
+  if (res[1]) casadi_copy(w15, 20, res[1]+60);
+  /* #104: output[1][4] = @17 */
+  if (res[1]) casadi_copy(w17, 20, res[1]+80);
+  /* #105: output[1][5] = @19 */
+  if (res[1]) casadi_copy(w19, 20, res[1]+100);
+  /* #106: output[1][6] = @21 */
+  if (res[1]) casadi_copy(w21, 20, res[1]+120);
+  /* #107: output[1][7] = @23 */
+  if (res[1]) casadi_copy(w23, 20, res[1]+140);
+  /* #108: output[1][8] = @25 */
+  if (res[1]) casadi_copy(w25, 20, res[1]+160);
+  /* #109: output[1][9] = @27 */
+  if (res[1]) casadi_copy(w27, 20, res[1]+180);
+  /* #110: output[2][0] = @10 */
+  casadi_copy(w10, 20, res[2]);
+  /* #111: output[2][1] = @12 */
+  if (res[2]) casadi_copy(w12, 20, res[2]+20);
+  /* #112: output[2][2] = @14 */
+  if (res[2]) casadi_copy(w14, 20, res[2]+40);
+  /* #113: output[2][3] = @16 */
+  if (res[2]) casadi_copy(w16, 20, res[2]+60);
+  /* #114: output[2][4] = @18 */
+  if (res[2]) casadi_copy(w18, 20, res[2]+80);
+  /* #115: output[2][5] = @20 */
+  if (res[2]) casadi_copy(w20, 20, res[2]+100);
+  /* #116: output[2][6] = @22 */
+  if (res[2]) casadi_copy(w22, 20, res[2]+120);
+  /* #117: output[2][7] = @24 */
+  if (res[2]) casadi_copy(w24, 20, res[2]+140);
+  /* #118: output[2][8] = @26 */
+  if (res[2]) casadi_copy(w26, 20, res[2]+160);
+  /* #119: output[2][9] = @28 */
+  if (res[2]) casadi_copy(w28, 20, res[2]+180);
   return 0;
 }
 
-/* rk4_step_acc10_acc10_acc10:(xi[8],ref3[18x1000],eta3[6x1000],gains[8x1000],p[11x1000],p_ctrl[11x1000],h[1x1000])->(xi_next[8x1000],tau[2x1000],y[2x1000]) */
-static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *w00=w+1244, *w03=w+1252, *w07=w+2052, *w08=w+2852, *w09=w+3052, *w10=w+3252, *w11=w+3452, *w12=w+3652, *w13=w+3852, *w14=w+4052, *w15=w+4252;
-  casadi_real *w16=w+4452, *w17=w+4652, *w18=w+4852, *w19=w+5052, *w20=w+5252, *w21=w+5452, *w22=w+5652, *w23=w+5852, *w24=w+6052, *w25=w+6252, *w26=w+6452, *w27=w+6652;
-  const casadi_real **arg1=arg+7, *wr00, *wr01, *wr02, *wr03, *wr04, *wr05, *wr06, *wr07;
+/* rk4_chunk_step_acc10_acc10_acc10:(i0[8],i1[18x1000],i2[6x1000],i3[28x1000],i4[8x1000],i5[11x1000],i6[11x1000],i7[1x1000])->(o0[8x1000],o1[2x1000],o2[2x1000]) */
+static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real **res1=res+3, *w00=w+1551, *w04=w+1559, *w08=w+2359, *w09=w+3159, *w10=w+3359, *w11=w+3559, *w12=w+3759, *w13=w+3959, *w14=w+4159, *w15=w+4359, *w16=w+4559;
+  casadi_real *w17=w+4759, *w18=w+4959, *w19=w+5159, *w20=w+5359, *w21=w+5559, *w22=w+5759, *w23=w+5959, *w24=w+6159, *w25=w+6359, *w26=w+6559, *w27=w+6759, *w28=w+6959;
+  const casadi_real **arg1=arg+8, *wr00, *wr01, *wr02, *wr03, *wr04, *wr05, *wr06, *wr07, *wr08;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
   /* #1: @1 = input[1][0] */
@@ -6218,7 +7298,9 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
   wr05 = arg[5] ? arg[5] : casadi_zeros;
   /* #6: @6 = input[6][0] */
   wr06 = arg[6] ? arg[6] : casadi_zeros;
-  /* #7: {@7, @8, @9} = rk4_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  /* #7: @7 = input[7][0] */
+  wr07 = arg[7] ? arg[7] : casadi_zeros;
+  /* #8: {@8, @9, @10} = rk4_chunk_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6, @7) */
   arg1[0]=wr00;
   arg1[1]=wr01;
   arg1[2]=wr02;
@@ -6226,55 +7308,61 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[4]=wr04;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w07;
-  res1[1]=w08;
-  res1[2]=w09;
-  if (casadi_f23(arg1, res1, iw, w, 0)) return 1;
-  /* #8: output[0][0] = @7 */
-  casadi_copy(w07, 800, res[0]);
-  /* #9: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w07+792, 8, w00);
-  /* #10: @1 = input[1][1] */
+  arg1[7]=wr07;
+  res1[0]=w08;
+  res1[1]=w09;
+  res1[2]=w10;
+  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
+  /* #9: output[0][0] = @8 */
+  casadi_copy(w08, 800, res[0]);
+  /* #10: {NULL, @0} = horzsplit(@8) */
+  casadi_copy(w08+792, 8, w00);
+  /* #11: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+1800 : casadi_zeros;
-  /* #11: @2 = input[2][1] */
+  /* #12: @2 = input[2][1] */
   wr02 = arg[2] ? arg[2]+600 : casadi_zeros;
-  /* #12: @7 = input[3][1] */
-  wr07 = arg[3] ? arg[3]+800 : casadi_zeros;
-  /* #13: @4 = input[4][1] */
-  wr04 = arg[4] ? arg[4]+1100 : casadi_zeros;
-  /* #14: @5 = input[5][1] */
+  /* #13: @3 = input[3][1] */
+  wr03 = arg[3] ? arg[3]+2800 : casadi_zeros;
+  /* #14: @8 = input[4][1] */
+  wr08 = arg[4] ? arg[4]+800 : casadi_zeros;
+  /* #15: @5 = input[5][1] */
   wr05 = arg[5] ? arg[5]+1100 : casadi_zeros;
-  /* #15: @6 = input[6][1] */
-  wr06 = arg[6] ? arg[6]+100 : casadi_zeros;
-  /* #16: {@3, @10, @11} = rk4_step_acc10_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  /* #16: @6 = input[6][1] */
+  wr06 = arg[6] ? arg[6]+1100 : casadi_zeros;
+  /* #17: @7 = input[7][1] */
+  wr07 = arg[7] ? arg[7]+100 : casadi_zeros;
+  /* #18: {@4, @11, @12} = rk4_chunk_step_acc10_acc10(@0, @1, @2, @3, @8, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=wr02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w03;
-  res1[1]=w10;
-  res1[2]=w11;
-  if (casadi_f23(arg1, res1, iw, w, 0)) return 1;
-  /* #17: output[0][1] = @3 */
-  if (res[0]) casadi_copy(w03, 800, res[0]+800);
-  /* #18: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w03+792, 8, w00);
-  /* #19: @1 = input[1][2] */
+  arg1[7]=wr07;
+  res1[0]=w04;
+  res1[1]=w11;
+  res1[2]=w12;
+  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
+  /* #19: output[0][1] = @4 */
+  if (res[0]) casadi_copy(w04, 800, res[0]+800);
+  /* #20: {NULL, @0} = horzsplit(@4) */
+  casadi_copy(w04+792, 8, w00);
+  /* #21: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+3600 : casadi_zeros;
-  /* #20: @2 = input[2][2] */
+  /* #22: @2 = input[2][2] */
   wr02 = arg[2] ? arg[2]+1200 : casadi_zeros;
-  /* #21: @3 = input[3][2] */
-  wr03 = arg[3] ? arg[3]+1600 : casadi_zeros;
-  /* #22: @4 = input[4][2] */
-  wr04 = arg[4] ? arg[4]+2200 : casadi_zeros;
-  /* #23: @5 = input[5][2] */
+  /* #23: @3 = input[3][2] */
+  wr03 = arg[3] ? arg[3]+5600 : casadi_zeros;
+  /* #24: @4 = input[4][2] */
+  wr04 = arg[4] ? arg[4]+1600 : casadi_zeros;
+  /* #25: @5 = input[5][2] */
   wr05 = arg[5] ? arg[5]+2200 : casadi_zeros;
-  /* #24: @6 = input[6][2] */
-  wr06 = arg[6] ? arg[6]+200 : casadi_zeros;
-  /* #25: {@7, @12, @13} = rk4_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  /* #26: @6 = input[6][2] */
+  wr06 = arg[6] ? arg[6]+2200 : casadi_zeros;
+  /* #27: @7 = input[7][2] */
+  wr07 = arg[7] ? arg[7]+200 : casadi_zeros;
+  /* #28: {@8, @13, @14} = rk4_chunk_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=wr02;
@@ -6282,55 +7370,61 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[4]=wr04;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w07;
-  res1[1]=w12;
-  res1[2]=w13;
-  if (casadi_f23(arg1, res1, iw, w, 0)) return 1;
-  /* #26: output[0][2] = @7 */
-  if (res[0]) casadi_copy(w07, 800, res[0]+1600);
-  /* #27: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w07+792, 8, w00);
-  /* #28: @1 = input[1][3] */
+  arg1[7]=wr07;
+  res1[0]=w08;
+  res1[1]=w13;
+  res1[2]=w14;
+  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
+  /* #29: output[0][2] = @8 */
+  if (res[0]) casadi_copy(w08, 800, res[0]+1600);
+  /* #30: {NULL, @0} = horzsplit(@8) */
+  casadi_copy(w08+792, 8, w00);
+  /* #31: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+5400 : casadi_zeros;
-  /* #29: @2 = input[2][3] */
+  /* #32: @2 = input[2][3] */
   wr02 = arg[2] ? arg[2]+1800 : casadi_zeros;
-  /* #30: @7 = input[3][3] */
-  wr07 = arg[3] ? arg[3]+2400 : casadi_zeros;
-  /* #31: @4 = input[4][3] */
-  wr04 = arg[4] ? arg[4]+3300 : casadi_zeros;
-  /* #32: @5 = input[5][3] */
+  /* #33: @3 = input[3][3] */
+  wr03 = arg[3] ? arg[3]+8400 : casadi_zeros;
+  /* #34: @8 = input[4][3] */
+  wr08 = arg[4] ? arg[4]+2400 : casadi_zeros;
+  /* #35: @5 = input[5][3] */
   wr05 = arg[5] ? arg[5]+3300 : casadi_zeros;
-  /* #33: @6 = input[6][3] */
-  wr06 = arg[6] ? arg[6]+300 : casadi_zeros;
-  /* #34: {@3, @14, @15} = rk4_step_acc10_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  /* #36: @6 = input[6][3] */
+  wr06 = arg[6] ? arg[6]+3300 : casadi_zeros;
+  /* #37: @7 = input[7][3] */
+  wr07 = arg[7] ? arg[7]+300 : casadi_zeros;
+  /* #38: {@4, @15, @16} = rk4_chunk_step_acc10_acc10(@0, @1, @2, @3, @8, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=wr02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w03;
-  res1[1]=w14;
-  res1[2]=w15;
-  if (casadi_f23(arg1, res1, iw, w, 0)) return 1;
-  /* #35: output[0][3] = @3 */
-  if (res[0]) casadi_copy(w03, 800, res[0]+2400);
-  /* #36: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w03+792, 8, w00);
-  /* #37: @1 = input[1][4] */
+  arg1[7]=wr07;
+  res1[0]=w04;
+  res1[1]=w15;
+  res1[2]=w16;
+  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
+  /* #39: output[0][3] = @4 */
+  if (res[0]) casadi_copy(w04, 800, res[0]+2400);
+  /* #40: {NULL, @0} = horzsplit(@4) */
+  casadi_copy(w04+792, 8, w00);
+  /* #41: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+7200 : casadi_zeros;
-  /* #38: @2 = input[2][4] */
+  /* #42: @2 = input[2][4] */
   wr02 = arg[2] ? arg[2]+2400 : casadi_zeros;
-  /* #39: @3 = input[3][4] */
-  wr03 = arg[3] ? arg[3]+3200 : casadi_zeros;
-  /* #40: @4 = input[4][4] */
-  wr04 = arg[4] ? arg[4]+4400 : casadi_zeros;
-  /* #41: @5 = input[5][4] */
+  /* #43: @3 = input[3][4] */
+  wr03 = arg[3] ? arg[3]+11200 : casadi_zeros;
+  /* #44: @4 = input[4][4] */
+  wr04 = arg[4] ? arg[4]+3200 : casadi_zeros;
+  /* #45: @5 = input[5][4] */
   wr05 = arg[5] ? arg[5]+4400 : casadi_zeros;
-  /* #42: @6 = input[6][4] */
-  wr06 = arg[6] ? arg[6]+400 : casadi_zeros;
-  /* #43: {@7, @16, @17} = rk4_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  /* #46: @6 = input[6][4] */
+  wr06 = arg[6] ? arg[6]+4400 : casadi_zeros;
+  /* #47: @7 = input[7][4] */
+  wr07 = arg[7] ? arg[7]+400 : casadi_zeros;
+  /* #48: {@8, @17, @18} = rk4_chunk_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=wr02;
@@ -6338,55 +7432,61 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[4]=wr04;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w07;
-  res1[1]=w16;
-  res1[2]=w17;
-  if (casadi_f23(arg1, res1, iw, w, 0)) return 1;
-  /* #44: output[0][4] = @7 */
-  if (res[0]) casadi_copy(w07, 800, res[0]+3200);
-  /* #45: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w07+792, 8, w00);
-  /* #46: @1 = input[1][5] */
+  arg1[7]=wr07;
+  res1[0]=w08;
+  res1[1]=w17;
+  res1[2]=w18;
+  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
+  /* #49: output[0][4] = @8 */
+  if (res[0]) casadi_copy(w08, 800, res[0]+3200);
+  /* #50: {NULL, @0} = horzsplit(@8) */
+  casadi_copy(w08+792, 8, w00);
+  /* #51: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+9000 : casadi_zeros;
-  /* #47: @2 = input[2][5] */
+  /* #52: @2 = input[2][5] */
   wr02 = arg[2] ? arg[2]+3000 : casadi_zeros;
-  /* #48: @7 = input[3][5] */
-  wr07 = arg[3] ? arg[3]+4000 : casadi_zeros;
-  /* #49: @4 = input[4][5] */
-  wr04 = arg[4] ? arg[4]+5500 : casadi_zeros;
-  /* #50: @5 = input[5][5] */
+  /* #53: @3 = input[3][5] */
+  wr03 = arg[3] ? arg[3]+14000 : casadi_zeros;
+  /* #54: @8 = input[4][5] */
+  wr08 = arg[4] ? arg[4]+4000 : casadi_zeros;
+  /* #55: @5 = input[5][5] */
   wr05 = arg[5] ? arg[5]+5500 : casadi_zeros;
-  /* #51: @6 = input[6][5] */
-  wr06 = arg[6] ? arg[6]+500 : casadi_zeros;
-  /* #52: {@3, @18, @19} = rk4_step_acc10_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  /* #56: @6 = input[6][5] */
+  wr06 = arg[6] ? arg[6]+5500 : casadi_zeros;
+  /* #57: @7 = input[7][5] */
+  wr07 = arg[7] ? arg[7]+500 : casadi_zeros;
+  /* #58: {@4, @19, @20} = rk4_chunk_step_acc10_acc10(@0, @1, @2, @3, @8, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=wr02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w03;
-  res1[1]=w18;
-  res1[2]=w19;
-  if (casadi_f23(arg1, res1, iw, w, 0)) return 1;
-  /* #53: output[0][5] = @3 */
-  if (res[0]) casadi_copy(w03, 800, res[0]+4000);
-  /* #54: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w03+792, 8, w00);
-  /* #55: @1 = input[1][6] */
+  arg1[7]=wr07;
+  res1[0]=w04;
+  res1[1]=w19;
+  res1[2]=w20;
+  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
+  /* #59: output[0][5] = @4 */
+  if (res[0]) casadi_copy(w04, 800, res[0]+4000);
+  /* #60: {NULL, @0} = horzsplit(@4) */
+  casadi_copy(w04+792, 8, w00);
+  /* #61: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+10800 : casadi_zeros;
-  /* #56: @2 = input[2][6] */
+  /* #62: @2 = input[2][6] */
   wr02 = arg[2] ? arg[2]+3600 : casadi_zeros;
-  /* #57: @3 = input[3][6] */
-  wr03 = arg[3] ? arg[3]+4800 : casadi_zeros;
-  /* #58: @4 = input[4][6] */
-  wr04 = arg[4] ? arg[4]+6600 : casadi_zeros;
-  /* #59: @5 = input[5][6] */
+  /* #63: @3 = input[3][6] */
+  wr03 = arg[3] ? arg[3]+16800 : casadi_zeros;
+  /* #64: @4 = input[4][6] */
+  wr04 = arg[4] ? arg[4]+4800 : casadi_zeros;
+  /* #65: @5 = input[5][6] */
   wr05 = arg[5] ? arg[5]+6600 : casadi_zeros;
-  /* #60: @6 = input[6][6] */
-  wr06 = arg[6] ? arg[6]+600 : casadi_zeros;
-  /* #61: {@7, @20, @21} = rk4_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  /* #66: @6 = input[6][6] */
+  wr06 = arg[6] ? arg[6]+6600 : casadi_zeros;
+  /* #67: @7 = input[7][6] */
+  wr07 = arg[7] ? arg[7]+600 : casadi_zeros;
+  /* #68: {@8, @21, @22} = rk4_chunk_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=wr02;
@@ -6394,55 +7494,61 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[4]=wr04;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w07;
-  res1[1]=w20;
-  res1[2]=w21;
-  if (casadi_f23(arg1, res1, iw, w, 0)) return 1;
-  /* #62: output[0][6] = @7 */
-  if (res[0]) casadi_copy(w07, 800, res[0]+4800);
-  /* #63: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w07+792, 8, w00);
-  /* #64: @1 = input[1][7] */
+  arg1[7]=wr07;
+  res1[0]=w08;
+  res1[1]=w21;
+  res1[2]=w22;
+  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
+  /* #69: output[0][6] = @8 */
+  if (res[0]) casadi_copy(w08, 800, res[0]+4800);
+  /* #70: {NULL, @0} = horzsplit(@8) */
+  casadi_copy(w08+792, 8, w00);
+  /* #71: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+12600 : casadi_zeros;
-  /* #65: @2 = input[2][7] */
+  /* #72: @2 = input[2][7] */
   wr02 = arg[2] ? arg[2]+4200 : casadi_zeros;
-  /* #66: @7 = input[3][7] */
-  wr07 = arg[3] ? arg[3]+5600 : casadi_zeros;
-  /* #67: @4 = input[4][7] */
-  wr04 = arg[4] ? arg[4]+7700 : casadi_zeros;
-  /* #68: @5 = input[5][7] */
+  /* #73: @3 = input[3][7] */
+  wr03 = arg[3] ? arg[3]+19600 : casadi_zeros;
+  /* #74: @8 = input[4][7] */
+  wr08 = arg[4] ? arg[4]+5600 : casadi_zeros;
+  /* #75: @5 = input[5][7] */
   wr05 = arg[5] ? arg[5]+7700 : casadi_zeros;
-  /* #69: @6 = input[6][7] */
-  wr06 = arg[6] ? arg[6]+700 : casadi_zeros;
-  /* #70: {@3, @22, @23} = rk4_step_acc10_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  /* #76: @6 = input[6][7] */
+  wr06 = arg[6] ? arg[6]+7700 : casadi_zeros;
+  /* #77: @7 = input[7][7] */
+  wr07 = arg[7] ? arg[7]+700 : casadi_zeros;
+  /* #78: {@4, @23, @24} = rk4_chunk_step_acc10_acc10(@0, @1, @2, @3, @8, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=wr02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w03;
-  res1[1]=w22;
-  res1[2]=w23;
-  if (casadi_f23(arg1, res1, iw, w, 0)) return 1;
-  /* #71: output[0][7] = @3 */
-  if (res[0]) casadi_copy(w03, 800, res[0]+5600);
-  /* #72: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w03+792, 8, w00);
-  /* #73: @1 = input[1][8] */
+  arg1[7]=wr07;
+  res1[0]=w04;
+  res1[1]=w23;
+  res1[2]=w24;
+  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
+  /* #79: output[0][7] = @4 */
+  if (res[0]) casadi_copy(w04, 800, res[0]+5600);
+  /* #80: {NULL, @0} = horzsplit(@4) */
+  casadi_copy(w04+792, 8, w00);
+  /* #81: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+14400 : casadi_zeros;
-  /* #74: @2 = input[2][8] */
+  /* #82: @2 = input[2][8] */
   wr02 = arg[2] ? arg[2]+4800 : casadi_zeros;
-  /* #75: @3 = input[3][8] */
-  wr03 = arg[3] ? arg[3]+6400 : casadi_zeros;
-  /* #76: @4 = input[4][8] */
-  wr04 = arg[4] ? arg[4]+8800 : casadi_zeros;
-  /* #77: @5 = input[5][8] */
+  /* #83: @3 = input[3][8] */
+  wr03 = arg[3] ? arg[3]+22400 : casadi_zeros;
+  /* #84: @4 = input[4][8] */
+  wr04 = arg[4] ? arg[4]+6400 : casadi_zeros;
+  /* #85: @5 = input[5][8] */
   wr05 = arg[5] ? arg[5]+8800 : casadi_zeros;
-  /* #78: @6 = input[6][8] */
-  wr06 = arg[6] ? arg[6]+800 : casadi_zeros;
-  /* #79: {@7, @24, @25} = rk4_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  /* #86: @6 = input[6][8] */
+  wr06 = arg[6] ? arg[6]+8800 : casadi_zeros;
+  /* #87: @7 = input[7][8] */
+  wr07 = arg[7] ? arg[7]+800 : casadi_zeros;
+  /* #88: {@8, @25, @26} = rk4_chunk_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=wr02;
@@ -6450,88 +7556,92 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[4]=wr04;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w07;
-  res1[1]=w24;
-  res1[2]=w25;
-  if (casadi_f23(arg1, res1, iw, w, 0)) return 1;
-  /* #80: output[0][8] = @7 */
-  if (res[0]) casadi_copy(w07, 800, res[0]+6400);
-  /* #81: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w07+792, 8, w00);
-  /* #82: @1 = input[1][9] */
+  arg1[7]=wr07;
+  res1[0]=w08;
+  res1[1]=w25;
+  res1[2]=w26;
+  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
+  /* #89: output[0][8] = @8 */
+  if (res[0]) casadi_copy(w08, 800, res[0]+6400);
+  /* #90: {NULL, @0} = horzsplit(@8) */
+  casadi_copy(w08+792, 8, w00);
+  /* #91: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+16200 : casadi_zeros;
-  /* #83: @2 = input[2][9] */
+  /* #92: @2 = input[2][9] */
   wr02 = arg[2] ? arg[2]+5400 : casadi_zeros;
-  /* #84: @7 = input[3][9] */
-  wr07 = arg[3] ? arg[3]+7200 : casadi_zeros;
-  /* #85: @4 = input[4][9] */
-  wr04 = arg[4] ? arg[4]+9900 : casadi_zeros;
-  /* #86: @5 = input[5][9] */
+  /* #93: @3 = input[3][9] */
+  wr03 = arg[3] ? arg[3]+25200 : casadi_zeros;
+  /* #94: @8 = input[4][9] */
+  wr08 = arg[4] ? arg[4]+7200 : casadi_zeros;
+  /* #95: @5 = input[5][9] */
   wr05 = arg[5] ? arg[5]+9900 : casadi_zeros;
-  /* #87: @6 = input[6][9] */
-  wr06 = arg[6] ? arg[6]+900 : casadi_zeros;
-  /* #88: {@3, @26, @27} = rk4_step_acc10_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  /* #96: @6 = input[6][9] */
+  wr06 = arg[6] ? arg[6]+9900 : casadi_zeros;
+  /* #97: @7 = input[7][9] */
+  wr07 = arg[7] ? arg[7]+900 : casadi_zeros;
+  /* #98: {@4, @27, @28} = rk4_chunk_step_acc10_acc10(@0, @1, @2, @3, @8, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=wr02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w03;
-  res1[1]=w26;
-  res1[2]=w27;
-  if (casadi_f23(arg1, res1, iw, w, 0)) return 1;
-  /* #89: output[0][9] = @3 */
-  if (res[0]) casadi_copy(w03, 800, res[0]+7200);
-  /* #90: output[1][0] = @8 */
-  casadi_copy(w08, 200, res[1]);
-  /* #91: output[1][1] = @10 */
-  if (res[1]) casadi_copy(w10, 200, res[1]+200);
-  /* #92: output[1][2] = @12 */
-  if (res[1]) casadi_copy(w12, 200, res[1]+400);
-  /* #93: output[1][3] = @14 */
-  if (res[1]) casadi_copy(w14, 200, res[1]+600);
-  /* #94: output[1][4] = @16 */
-  if (res[1]) casadi_copy(w16, 200, res[1]+800);
-  /* #95: output[1][5] = @18 */
-  if (res[1]) casadi_copy(w18, 200, res[1]+1000);
-  /* #96: output[1][6] = @20 */
-  if (res[1]) casadi_copy(w20, 200, res[1]+1200);
-  /* #97: output[1][7] = @22 */
-  if (res[1]) casadi_copy(w22, 200, res[1]+1400);
-  /* #98: output[1][8] = @24 */
-  if (res[1]) casadi_copy(w24, 200, res[1]+1600);
-  /* #99: output[1][9] = @26 */
-  if (res[1]) casadi_copy(w26, 200, res[1]+1800);
-  /* #100: output[2][0] = @9 */
-  casadi_copy(w09, 200, res[2]);
-  /* #101: output[2][1] = @11 */
-  if (res[2]) casadi_copy(w11, 200, res[2]+200);
-  /* #102: output[2][2] = @13 */
-  if (res[2]) casadi_copy(w13, 200, res[2]+400);
-  /* #103: output[2][3] = @15 */
-  if (res[2]) casadi_copy(w15, 200, res[2]+600);
-  /* #104: output[2][4] = @17 */
-  if (res[2]) casadi_copy(w17, 200, res[2]+800);
-  /* #105: output[2][5] = @19 */
-  if (res[2]) casadi_copy(w19, 200, res[2]+1000);
-  /* #106: output[2][6] = @21 */
-  if (res[2]) casadi_copy(w21, 200, res[2]+1200);
-  /* #107: output[2][7] = @23 */
-  if (res[2]) casadi_copy(w23, 200, res[2]+1400);
-  /* #108: output[2][8] = @25 */
-  if (res[2]) casadi_copy(w25, 200, res[2]+1600);
-  /* #109: output[2][9] = @27 */
-  if (res[2]) casadi_copy(w27, 200, res[2]+1800);
+  arg1[7]=wr07;
+  res1[0]=w04;
+  res1[1]=w27;
+  res1[2]=w28;
+  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
+  /* #99: output[0][9] = @4 */
+  if (res[0]) casadi_copy(w04, 800, res[0]+7200);
+  /* #100: output[1][0] = @9 */
+  casadi_copy(w09, 200, res[1]);
+  /* #101: output[1][1] = @11 */
+  if (res[1]) casadi_copy(w11, 200, res[1]+200);
+  /* #102: output[1][2] = @13 */
+  if (res[1]) casadi_copy(w13, 200, res[1]+400);
+  /* #103: output[1][3] = @15 */
+  if (res[1]) casadi_copy(w15, 200, res[1]+600);
+  /* #104: output[1][4] = @17 */
+  if (res[1]) casadi_copy(w17, 200, res[1]+800);
+  /* #105: output[1][5] = @19 */
+  if (res[1]) casadi_copy(w19, 200, res[1]+1000);
+  /* #106: output[1][6] = @21 */
+  if (res[1]) casadi_copy(w21, 200, res[1]+1200);
+  /* #107: output[1][7] = @23 */
+  if (res[1]) casadi_copy(w23, 200, res[1]+1400);
+  /* #108: output[1][8] = @25 */
+  if (res[1]) casadi_copy(w25, 200, res[1]+1600);
+  /* #109: output[1][9] = @27 */
+  if (res[1]) casadi_copy(w27, 200, res[1]+1800);
+  /* #110: output[2][0] = @10 */
+  casadi_copy(w10, 200, res[2]);
+  /* #111: output[2][1] = @12 */
+  if (res[2]) casadi_copy(w12, 200, res[2]+200);
+  /* #112: output[2][2] = @14 */
+  if (res[2]) casadi_copy(w14, 200, res[2]+400);
+  /* #113: output[2][3] = @16 */
+  if (res[2]) casadi_copy(w16, 200, res[2]+600);
+  /* #114: output[2][4] = @18 */
+  if (res[2]) casadi_copy(w18, 200, res[2]+800);
+  /* #115: output[2][5] = @20 */
+  if (res[2]) casadi_copy(w20, 200, res[2]+1000);
+  /* #116: output[2][6] = @22 */
+  if (res[2]) casadi_copy(w22, 200, res[2]+1200);
+  /* #117: output[2][7] = @24 */
+  if (res[2]) casadi_copy(w24, 200, res[2]+1400);
+  /* #118: output[2][8] = @26 */
+  if (res[2]) casadi_copy(w26, 200, res[2]+1600);
+  /* #119: output[2][9] = @28 */
+  if (res[2]) casadi_copy(w28, 200, res[2]+1800);
   return 0;
 }
 
 /* rk4_chunk:(xi0[8],REF[18x1000],ETA[6x1000],gains[8],p[11],p_ctrl[11],h)->(XI[8x1000],TAU[2x1000],Y[2x1000]) */
 static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+3, *w04=w+11552, *w06=w+19552, *w07=w+30552, w08, *w09=w+41552, *w10=w+42552, *w11=w+50552, *w12=w+52552;
-  const casadi_real **arg1=arg+7, *wr00, *wr01, *wr02, *wr03, *wr05;
+  casadi_real **res1=res+3, w06, *w07=w+14659, *w08=w+14687, *w09=w+42687, *w10=w+50687, *w11=w+61687, *w12=w+72687, *w13=w+73687, *w14=w+81687, *w15=w+83687;
+  const casadi_real **arg1=arg+7, *wr00, *wr01, *wr02, *wr03, *wr04, *wr05;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
   /* #1: @1 = input[1][0] */
@@ -6540,46 +7650,58 @@ static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw
   wr02 = arg[2] ? arg[2] : casadi_zeros;
   /* #3: @3 = input[3][0] */
   wr03 = arg[3] ? arg[3] : casadi_zeros;
-  /* #4: @4 = repmat(@3, 1000) */
-  for (i=0;i<1000;++i) {
-    casadi_copy(wr03, 8, w04+ i*8);
-  }
-  /* #5: @5 = input[4][0] */
-  wr05 = arg[4] ? arg[4] : casadi_zeros;
-  /* #6: @6 = repmat(@5, 1000) */
-  for (i=0;i<1000;++i) {
-    casadi_copy(wr05, 11, w06+ i*11);
-  }
-  /* #7: @5 = input[5][0] */
+  /* #4: @4 = input[4][0] */
+  wr04 = arg[4] ? arg[4] : casadi_zeros;
+  /* #5: @5 = input[5][0] */
   wr05 = arg[5] ? arg[5] : casadi_zeros;
-  /* #8: @7 = repmat(@5, 1000) */
+  /* #6: @6 = input[6][0] */
+  w06 = arg[6] ? arg[6][0] : 0;
+  /* #7: @7 = rk4_chunk_constants(@3, @4, @5, @6) */
+  arg1[0]=wr03;
+  arg1[1]=wr04;
+  arg1[2]=wr05;
+  arg1[3]=(&w06);
+  res1[0]=w07;
+  if (casadi_f22(arg1, res1, iw, w, 0)) return 1;
+  /* #8: @8 = repmat(@7, 1000) */
   for (i=0;i<1000;++i) {
-    casadi_copy(wr05, 11, w07+ i*11);
+    casadi_copy(w07, 28, w08+ i*28);
   }
-  /* #9: @8 = input[6][0] */
-  w08 = arg[6] ? arg[6][0] : 0;
-  /* #10: @9 = repmat(@8, 1000) */
+  /* #9: @9 = repmat(@3, 1000) */
   for (i=0;i<1000;++i) {
-    casadi_copy((&w08), 1, w09+ i*1);
+    casadi_copy(wr03, 8, w09+ i*8);
   }
-  /* #11: {@10, @11, @12} = rk4_step_acc10_acc10_acc10(@0, @1, @2, @4, @6, @7, @9) */
+  /* #10: @10 = repmat(@4, 1000) */
+  for (i=0;i<1000;++i) {
+    casadi_copy(wr04, 11, w10+ i*11);
+  }
+  /* #11: @11 = repmat(@5, 1000) */
+  for (i=0;i<1000;++i) {
+    casadi_copy(wr05, 11, w11+ i*11);
+  }
+  /* #12: @12 = repmat(@6, 1000) */
+  for (i=0;i<1000;++i) {
+    casadi_copy((&w06), 1, w12+ i*1);
+  }
+  /* #13: {@13, @14, @15} = rk4_chunk_step_acc10_acc10_acc10(@0, @1, @2, @8, @9, @10, @11, @12) */
   arg1[0]=wr00;
   arg1[1]=wr01;
   arg1[2]=wr02;
-  arg1[3]=w04;
-  arg1[4]=w06;
-  arg1[5]=w07;
-  arg1[6]=w09;
-  res1[0]=w10;
-  res1[1]=w11;
-  res1[2]=w12;
-  if (casadi_f22(arg1, res1, iw, w, 0)) return 1;
-  /* #12: output[0][0] = @10 */
-  casadi_copy(w10, 8000, res[0]);
-  /* #13: output[1][0] = @11 */
-  casadi_copy(w11, 2000, res[1]);
-  /* #14: output[2][0] = @12 */
-  casadi_copy(w12, 2000, res[2]);
+  arg1[3]=w08;
+  arg1[4]=w09;
+  arg1[5]=w10;
+  arg1[6]=w11;
+  arg1[7]=w12;
+  res1[0]=w13;
+  res1[1]=w14;
+  res1[2]=w15;
+  if (casadi_f23(arg1, res1, iw, w, 0)) return 1;
+  /* #14: output[0][0] = @13 */
+  casadi_copy(w13, 8000, res[0]);
+  /* #15: output[1][0] = @14 */
+  casadi_copy(w14, 2000, res[1]);
+  /* #16: output[2][0] = @15 */
+  casadi_copy(w15, 2000, res[2]);
   return 0;
 }
 
@@ -6655,27 +7777,1037 @@ CASADI_SYMBOL_EXPORT const casadi_int* rk4_chunk_sparsity_out(casadi_int i) {
 }
 
 CASADI_SYMBOL_EXPORT int rk4_chunk_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 35;
+  if (sz_arg) *sz_arg = 39;
   if (sz_res) *sz_res = 15;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 54552;
+  if (sz_w) *sz_w = 85687;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int rk4_chunk_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 35*sizeof(const casadi_real*);
+  if (sz_arg) *sz_arg = 39*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 15*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 54552*sizeof(casadi_real);
+  if (sz_w) *sz_w = 85687*sizeof(casadi_real);
   return 0;
 }
 
-/* rk4_step_ctrl_paper_acc10:(xi[8],ref3[18x10],eta3[6x10],gains[8x10],p[11x10],p_ctrl[9x10],h[1x10])->(xi_next[8x10],tau[2x10],y[2x10]) */
+/* rk4_chunk_ctrl_paper_constants:(i0[8],i1[11],i2[9],i3)->(o0[27]) */
 static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *w00=w+96, *w02=w+104, *w03=w+110, w06, *w07=w+118, *w08=w+126, *w09=w+128, *w10=w+130, *w11=w+132, *w12=w+134, *w13=w+136;
-  casadi_real *w14=w+138, *w15=w+140, *w16=w+142, *w17=w+144, *w18=w+146, *w19=w+148, *w20=w+150, *w21=w+152, *w22=w+154, *w23=w+156, *w24=w+158, *w25=w+160;
-  casadi_real *w26=w+162, *w27=w+164;
-  const casadi_real **arg1=arg+7, *wr00, *wr01, *wr03, *wr04, *wr05, *wr07;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17;
+  a00=arg[1]? arg[1][0] : 0;
+  a01=arg[1]? arg[1][1] : 0;
+  a02=(a00/a01);
+  if (res[0]!=0) res[0][0]=a02;
+  a02=arg[3]? arg[3][0] : 0;
+  a03=2.;
+  a03=(a02/a03);
+  if (res[0]!=0) res[0][1]=a03;
+  a03=arg[2]? arg[2][0] : 0;
+  a04=arg[2]? arg[2][1] : 0;
+  a05=(a03/a04);
+  if (res[0]!=0) res[0][2]=a05;
+  a05=-2.;
+  a06=arg[2]? arg[2][2] : 0;
+  a07=(a05*a06);
+  if (res[0]!=0) res[0][3]=a07;
+  a07=(a06*a03);
+  if (res[0]!=0) res[0][4]=a07;
+  a07=(2.*a04);
+  if (res[0]!=0) res[0][5]=a07;
+  a06=(2.*a06);
+  if (res[0]!=0) res[0][6]=a06;
+  a07=casadi_sq(a03);
+  if (res[0]!=0) res[0][7]=a07;
+  a04=casadi_sq(a04);
+  a08=(2.*a04);
+  if (res[0]!=0) res[0][8]=a08;
+  a06=(a06*a03);
+  if (res[0]!=0) res[0][9]=a06;
+  a06=-5.0000000000000000e-01;
+  a06=(a06*a07);
+  if (res[0]!=0) res[0][10]=a06;
+  if (res[0]!=0) res[0][11]=a04;
+  a06=4.;
+  a08=arg[2]? arg[2][7] : 0;
+  a08=(a06*a08);
+  a09=(a08*a07);
+  a10=arg[2]? arg[2][8] : 0;
+  a11=(a06*a10);
+  a11=(a11*a04);
+  a09=(a09+a11);
+  a11=16.;
+  a10=(a11*a10);
+  a12=(a10*a07);
+  a09=(a09+a12);
+  a12=arg[2]? arg[2][4] : 0;
+  a12=(a12*a04);
+  a13=(a12*a07);
+  a09=(a09+a13);
+  a13=arg[2]? arg[2][6] : 0;
+  a13=(a13*a04);
+  a14=(a13*a07);
+  a09=(a09+a14);
+  a14=arg[2]? arg[2][5] : 0;
+  a15=(a06*a14);
+  a15=(a15*a04);
+  a15=(a15*a07);
+  a09=(a09+a15);
+  a15=(a06*a04);
+  a09=(a09/a15);
+  if (res[0]!=0) res[0][12]=a09;
+  a09=-2.5000000000000000e-01;
+  a15=(a09*a07);
+  a08=(a08+a10);
+  a08=(a08-a12);
+  a08=(a08-a13);
+  a13=-4.;
+  a13=(a13*a14);
+  a13=(a13*a04);
+  a08=(a08+a13);
+  a15=(a15*a08);
+  a15=(a15/a04);
+  if (res[0]!=0) res[0][13]=a15;
+  a03=(a03*a07);
+  if (res[0]!=0) res[0][14]=a03;
+  a03=arg[1]? arg[1][2] : 0;
+  a05=(a05*a03);
+  if (res[0]!=0) res[0][15]=a05;
+  a05=(a03*a00);
+  if (res[0]!=0) res[0][16]=a05;
+  a05=(2.*a03);
+  if (res[0]!=0) res[0][17]=a05;
+  a05=(a05*a00);
+  if (res[0]!=0) res[0][18]=a05;
+  a05=arg[1]? arg[1][7] : 0;
+  a05=(a06*a05);
+  a07=casadi_sq(a00);
+  a15=(a05*a07);
+  a04=8.;
+  a08=arg[1]? arg[1][8] : 0;
+  a08=(a04*a08);
+  a01=casadi_sq(a01);
+  a08=(a08*a01);
+  a15=(a15+a08);
+  a08=arg[1]? arg[1][10] : 0;
+  a08=(a11*a08);
+  a13=(a08*a07);
+  a15=(a15+a13);
+  a13=arg[1]? arg[1][4] : 0;
+  a14=(a13*a01);
+  a12=(a14*a07);
+  a15=(a15+a12);
+  a12=arg[1]? arg[1][6] : 0;
+  a10=(a12*a01);
+  a16=(a10*a07);
+  a15=(a15+a16);
+  a16=(a06*a12);
+  a17=casadi_sq(a03);
+  a16=(a16*a17);
+  a17=(a16*a07);
+  a15=(a15+a17);
+  a17=arg[1]? arg[1][5] : 0;
+  a04=(a04*a17);
+  a04=(a04*a01);
+  a04=(a04*a07);
+  a15=(a15+a04);
+  a11=(a11*a17);
+  a17=arg[1]? arg[1][9] : 0;
+  a17=casadi_sq(a17);
+  a11=(a11*a17);
+  a17=(a11*a07);
+  a15=(a15+a17);
+  a06=(a06*a01);
+  a15=(a15/a06);
+  if (res[0]!=0) res[0][19]=a15;
+  a09=(a09*a07);
+  a05=(a05+a08);
+  a05=(a05-a14);
+  a05=(a05-a10);
+  a05=(a05+a16);
+  a05=(a05+a11);
+  a09=(a09*a05);
+  a09=(a09/a01);
+  if (res[0]!=0) res[0][20]=a09;
+  a00=(a00*a07);
+  if (res[0]!=0) res[0][21]=a00;
+  a03=(a03*a12);
+  a12=arg[1]? arg[1][3] : 0;
+  a12=(a12*a13);
+  a03=(a03+a12);
+  if (res[0]!=0) res[0][22]=a03;
+  if (res[0]!=0) res[0][23]=a01;
+  a01=casadi_sq(a15);
+  a03=casadi_sq(a09);
+  a01=(a01-a03);
+  a15=(a15/a01);
+  if (res[0]!=0) res[0][24]=a15;
+  a09=(a09/a01);
+  if (res[0]!=0) res[0][25]=a09;
+  a09=6.;
+  a02=(a02/a09);
+  if (res[0]!=0) res[0][26]=a02;
+  return 0;
+}
+
+/* rk4_chunk_ctrl_paper_step:(i0[8],i1[18],i2[6],i3[27],i4[8],i5[11],i6[9],i7)->(o0[8],o1[2],o2[2]) */
+static int casadi_f32(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
+  casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
+  casadi_real a72, a73, a74, a75, a76, a77, a78, a79, a80, a81, a82, a83;
+  casadi_real a84, a85, a86, a87, a88, a89, a90, a91, a92, a93, a94;
+  a00=arg[0]? arg[0][0] : 0;
+  a01=arg[3]? arg[3][26] : 0;
+  a02=arg[5]? arg[5][0] : 0;
+  a03=arg[3]? arg[3][0] : 0;
+  a04=arg[0]? arg[0][2] : 0;
+  a05=arg[0]? arg[0][3] : 0;
+  a06=(a04-a05);
+  a07=(a03*a06);
+  a08=cos(a07);
+  a09=(a02*a08);
+  a10=2.;
+  a09=(a09/a10);
+  a11=arg[0]? arg[0][4] : 0;
+  a12=(a09*a11);
+  a13=arg[0]? arg[0][5] : 0;
+  a09=(a09*a13);
+  a12=(a12+a09);
+  a09=arg[3]? arg[3][1] : 0;
+  a14=(a09*a11);
+  a14=(a04+a14);
+  a15=(a09*a13);
+  a15=(a05+a15);
+  a14=(a14-a15);
+  a15=(a03*a14);
+  a16=cos(a15);
+  a17=(a02*a16);
+  a17=(a17/a10);
+  a18=arg[3]? arg[3][24] : 0;
+  a19=arg[3]? arg[3][12] : 0;
+  a20=-5.0000000000000000e-01;
+  a21=arg[6]? arg[6][1] : 0;
+  a22=arg[3]? arg[3][2] : 0;
+  a06=(a22*a06);
+  a23=sin(a06);
+  a24=(a21*a23);
+  a25=arg[3]? arg[3][3] : 0;
+  a06=cos(a06);
+  a26=(a25*a06);
+  a26=(a24+a26);
+  a27=(a20*a26);
+  a28=arg[3]? arg[3][4] : 0;
+  a27=(a27/a28);
+  a29=arg[1]? arg[1][4] : 0;
+  a30=arg[4]? arg[4][0] : 0;
+  a31=arg[6]? arg[6][2] : 0;
+  a32=(a31*a06);
+  a32=(a00+a32);
+  a33=arg[1]? arg[1][0] : 0;
+  a32=(a32-a33);
+  a33=(a30*a32);
+  a29=(a29-a33);
+  a33=arg[4]? arg[4][2] : 0;
+  a34=arg[6]? arg[6][0] : 0;
+  a35=(a21*a06);
+  a36=(a25*a23);
+  a36=(a35+a36);
+  a37=(a34*a36);
+  a38=arg[3]? arg[3][5] : 0;
+  a37=(a37/a38);
+  a37=(a37*a11);
+  a39=arg[3]? arg[3][6] : 0;
+  a40=(a39*a23);
+  a35=(a35+a40);
+  a40=(a34*a35);
+  a40=(a40/a38);
+  a40=(a40*a13);
+  a37=(a37+a40);
+  a40=arg[1]? arg[1][2] : 0;
+  a37=(a37-a40);
+  a37=(a33*a37);
+  a29=(a29-a37);
+  a37=arg[4]? arg[4][4] : 0;
+  a40=arg[0]? arg[0][6] : 0;
+  a41=(a37*a40);
+  a29=(a29-a41);
+  a41=arg[3]? arg[3][7] : 0;
+  a42=(a13-a11);
+  a43=(a41*a42);
+  a06=(a39*a06);
+  a24=(a24+a06);
+  a06=(a43*a24);
+  a44=arg[3]? arg[3][8] : 0;
+  a06=(a06/a44);
+  a06=(a06*a11);
+  a43=(a43*a26);
+  a43=(a43/a44);
+  a43=(a43*a13);
+  a06=(a06+a43);
+  a29=(a29-a06);
+  a27=(a27*a29);
+  a06=arg[3]? arg[3][9] : 0;
+  a43=(a35/a06);
+  a45=arg[1]? arg[1][5] : 0;
+  a46=arg[4]? arg[4][1] : 0;
+  a47=arg[0]? arg[0][1] : 0;
+  a23=(a31*a23);
+  a23=(a47+a23);
+  a48=arg[1]? arg[1][1] : 0;
+  a23=(a23-a48);
+  a48=(a46*a23);
+  a45=(a45-a48);
+  a48=arg[4]? arg[4][3] : 0;
+  a49=(a34*a24);
+  a49=(a49/a38);
+  a49=(a49*a11);
+  a26=(a34*a26);
+  a26=(a26/a38);
+  a26=(a26*a13);
+  a49=(a49+a26);
+  a26=arg[1]? arg[1][3] : 0;
+  a49=(a49-a26);
+  a49=(a48*a49);
+  a45=(a45-a49);
+  a49=arg[4]? arg[4][5] : 0;
+  a26=arg[0]? arg[0][7] : 0;
+  a50=(a49*a26);
+  a45=(a45-a50);
+  a50=arg[3]? arg[3][10] : 0;
+  a51=(a50*a42);
+  a52=(a51*a36);
+  a53=arg[3]? arg[3][11] : 0;
+  a52=(a52/a53);
+  a52=(a52*a11);
+  a51=(a51*a35);
+  a51=(a51/a53);
+  a51=(a51*a13);
+  a52=(a52+a51);
+  a45=(a45-a52);
+  a43=(a43*a45);
+  a27=(a27+a43);
+  a43=(a19*a27);
+  a52=arg[3]? arg[3][13] : 0;
+  a24=(a24/a06);
+  a24=(a24*a29);
+  a36=(a20*a36);
+  a36=(a36/a28);
+  a36=(a36*a45);
+  a24=(a24+a36);
+  a36=(a52*a24);
+  a43=(a43+a36);
+  a36=arg[6]? arg[6][3] : 0;
+  a45=(a13*a36);
+  a29=arg[6]? arg[6][4] : 0;
+  a45=(a45*a29);
+  a51=arg[3]? arg[3][14] : 0;
+  a45=(a45*a51);
+  a45=(a45*a42);
+  a45=(a45/a53);
+  a43=(a43-a45);
+  a45=arg[3]? arg[3][19] : 0;
+  a35=arg[5]? arg[5][1] : 0;
+  a07=sin(a07);
+  a54=(a35*a07);
+  a55=arg[3]? arg[3][15] : 0;
+  a56=(a55*a08);
+  a56=(a54+a56);
+  a56=(a20*a56);
+  a57=arg[3]? arg[3][16] : 0;
+  a56=(a56/a57);
+  a58=arg[2]? arg[2][0] : 0;
+  a56=(a56*a58);
+  a59=(a35*a08);
+  a60=arg[3]? arg[3][17] : 0;
+  a61=(a60*a07);
+  a61=(a59+a61);
+  a62=arg[3]? arg[3][18] : 0;
+  a61=(a61/a62);
+  a63=arg[2]? arg[2][1] : 0;
+  a61=(a61*a63);
+  a56=(a56+a61);
+  a61=(a45*a56);
+  a64=arg[3]? arg[3][20] : 0;
+  a65=(a60*a08);
+  a54=(a54+a65);
+  a54=(a54/a62);
+  a54=(a54*a58);
+  a58=(a55*a07);
+  a59=(a59+a58);
+  a59=(a20*a59);
+  a59=(a59/a57);
+  a59=(a59*a63);
+  a54=(a54+a59);
+  a59=(a64*a54);
+  a61=(a61+a59);
+  a61=(a43+a61);
+  a59=arg[3]? arg[3][21] : 0;
+  a63=(a13*a59);
+  a63=(a63*a42);
+  a58=arg[3]? arg[3][22] : 0;
+  a63=(a63*a58);
+  a65=arg[3]? arg[3][23] : 0;
+  a63=(a63/a65);
+  a61=(a61+a63);
+  a63=(a18*a61);
+  a66=arg[3]? arg[3][25] : 0;
+  a67=(a11*a36);
+  a67=(a67*a29);
+  a67=(a67*a51);
+  a67=(a67*a42);
+  a67=(a67/a53);
+  a27=(a52*a27);
+  a24=(a19*a24);
+  a27=(a27+a24);
+  a67=(a67+a27);
+  a56=(a64*a56);
+  a54=(a45*a54);
+  a56=(a56+a54);
+  a56=(a67+a56);
+  a54=(a11*a59);
+  a54=(a54*a42);
+  a54=(a54*a58);
+  a54=(a54/a65);
+  a56=(a56-a54);
+  a54=(a66*a56);
+  a63=(a63-a54);
+  a54=(a09*a63);
+  a54=(a11+a54);
+  a42=(a17*a54);
+  a56=(a18*a56);
+  a61=(a66*a61);
+  a56=(a56-a61);
+  a61=(a09*a56);
+  a61=(a13+a61);
+  a17=(a17*a61);
+  a42=(a42+a17);
+  a17=(2.*a42);
+  a17=(a12+a17);
+  a27=(a09*a54);
+  a27=(a04+a27);
+  a24=(a09*a61);
+  a24=(a05+a24);
+  a27=(a27-a24);
+  a24=(a03*a27);
+  a68=cos(a24);
+  a69=(a02*a68);
+  a69=(a69/a10);
+  a14=(a22*a14);
+  a70=sin(a14);
+  a71=(a21*a70);
+  a14=cos(a14);
+  a72=(a25*a14);
+  a72=(a71+a72);
+  a73=(a20*a72);
+  a73=(a73/a28);
+  a74=arg[1]? arg[1][10] : 0;
+  a12=(a09*a12);
+  a12=(a00+a12);
+  a75=(a31*a14);
+  a12=(a12+a75);
+  a75=arg[1]? arg[1][6] : 0;
+  a12=(a12-a75);
+  a76=(a30*a12);
+  a76=(a74-a76);
+  a77=(a21*a14);
+  a78=(a25*a70);
+  a78=(a77+a78);
+  a79=(a34*a78);
+  a79=(a79/a38);
+  a79=(a79*a54);
+  a80=(a39*a70);
+  a77=(a77+a80);
+  a80=(a34*a77);
+  a80=(a80/a38);
+  a80=(a80*a61);
+  a79=(a79+a80);
+  a80=arg[1]? arg[1][8] : 0;
+  a79=(a79-a80);
+  a79=(a33*a79);
+  a76=(a76-a79);
+  a79=arg[4]? arg[4][6] : 0;
+  a32=(a79*a32);
+  a32=atan(a32);
+  a81=(a09*a32);
+  a81=(a40+a81);
+  a81=(a37*a81);
+  a76=(a76-a81);
+  a81=(a61-a54);
+  a82=(a41*a81);
+  a14=(a39*a14);
+  a71=(a71+a14);
+  a14=(a82*a71);
+  a14=(a14/a44);
+  a14=(a14*a54);
+  a82=(a82*a72);
+  a82=(a82/a44);
+  a82=(a82*a61);
+  a14=(a14+a82);
+  a76=(a76-a14);
+  a73=(a73*a76);
+  a14=(a77/a06);
+  a82=arg[1]? arg[1][11] : 0;
+  a83=(a02*a07);
+  a83=(a83/a10);
+  a84=(a83*a11);
+  a83=(a83*a13);
+  a84=(a84+a83);
+  a83=(a09*a84);
+  a83=(a47+a83);
+  a70=(a31*a70);
+  a83=(a83+a70);
+  a70=arg[1]? arg[1][7] : 0;
+  a83=(a83-a70);
+  a85=(a46*a83);
+  a85=(a82-a85);
+  a86=(a34*a71);
+  a86=(a86/a38);
+  a86=(a86*a54);
+  a72=(a34*a72);
+  a72=(a72/a38);
+  a72=(a72*a61);
+  a86=(a86+a72);
+  a72=arg[1]? arg[1][9] : 0;
+  a86=(a86-a72);
+  a86=(a48*a86);
+  a85=(a85-a86);
+  a86=arg[4]? arg[4][7] : 0;
+  a23=(a86*a23);
+  a23=atan(a23);
+  a87=(a09*a23);
+  a87=(a26+a87);
+  a87=(a49*a87);
+  a85=(a85-a87);
+  a87=(a50*a81);
+  a88=(a87*a78);
+  a88=(a88/a53);
+  a88=(a88*a54);
+  a87=(a87*a77);
+  a87=(a87/a53);
+  a87=(a87*a61);
+  a88=(a88+a87);
+  a85=(a85-a88);
+  a14=(a14*a85);
+  a73=(a73+a14);
+  a14=(a19*a73);
+  a71=(a71/a06);
+  a71=(a71*a76);
+  a78=(a20*a78);
+  a78=(a78/a28);
+  a78=(a78*a85);
+  a71=(a71+a78);
+  a78=(a52*a71);
+  a14=(a14+a78);
+  a78=(a61*a36);
+  a78=(a78*a29);
+  a78=(a78*a51);
+  a78=(a78*a81);
+  a78=(a78/a53);
+  a14=(a14-a78);
+  a15=sin(a15);
+  a78=(a35*a15);
+  a85=(a55*a16);
+  a85=(a78+a85);
+  a85=(a20*a85);
+  a85=(a85/a57);
+  a76=arg[2]? arg[2][2] : 0;
+  a85=(a85*a76);
+  a88=(a35*a16);
+  a87=(a60*a15);
+  a87=(a88+a87);
+  a87=(a87/a62);
+  a77=arg[2]? arg[2][3] : 0;
+  a87=(a87*a77);
+  a85=(a85+a87);
+  a87=(a45*a85);
+  a16=(a60*a16);
+  a78=(a78+a16);
+  a78=(a78/a62);
+  a78=(a78*a76);
+  a16=(a55*a15);
+  a88=(a88+a16);
+  a88=(a20*a88);
+  a88=(a88/a57);
+  a88=(a88*a77);
+  a78=(a78+a88);
+  a88=(a64*a78);
+  a87=(a87+a88);
+  a14=(a14+a87);
+  a87=(a61*a59);
+  a87=(a87*a81);
+  a87=(a87*a58);
+  a87=(a87/a65);
+  a14=(a14+a87);
+  a87=(a18*a14);
+  a88=(a54*a36);
+  a88=(a88*a29);
+  a88=(a88*a51);
+  a88=(a88*a81);
+  a88=(a88/a53);
+  a73=(a52*a73);
+  a71=(a19*a71);
+  a73=(a73+a71);
+  a88=(a88+a73);
+  a85=(a64*a85);
+  a78=(a45*a78);
+  a85=(a85+a78);
+  a88=(a88+a85);
+  a85=(a54*a59);
+  a85=(a85*a81);
+  a85=(a85*a58);
+  a85=(a85/a65);
+  a88=(a88-a85);
+  a85=(a66*a88);
+  a87=(a87-a85);
+  a85=(a09*a87);
+  a85=(a11+a85);
+  a81=(a69*a85);
+  a88=(a18*a88);
+  a14=(a66*a14);
+  a88=(a88-a14);
+  a14=(a09*a88);
+  a14=(a13+a14);
+  a69=(a69*a14);
+  a81=(a81+a69);
+  a69=(2.*a81);
+  a17=(a17+a69);
+  a69=arg[7]? arg[7][0] : 0;
+  a78=(a69*a85);
+  a78=(a04+a78);
+  a73=(a69*a14);
+  a73=(a05+a73);
+  a78=(a78-a73);
+  a03=(a03*a78);
+  a73=cos(a03);
+  a71=(a02*a73);
+  a71=(a71/a10);
+  a27=(a22*a27);
+  a16=sin(a27);
+  a89=(a21*a16);
+  a27=cos(a27);
+  a90=(a25*a27);
+  a90=(a89+a90);
+  a91=(a20*a90);
+  a91=(a91/a28);
+  a42=(a09*a42);
+  a42=(a00+a42);
+  a92=(a31*a27);
+  a42=(a42+a92);
+  a42=(a42-a75);
+  a75=(a30*a42);
+  a74=(a74-a75);
+  a75=(a21*a27);
+  a92=(a25*a16);
+  a92=(a75+a92);
+  a93=(a34*a92);
+  a93=(a93/a38);
+  a93=(a93*a85);
+  a94=(a39*a16);
+  a75=(a75+a94);
+  a94=(a34*a75);
+  a94=(a94/a38);
+  a94=(a94*a14);
+  a93=(a93+a94);
+  a93=(a93-a80);
+  a93=(a33*a93);
+  a74=(a74-a93);
+  a12=(a79*a12);
+  a12=atan(a12);
+  a93=(a09*a12);
+  a93=(a40+a93);
+  a93=(a37*a93);
+  a74=(a74-a93);
+  a93=(a14-a85);
+  a80=(a41*a93);
+  a27=(a39*a27);
+  a89=(a89+a27);
+  a27=(a80*a89);
+  a27=(a27/a44);
+  a27=(a27*a85);
+  a80=(a80*a90);
+  a80=(a80/a44);
+  a80=(a80*a14);
+  a27=(a27+a80);
+  a74=(a74-a27);
+  a91=(a91*a74);
+  a27=(a75/a06);
+  a15=(a02*a15);
+  a15=(a15/a10);
+  a80=(a15*a54);
+  a15=(a15*a61);
+  a80=(a80+a15);
+  a15=(a09*a80);
+  a15=(a47+a15);
+  a16=(a31*a16);
+  a15=(a15+a16);
+  a15=(a15-a70);
+  a70=(a46*a15);
+  a82=(a82-a70);
+  a70=(a34*a89);
+  a70=(a70/a38);
+  a70=(a70*a85);
+  a90=(a34*a90);
+  a90=(a90/a38);
+  a90=(a90*a14);
+  a70=(a70+a90);
+  a70=(a70-a72);
+  a70=(a48*a70);
+  a82=(a82-a70);
+  a83=(a86*a83);
+  a83=atan(a83);
+  a09=(a09*a83);
+  a09=(a26+a09);
+  a09=(a49*a09);
+  a82=(a82-a09);
+  a09=(a50*a93);
+  a70=(a09*a92);
+  a70=(a70/a53);
+  a70=(a70*a85);
+  a09=(a09*a75);
+  a09=(a09/a53);
+  a09=(a09*a14);
+  a70=(a70+a09);
+  a82=(a82-a70);
+  a27=(a27*a82);
+  a91=(a91+a27);
+  a27=(a19*a91);
+  a89=(a89/a06);
+  a89=(a89*a74);
+  a92=(a20*a92);
+  a92=(a92/a28);
+  a92=(a92*a82);
+  a89=(a89+a92);
+  a92=(a52*a89);
+  a27=(a27+a92);
+  a92=(a14*a36);
+  a92=(a92*a29);
+  a92=(a92*a51);
+  a92=(a92*a93);
+  a92=(a92/a53);
+  a27=(a27-a92);
+  a24=sin(a24);
+  a92=(a35*a24);
+  a82=(a55*a68);
+  a82=(a92+a82);
+  a82=(a20*a82);
+  a82=(a82/a57);
+  a82=(a82*a76);
+  a74=(a35*a68);
+  a70=(a60*a24);
+  a70=(a74+a70);
+  a70=(a70/a62);
+  a70=(a70*a77);
+  a82=(a82+a70);
+  a70=(a45*a82);
+  a68=(a60*a68);
+  a92=(a92+a68);
+  a92=(a92/a62);
+  a92=(a92*a76);
+  a76=(a55*a24);
+  a74=(a74+a76);
+  a74=(a20*a74);
+  a74=(a74/a57);
+  a74=(a74*a77);
+  a92=(a92+a74);
+  a74=(a64*a92);
+  a70=(a70+a74);
+  a27=(a27+a70);
+  a70=(a14*a59);
+  a70=(a70*a93);
+  a70=(a70*a58);
+  a70=(a70/a65);
+  a27=(a27+a70);
+  a70=(a18*a27);
+  a74=(a85*a36);
+  a74=(a74*a29);
+  a74=(a74*a51);
+  a74=(a74*a93);
+  a74=(a74/a53);
+  a91=(a52*a91);
+  a89=(a19*a89);
+  a91=(a91+a89);
+  a74=(a74+a91);
+  a82=(a64*a82);
+  a92=(a45*a92);
+  a82=(a82+a92);
+  a74=(a74+a82);
+  a82=(a85*a59);
+  a82=(a82*a93);
+  a82=(a82*a58);
+  a82=(a82/a65);
+  a74=(a74-a82);
+  a82=(a66*a74);
+  a70=(a70-a82);
+  a82=(a69*a70);
+  a82=(a11+a82);
+  a93=(a71*a82);
+  a74=(a18*a74);
+  a27=(a66*a27);
+  a74=(a74-a27);
+  a27=(a69*a74);
+  a27=(a13+a27);
+  a71=(a71*a27);
+  a93=(a93+a71);
+  a17=(a17+a93);
+  a17=(a01*a17);
+  a17=(a00+a17);
+  if (res[0]!=0) res[0][0]=a17;
+  a80=(2.*a80);
+  a84=(a84+a80);
+  a24=(a02*a24);
+  a24=(a24/a10);
+  a80=(a24*a85);
+  a24=(a24*a14);
+  a80=(a80+a24);
+  a24=(2.*a80);
+  a84=(a84+a24);
+  a03=sin(a03);
+  a02=(a02*a03);
+  a02=(a02/a10);
+  a10=(a02*a82);
+  a02=(a02*a27);
+  a10=(a10+a02);
+  a84=(a84+a10);
+  a84=(a01*a84);
+  a84=(a47+a84);
+  if (res[0]!=0) res[0][1]=a84;
+  a54=(2.*a54);
+  a54=(a11+a54);
+  a85=(2.*a85);
+  a54=(a54+a85);
+  a54=(a54+a82);
+  a54=(a01*a54);
+  a04=(a04+a54);
+  if (res[0]!=0) res[0][2]=a04;
+  a61=(2.*a61);
+  a61=(a13+a61);
+  a14=(2.*a14);
+  a61=(a61+a14);
+  a61=(a61+a27);
+  a61=(a01*a61);
+  a05=(a05+a61);
+  if (res[0]!=0) res[0][3]=a05;
+  a87=(2.*a87);
+  a63=(a63+a87);
+  a70=(2.*a70);
+  a63=(a63+a70);
+  a22=(a22*a78);
+  a78=sin(a22);
+  a70=(a21*a78);
+  a22=cos(a22);
+  a87=(a25*a22);
+  a87=(a70+a87);
+  a05=(a20*a87);
+  a05=(a05/a28);
+  a61=arg[1]? arg[1][16] : 0;
+  a81=(a69*a81);
+  a81=(a00+a81);
+  a14=(a31*a22);
+  a81=(a81+a14);
+  a14=arg[1]? arg[1][12] : 0;
+  a81=(a81-a14);
+  a30=(a30*a81);
+  a61=(a61-a30);
+  a21=(a21*a22);
+  a25=(a25*a78);
+  a25=(a21+a25);
+  a30=(a34*a25);
+  a30=(a30/a38);
+  a30=(a30*a82);
+  a14=(a39*a78);
+  a21=(a21+a14);
+  a14=(a34*a21);
+  a14=(a14/a38);
+  a14=(a14*a27);
+  a30=(a30+a14);
+  a14=arg[1]? arg[1][14] : 0;
+  a30=(a30-a14);
+  a33=(a33*a30);
+  a61=(a61-a33);
+  a42=(a79*a42);
+  a42=atan(a42);
+  a33=(a69*a42);
+  a33=(a40+a33);
+  a37=(a37*a33);
+  a61=(a61-a37);
+  a37=(a27-a82);
+  a41=(a41*a37);
+  a39=(a39*a22);
+  a70=(a70+a39);
+  a39=(a41*a70);
+  a39=(a39/a44);
+  a39=(a39*a82);
+  a41=(a41*a87);
+  a41=(a41/a44);
+  a41=(a41*a27);
+  a39=(a39+a41);
+  a61=(a61-a39);
+  a05=(a05*a61);
+  a39=(a21/a06);
+  a41=arg[1]? arg[1][17] : 0;
+  a80=(a69*a80);
+  a80=(a47+a80);
+  a31=(a31*a78);
+  a80=(a80+a31);
+  a31=arg[1]? arg[1][13] : 0;
+  a80=(a80-a31);
+  a46=(a46*a80);
+  a41=(a41-a46);
+  a46=(a34*a70);
+  a46=(a46/a38);
+  a46=(a46*a82);
+  a34=(a34*a87);
+  a34=(a34/a38);
+  a34=(a34*a27);
+  a46=(a46+a34);
+  a34=arg[1]? arg[1][15] : 0;
+  a46=(a46-a34);
+  a48=(a48*a46);
+  a41=(a41-a48);
+  a15=(a86*a15);
+  a15=atan(a15);
+  a69=(a69*a15);
+  a69=(a26+a69);
+  a49=(a49*a69);
+  a41=(a41-a49);
+  a50=(a50*a37);
+  a49=(a50*a25);
+  a49=(a49/a53);
+  a49=(a49*a82);
+  a50=(a50*a21);
+  a50=(a50/a53);
+  a50=(a50*a27);
+  a49=(a49+a50);
+  a41=(a41-a49);
+  a39=(a39*a41);
+  a05=(a05+a39);
+  a39=(a19*a05);
+  a70=(a70/a06);
+  a70=(a70*a61);
+  a25=(a20*a25);
+  a25=(a25/a28);
+  a25=(a25*a41);
+  a70=(a70+a25);
+  a25=(a52*a70);
+  a39=(a39+a25);
+  a25=(a27*a36);
+  a25=(a25*a29);
+  a25=(a25*a51);
+  a25=(a25*a37);
+  a25=(a25/a53);
+  a39=(a39-a25);
+  a25=(a35*a03);
+  a41=(a55*a73);
+  a41=(a25+a41);
+  a41=(a20*a41);
+  a41=(a41/a57);
+  a28=arg[2]? arg[2][4] : 0;
+  a41=(a41*a28);
+  a35=(a35*a73);
+  a61=(a60*a03);
+  a61=(a35+a61);
+  a61=(a61/a62);
+  a06=arg[2]? arg[2][5] : 0;
+  a61=(a61*a06);
+  a41=(a41+a61);
+  a61=(a45*a41);
+  a60=(a60*a73);
+  a25=(a25+a60);
+  a25=(a25/a62);
+  a25=(a25*a28);
+  a55=(a55*a03);
+  a35=(a35+a55);
+  a20=(a20*a35);
+  a20=(a20/a57);
+  a20=(a20*a06);
+  a25=(a25+a20);
+  a20=(a64*a25);
+  a61=(a61+a20);
+  a39=(a39+a61);
+  a27=(a27*a59);
+  a27=(a27*a37);
+  a27=(a27*a58);
+  a27=(a27/a65);
+  a39=(a39+a27);
+  a27=(a18*a39);
+  a36=(a82*a36);
+  a36=(a36*a29);
+  a36=(a36*a51);
+  a36=(a36*a37);
+  a36=(a36/a53);
+  a52=(a52*a05);
+  a19=(a19*a70);
+  a52=(a52+a19);
+  a36=(a36+a52);
+  a64=(a64*a41);
+  a45=(a45*a25);
+  a64=(a64+a45);
+  a36=(a36+a64);
+  a82=(a82*a59);
+  a82=(a82*a37);
+  a82=(a82*a58);
+  a82=(a82/a65);
+  a36=(a36-a82);
+  a82=(a66*a36);
+  a27=(a27-a82);
+  a63=(a63+a27);
+  a63=(a01*a63);
+  a11=(a11+a63);
+  if (res[0]!=0) res[0][4]=a11;
+  a88=(2.*a88);
+  a56=(a56+a88);
+  a74=(2.*a74);
+  a56=(a56+a74);
+  a18=(a18*a36);
+  a66=(a66*a39);
+  a18=(a18-a66);
+  a56=(a56+a18);
+  a56=(a01*a56);
+  a13=(a13+a56);
+  if (res[0]!=0) res[0][5]=a13;
+  a12=(2.*a12);
+  a32=(a32+a12);
+  a42=(2.*a42);
+  a32=(a32+a42);
+  a79=(a79*a81);
+  a79=atan(a79);
+  a32=(a32+a79);
+  a32=(a01*a32);
+  a40=(a40+a32);
+  if (res[0]!=0) res[0][6]=a40;
+  a83=(2.*a83);
+  a23=(a23+a83);
+  a15=(2.*a15);
+  a23=(a23+a15);
+  a86=(a86*a80);
+  a86=atan(a86);
+  a23=(a23+a86);
+  a01=(a01*a23);
+  a26=(a26+a01);
+  if (res[0]!=0) res[0][7]=a26;
+  if (res[1]!=0) res[1][0]=a43;
+  if (res[1]!=0) res[1][1]=a67;
+  a67=arg[5]? arg[5][2] : 0;
+  a08=(a67*a08);
+  a00=(a00+a08);
+  if (res[2]!=0) res[2][0]=a00;
+  a67=(a67*a07);
+  a47=(a47+a67);
+  if (res[2]!=0) res[2][1]=a47;
+  return 0;
+}
+
+/* rk4_chunk_ctrl_paper_step_acc10:(i0[8],i1[18x10],i2[6x10],i3[27x10],i4[8x10],i5[11x10],i6[9x10],i7[1x10])->(o0[8x10],o1[2x10],o2[2x10]) */
+static int casadi_f31(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real **res1=res+3, *w00=w+95, *w02=w+103, *w04=w+109, w07, *w08=w+117, *w09=w+125, *w10=w+127, *w11=w+129, *w12=w+131, *w13=w+133, *w14=w+135;
+  casadi_real *w15=w+137, *w16=w+139, *w17=w+141, *w18=w+143, *w19=w+145, *w20=w+147, *w21=w+149, *w22=w+151, *w23=w+153, *w24=w+155, *w25=w+157, *w26=w+159;
+  casadi_real *w27=w+161, *w28=w+163;
+  const casadi_real **arg1=arg+8, *wr00, *wr01, *wr03, *wr04, *wr05, *wr06, *wr08;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
   /* #1: @1 = input[1][0] */
@@ -6689,303 +8821,333 @@ static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw
   /* #5: @5 = input[5][0] */
   wr05 = arg[5] ? arg[5] : casadi_zeros;
   /* #6: @6 = input[6][0] */
-  w06 = arg[6] ? arg[6][0] : 0;
-  /* #7: {@7, @8, @9} = rk4_step_ctrl_paper(@0, @1, @2, @3, @4, @5, @6) */
+  wr06 = arg[6] ? arg[6] : casadi_zeros;
+  /* #7: @7 = input[7][0] */
+  w07 = arg[7] ? arg[7][0] : 0;
+  /* #8: {@8, @9, @10} = rk4_chunk_ctrl_paper_step(@0, @1, @2, @3, @4, @5, @6, @7) */
   arg1[0]=wr00;
   arg1[1]=wr01;
   arg1[2]=w02;
   arg1[3]=wr03;
   arg1[4]=wr04;
   arg1[5]=wr05;
-  arg1[6]=(&w06);
-  res1[0]=w07;
-  res1[1]=w08;
-  res1[2]=w09;
-  if (casadi_f20(arg1, res1, iw, w, 0)) return 1;
-  /* #8: output[0][0] = @7 */
-  casadi_copy(w07, 8, res[0]);
-  /* #9: @1 = input[1][1] */
+  arg1[6]=wr06;
+  arg1[7]=(&w07);
+  res1[0]=w08;
+  res1[1]=w09;
+  res1[2]=w10;
+  if (casadi_f32(arg1, res1, iw, w, 0)) return 1;
+  /* #9: output[0][0] = @8 */
+  casadi_copy(w08, 8, res[0]);
+  /* #10: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+18 : casadi_zeros;
-  /* #10: @2 = input[2][1] */
+  /* #11: @2 = input[2][1] */
   casadi_copy(arg[2] ? arg[2]+6 : 0, 6, w02);
-  /* #11: @0 = input[3][1] */
-  wr00 = arg[3] ? arg[3]+8 : casadi_zeros;
-  /* #12: @4 = input[4][1] */
-  wr04 = arg[4] ? arg[4]+11 : casadi_zeros;
-  /* #13: @5 = input[5][1] */
-  wr05 = arg[5] ? arg[5]+9 : casadi_zeros;
-  /* #14: @6 = input[6][1] */
-  w06 = arg[6] ? arg[6][1] : 0;
-  /* #15: {@3, @10, @11} = rk4_step_ctrl_paper(@7, @1, @2, @0, @4, @5, @6) */
-  arg1[0]=w07;
+  /* #12: @3 = input[3][1] */
+  wr03 = arg[3] ? arg[3]+27 : casadi_zeros;
+  /* #13: @0 = input[4][1] */
+  wr00 = arg[4] ? arg[4]+8 : casadi_zeros;
+  /* #14: @5 = input[5][1] */
+  wr05 = arg[5] ? arg[5]+11 : casadi_zeros;
+  /* #15: @6 = input[6][1] */
+  wr06 = arg[6] ? arg[6]+9 : casadi_zeros;
+  /* #16: @7 = input[7][1] */
+  w07 = arg[7] ? arg[7][1] : 0;
+  /* #17: {@4, @11, @12} = rk4_chunk_ctrl_paper_step(@8, @1, @2, @3, @0, @5, @6, @7) */
+  arg1[0]=w08;
   arg1[1]=wr01;
   arg1[2]=w02;
-  arg1[3]=wr00;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr00;
   arg1[5]=wr05;
-  arg1[6]=(&w06);
-  res1[0]=w03;
-  res1[1]=w10;
-  res1[2]=w11;
-  if (casadi_f20(arg1, res1, iw, w, 0)) return 1;
-  /* #16: output[0][1] = @3 */
-  if (res[0]) casadi_copy(w03, 8, res[0]+8);
-  /* #17: @1 = input[1][2] */
+  arg1[6]=wr06;
+  arg1[7]=(&w07);
+  res1[0]=w04;
+  res1[1]=w11;
+  res1[2]=w12;
+  if (casadi_f32(arg1, res1, iw, w, 0)) return 1;
+  /* #18: output[0][1] = @4 */
+  if (res[0]) casadi_copy(w04, 8, res[0]+8);
+  /* #19: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+36 : casadi_zeros;
-  /* #18: @2 = input[2][2] */
+  /* #20: @2 = input[2][2] */
   casadi_copy(arg[2] ? arg[2]+12 : 0, 6, w02);
-  /* #19: @7 = input[3][2] */
-  wr07 = arg[3] ? arg[3]+16 : casadi_zeros;
-  /* #20: @4 = input[4][2] */
-  wr04 = arg[4] ? arg[4]+22 : casadi_zeros;
-  /* #21: @5 = input[5][2] */
-  wr05 = arg[5] ? arg[5]+18 : casadi_zeros;
-  /* #22: @6 = input[6][2] */
-  w06 = arg[6] ? arg[6][2] : 0;
-  /* #23: {@0, @12, @13} = rk4_step_ctrl_paper(@3, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w03;
+  /* #21: @3 = input[3][2] */
+  wr03 = arg[3] ? arg[3]+54 : casadi_zeros;
+  /* #22: @8 = input[4][2] */
+  wr08 = arg[4] ? arg[4]+16 : casadi_zeros;
+  /* #23: @5 = input[5][2] */
+  wr05 = arg[5] ? arg[5]+22 : casadi_zeros;
+  /* #24: @6 = input[6][2] */
+  wr06 = arg[6] ? arg[6]+18 : casadi_zeros;
+  /* #25: @7 = input[7][2] */
+  w07 = arg[7] ? arg[7][2] : 0;
+  /* #26: {@0, @13, @14} = rk4_chunk_ctrl_paper_step(@4, @1, @2, @3, @8, @5, @6, @7) */
+  arg1[0]=w04;
   arg1[1]=wr01;
   arg1[2]=w02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
   arg1[5]=wr05;
-  arg1[6]=(&w06);
+  arg1[6]=wr06;
+  arg1[7]=(&w07);
   res1[0]=w00;
-  res1[1]=w12;
-  res1[2]=w13;
-  if (casadi_f20(arg1, res1, iw, w, 0)) return 1;
-  /* #24: output[0][2] = @0 */
+  res1[1]=w13;
+  res1[2]=w14;
+  if (casadi_f32(arg1, res1, iw, w, 0)) return 1;
+  /* #27: output[0][2] = @0 */
   if (res[0]) casadi_copy(w00, 8, res[0]+16);
-  /* #25: @1 = input[1][3] */
+  /* #28: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+54 : casadi_zeros;
-  /* #26: @2 = input[2][3] */
+  /* #29: @2 = input[2][3] */
   casadi_copy(arg[2] ? arg[2]+18 : 0, 6, w02);
-  /* #27: @3 = input[3][3] */
-  wr03 = arg[3] ? arg[3]+24 : casadi_zeros;
-  /* #28: @4 = input[4][3] */
-  wr04 = arg[4] ? arg[4]+33 : casadi_zeros;
-  /* #29: @5 = input[5][3] */
-  wr05 = arg[5] ? arg[5]+27 : casadi_zeros;
-  /* #30: @6 = input[6][3] */
-  w06 = arg[6] ? arg[6][3] : 0;
-  /* #31: {@7, @14, @15} = rk4_step_ctrl_paper(@0, @1, @2, @3, @4, @5, @6) */
+  /* #30: @3 = input[3][3] */
+  wr03 = arg[3] ? arg[3]+81 : casadi_zeros;
+  /* #31: @4 = input[4][3] */
+  wr04 = arg[4] ? arg[4]+24 : casadi_zeros;
+  /* #32: @5 = input[5][3] */
+  wr05 = arg[5] ? arg[5]+33 : casadi_zeros;
+  /* #33: @6 = input[6][3] */
+  wr06 = arg[6] ? arg[6]+27 : casadi_zeros;
+  /* #34: @7 = input[7][3] */
+  w07 = arg[7] ? arg[7][3] : 0;
+  /* #35: {@8, @15, @16} = rk4_chunk_ctrl_paper_step(@0, @1, @2, @3, @4, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=w02;
   arg1[3]=wr03;
   arg1[4]=wr04;
   arg1[5]=wr05;
-  arg1[6]=(&w06);
-  res1[0]=w07;
-  res1[1]=w14;
-  res1[2]=w15;
-  if (casadi_f20(arg1, res1, iw, w, 0)) return 1;
-  /* #32: output[0][3] = @7 */
-  if (res[0]) casadi_copy(w07, 8, res[0]+24);
-  /* #33: @1 = input[1][4] */
+  arg1[6]=wr06;
+  arg1[7]=(&w07);
+  res1[0]=w08;
+  res1[1]=w15;
+  res1[2]=w16;
+  if (casadi_f32(arg1, res1, iw, w, 0)) return 1;
+  /* #36: output[0][3] = @8 */
+  if (res[0]) casadi_copy(w08, 8, res[0]+24);
+  /* #37: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+72 : casadi_zeros;
-  /* #34: @2 = input[2][4] */
+  /* #38: @2 = input[2][4] */
   casadi_copy(arg[2] ? arg[2]+24 : 0, 6, w02);
-  /* #35: @0 = input[3][4] */
-  wr00 = arg[3] ? arg[3]+32 : casadi_zeros;
-  /* #36: @4 = input[4][4] */
-  wr04 = arg[4] ? arg[4]+44 : casadi_zeros;
-  /* #37: @5 = input[5][4] */
-  wr05 = arg[5] ? arg[5]+36 : casadi_zeros;
-  /* #38: @6 = input[6][4] */
-  w06 = arg[6] ? arg[6][4] : 0;
-  /* #39: {@3, @16, @17} = rk4_step_ctrl_paper(@7, @1, @2, @0, @4, @5, @6) */
-  arg1[0]=w07;
+  /* #39: @3 = input[3][4] */
+  wr03 = arg[3] ? arg[3]+108 : casadi_zeros;
+  /* #40: @0 = input[4][4] */
+  wr00 = arg[4] ? arg[4]+32 : casadi_zeros;
+  /* #41: @5 = input[5][4] */
+  wr05 = arg[5] ? arg[5]+44 : casadi_zeros;
+  /* #42: @6 = input[6][4] */
+  wr06 = arg[6] ? arg[6]+36 : casadi_zeros;
+  /* #43: @7 = input[7][4] */
+  w07 = arg[7] ? arg[7][4] : 0;
+  /* #44: {@4, @17, @18} = rk4_chunk_ctrl_paper_step(@8, @1, @2, @3, @0, @5, @6, @7) */
+  arg1[0]=w08;
   arg1[1]=wr01;
   arg1[2]=w02;
-  arg1[3]=wr00;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr00;
   arg1[5]=wr05;
-  arg1[6]=(&w06);
-  res1[0]=w03;
-  res1[1]=w16;
-  res1[2]=w17;
-  if (casadi_f20(arg1, res1, iw, w, 0)) return 1;
-  /* #40: output[0][4] = @3 */
-  if (res[0]) casadi_copy(w03, 8, res[0]+32);
-  /* #41: @1 = input[1][5] */
+  arg1[6]=wr06;
+  arg1[7]=(&w07);
+  res1[0]=w04;
+  res1[1]=w17;
+  res1[2]=w18;
+  if (casadi_f32(arg1, res1, iw, w, 0)) return 1;
+  /* #45: output[0][4] = @4 */
+  if (res[0]) casadi_copy(w04, 8, res[0]+32);
+  /* #46: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+90 : casadi_zeros;
-  /* #42: @2 = input[2][5] */
+  /* #47: @2 = input[2][5] */
   casadi_copy(arg[2] ? arg[2]+30 : 0, 6, w02);
-  /* #43: @7 = input[3][5] */
-  wr07 = arg[3] ? arg[3]+40 : casadi_zeros;
-  /* #44: @4 = input[4][5] */
-  wr04 = arg[4] ? arg[4]+55 : casadi_zeros;
-  /* #45: @5 = input[5][5] */
-  wr05 = arg[5] ? arg[5]+45 : casadi_zeros;
-  /* #46: @6 = input[6][5] */
-  w06 = arg[6] ? arg[6][5] : 0;
-  /* #47: {@0, @18, @19} = rk4_step_ctrl_paper(@3, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w03;
+  /* #48: @3 = input[3][5] */
+  wr03 = arg[3] ? arg[3]+135 : casadi_zeros;
+  /* #49: @8 = input[4][5] */
+  wr08 = arg[4] ? arg[4]+40 : casadi_zeros;
+  /* #50: @5 = input[5][5] */
+  wr05 = arg[5] ? arg[5]+55 : casadi_zeros;
+  /* #51: @6 = input[6][5] */
+  wr06 = arg[6] ? arg[6]+45 : casadi_zeros;
+  /* #52: @7 = input[7][5] */
+  w07 = arg[7] ? arg[7][5] : 0;
+  /* #53: {@0, @19, @20} = rk4_chunk_ctrl_paper_step(@4, @1, @2, @3, @8, @5, @6, @7) */
+  arg1[0]=w04;
   arg1[1]=wr01;
   arg1[2]=w02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
   arg1[5]=wr05;
-  arg1[6]=(&w06);
+  arg1[6]=wr06;
+  arg1[7]=(&w07);
   res1[0]=w00;
-  res1[1]=w18;
-  res1[2]=w19;
-  if (casadi_f20(arg1, res1, iw, w, 0)) return 1;
-  /* #48: output[0][5] = @0 */
+  res1[1]=w19;
+  res1[2]=w20;
+  if (casadi_f32(arg1, res1, iw, w, 0)) return 1;
+  /* #54: output[0][5] = @0 */
   if (res[0]) casadi_copy(w00, 8, res[0]+40);
-  /* #49: @1 = input[1][6] */
+  /* #55: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+108 : casadi_zeros;
-  /* #50: @2 = input[2][6] */
+  /* #56: @2 = input[2][6] */
   casadi_copy(arg[2] ? arg[2]+36 : 0, 6, w02);
-  /* #51: @3 = input[3][6] */
-  wr03 = arg[3] ? arg[3]+48 : casadi_zeros;
-  /* #52: @4 = input[4][6] */
-  wr04 = arg[4] ? arg[4]+66 : casadi_zeros;
-  /* #53: @5 = input[5][6] */
-  wr05 = arg[5] ? arg[5]+54 : casadi_zeros;
-  /* #54: @6 = input[6][6] */
-  w06 = arg[6] ? arg[6][6] : 0;
-  /* #55: {@7, @20, @21} = rk4_step_ctrl_paper(@0, @1, @2, @3, @4, @5, @6) */
+  /* #57: @3 = input[3][6] */
+  wr03 = arg[3] ? arg[3]+162 : casadi_zeros;
+  /* #58: @4 = input[4][6] */
+  wr04 = arg[4] ? arg[4]+48 : casadi_zeros;
+  /* #59: @5 = input[5][6] */
+  wr05 = arg[5] ? arg[5]+66 : casadi_zeros;
+  /* #60: @6 = input[6][6] */
+  wr06 = arg[6] ? arg[6]+54 : casadi_zeros;
+  /* #61: @7 = input[7][6] */
+  w07 = arg[7] ? arg[7][6] : 0;
+  /* #62: {@8, @21, @22} = rk4_chunk_ctrl_paper_step(@0, @1, @2, @3, @4, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=w02;
   arg1[3]=wr03;
   arg1[4]=wr04;
   arg1[5]=wr05;
-  arg1[6]=(&w06);
-  res1[0]=w07;
-  res1[1]=w20;
-  res1[2]=w21;
-  if (casadi_f20(arg1, res1, iw, w, 0)) return 1;
-  /* #56: output[0][6] = @7 */
-  if (res[0]) casadi_copy(w07, 8, res[0]+48);
-  /* #57: @1 = input[1][7] */
+  arg1[6]=wr06;
+  arg1[7]=(&w07);
+  res1[0]=w08;
+  res1[1]=w21;
+  res1[2]=w22;
+  if (casadi_f32(arg1, res1, iw, w, 0)) return 1;
+  /* #63: output[0][6] = @8 */
+  if (res[0]) casadi_copy(w08, 8, res[0]+48);
+  /* #64: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+126 : casadi_zeros;
-  /* #58: @2 = input[2][7] */
+  /* #65: @2 = input[2][7] */
   casadi_copy(arg[2] ? arg[2]+42 : 0, 6, w02);
-  /* #59: @0 = input[3][7] */
-  wr00 = arg[3] ? arg[3]+56 : casadi_zeros;
-  /* #60: @4 = input[4][7] */
-  wr04 = arg[4] ? arg[4]+77 : casadi_zeros;
-  /* #61: @5 = input[5][7] */
-  wr05 = arg[5] ? arg[5]+63 : casadi_zeros;
-  /* #62: @6 = input[6][7] */
-  w06 = arg[6] ? arg[6][7] : 0;
-  /* #63: {@3, @22, @23} = rk4_step_ctrl_paper(@7, @1, @2, @0, @4, @5, @6) */
-  arg1[0]=w07;
+  /* #66: @3 = input[3][7] */
+  wr03 = arg[3] ? arg[3]+189 : casadi_zeros;
+  /* #67: @0 = input[4][7] */
+  wr00 = arg[4] ? arg[4]+56 : casadi_zeros;
+  /* #68: @5 = input[5][7] */
+  wr05 = arg[5] ? arg[5]+77 : casadi_zeros;
+  /* #69: @6 = input[6][7] */
+  wr06 = arg[6] ? arg[6]+63 : casadi_zeros;
+  /* #70: @7 = input[7][7] */
+  w07 = arg[7] ? arg[7][7] : 0;
+  /* #71: {@4, @23, @24} = rk4_chunk_ctrl_paper_step(@8, @1, @2, @3, @0, @5, @6, @7) */
+  arg1[0]=w08;
   arg1[1]=wr01;
   arg1[2]=w02;
-  arg1[3]=wr00;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr00;
   arg1[5]=wr05;
-  arg1[6]=(&w06);
-  res1[0]=w03;
-  res1[1]=w22;
-  res1[2]=w23;
-  if (casadi_f20(arg1, res1, iw, w, 0)) return 1;
-  /* #64: output[0][7] = @3 */
-  if (res[0]) casadi_copy(w03, 8, res[0]+56);
-  /* #65: @1 = input[1][8] */
+  arg1[6]=wr06;
+  arg1[7]=(&w07);
+  res1[0]=w04;
+  res1[1]=w23;
+  res1[2]=w24;
+  if (casadi_f32(arg1, res1, iw, w, 0)) return 1;
+  /* #72: output[0][7] = @4 */
+  if (res[0]) casadi_copy(w04, 8, res[0]+56);
+  /* #73: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+144 : casadi_zeros;
-  /* #66: @2 = input[2][8] */
+  /* #74: @2 = input[2][8] */
   casadi_copy(arg[2] ? arg[2]+48 : 0, 6, w02);
-  /* #67: @7 = input[3][8] */
-  wr07 = arg[3] ? arg[3]+64 : casadi_zeros;
-  /* #68: @4 = input[4][8] */
-  wr04 = arg[4] ? arg[4]+88 : casadi_zeros;
-  /* #69: @5 = input[5][8] */
-  wr05 = arg[5] ? arg[5]+72 : casadi_zeros;
-  /* #70: @6 = input[6][8] */
-  w06 = arg[6] ? arg[6][8] : 0;
-  /* #71: {@0, @24, @25} = rk4_step_ctrl_paper(@3, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w03;
+  /* #75: @3 = input[3][8] */
+  wr03 = arg[3] ? arg[3]+216 : casadi_zeros;
+  /* #76: @8 = input[4][8] */
+  wr08 = arg[4] ? arg[4]+64 : casadi_zeros;
+  /* #77: @5 = input[5][8] */
+  wr05 = arg[5] ? arg[5]+88 : casadi_zeros;
+  /* #78: @6 = input[6][8] */
+  wr06 = arg[6] ? arg[6]+72 : casadi_zeros;
+  /* #79: @7 = input[7][8] */
+  w07 = arg[7] ? arg[7][8] : 0;
+  /* #80: {@0, @25, @26} = rk4_chunk_ctrl_paper_step(@4, @1, @2, @3, @8, @5, @6, @7) */
+  arg1[0]=w04;
   arg1[1]=wr01;
   arg1[2]=w02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
   arg1[5]=wr05;
-  arg1[6]=(&w06);
+  arg1[6]=wr06;
+  arg1[7]=(&w07);
   res1[0]=w00;
-  res1[1]=w24;
-  res1[2]=w25;
-  if (casadi_f20(arg1, res1, iw, w, 0)) return 1;
-  /* #72: output[0][8] = @0 */
+  res1[1]=w25;
+  res1[2]=w26;
+  if (casadi_f32(arg1, res1, iw, w, 0)) return 1;
+  /* #81: output[0][8] = @0 */
   if (res[0]) casadi_copy(w00, 8, res[0]+64);
-  /* #73: @1 = input[1][9] */
+  /* #82: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+162 : casadi_zeros;
-  /* #74: @2 = input[2][9] */
+  /* #83: @2 = input[2][9] */
   casadi_copy(arg[2] ? arg[2]+54 : 0, 6, w02);
-  /* #75: @3 = input[3][9] */
-  wr03 = arg[3] ? arg[3]+72 : casadi_zeros;
-  /* #76: @4 = input[4][9] */
-  wr04 = arg[4] ? arg[4]+99 : casadi_zeros;
-  /* #77: @5 = input[5][9] */
-  wr05 = arg[5] ? arg[5]+81 : casadi_zeros;
-  /* #78: @6 = input[6][9] */
-  w06 = arg[6] ? arg[6][9] : 0;
-  /* #79: {@7, @26, @27} = rk4_step_ctrl_paper(@0, @1, @2, @3, @4, @5, @6) */
+  /* #84: @3 = input[3][9] */
+  wr03 = arg[3] ? arg[3]+243 : casadi_zeros;
+  /* #85: @4 = input[4][9] */
+  wr04 = arg[4] ? arg[4]+72 : casadi_zeros;
+  /* #86: @5 = input[5][9] */
+  wr05 = arg[5] ? arg[5]+99 : casadi_zeros;
+  /* #87: @6 = input[6][9] */
+  wr06 = arg[6] ? arg[6]+81 : casadi_zeros;
+  /* #88: @7 = input[7][9] */
+  w07 = arg[7] ? arg[7][9] : 0;
+  /* #89: {@8, @27, @28} = rk4_chunk_ctrl_paper_step(@0, @1, @2, @3, @4, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=w02;
   arg1[3]=wr03;
   arg1[4]=wr04;
   arg1[5]=wr05;
-  arg1[6]=(&w06);
-  res1[0]=w07;
-  res1[1]=w26;
-  res1[2]=w27;
-  if (casadi_f20(arg1, res1, iw, w, 0)) return 1;
-  /* #80: output[0][9] = @7 */
-  if (res[0]) casadi_copy(w07, 8, res[0]+72);
-  /* #81: output[1][0] = @8 */
-  casadi_copy(w08, 2, res[1]);
-  /* #82: output[1][1] = @10 */
-  if (res[1]) casadi_copy(w10, 2, res[1]+2);
-  /* #83: output[1][2] = @12 */
-  if (res[1]) casadi_copy(w12, 2, res[1]+4);
-  /* #84: output[1][3] = @14 */
-  if (res[1]) casadi_copy(w14, 2, res[1]+6);
-  /* #85: output[1][4] = @16 */
-  if (res[1]) casadi_copy(w16, 2, res[1]+8);
-  /* #86: output[1][5] = @18 */
-  if (res[1]) casadi_copy(w18, 2, res[1]+10);
-  /* #87: output[1][6] = @20 */
-  if (res[1]) casadi_copy(w20, 2, res[1]+12);
-  /* #88: output[1][7] = @22 */
-  if (res[1]) casadi_copy(w22, 2, res[1]+14);
-  /* #89: output[1][8] = @24 */
-  if (res[1]) casadi_copy(w24, 2, res[1]+16);
-  /* #90: output[1][9] = @26 */
-  if (res[1]) casadi_copy(w26, 2, res[1]+18);
-  /* #91: output[2][0] = @9 */
-  casadi_copy(w09, 2, res[2]);
-  /* #92: output[2][1] = @11 */
-  if (res[2]) casadi_copy(w11, 2, res[2]+2);
-  /* #93: output[2][2] = @13 */
-  if (res[2]) casadi_copy(w13, 2, res[2]+4);
-  /* #94: output[2][3] = @15 */
-  if (res[2]) casadi_copy(w15, 2, res[2]+6);
-  /* #95: output[2][4] = @17 */
-  if (res[2]) casadi_copy(w17, 2, res[2]+8);
-  /* #96: output[2][5] = @19 */
-  if (res[2]) casadi_copy(w19, 2, res[2]+10);
-  /* #97: output[2][6] = @21 */
-  if (res[2]) casadi_copy(w21, 2, res[2]+12);
-  /* #98: output[2][7] = @23 */
-  if (res[2]) casadi_copy(w23, 2, res[2]+14);
-  /* #99: output[2][8] = @25 */
-  if (res[2]) casadi_copy(w25, 2, res[2]+16);
-  /* #100: output[2][9] = @27 */
-  if (res[2]) casadi_copy(w27, 2, res[2]+18);
+  arg1[6]=wr06;
+  arg1[7]=(&w07);
+  res1[0]=w08;
+  res1[1]=w27;
+  res1[2]=w28;
+  if (casadi_f32(arg1, res1, iw, w, 0)) return 1;
+  /* #90: output[0][9] = @8 */
+  if (res[0]) casadi_copy(w08, 8, res[0]+72);
+  /* #91: output[1][0] = @9 */
+  casadi_copy(w09, 2, res[1]);
+  /* #92: output[1][1] = @11 */
+  if (res[1]) casadi_copy(w11, 2, res[1]+2);
+  /* #93: output[1][2] = @13 */
+  if (res[1]) casadi_copy(w13, 2, res[1]+4);
+  /* #94: output[1][3] = @15 */
+  if (res[1]) casadi_copy(w15, 2, res[1]+6);
+  /* #95: output[1][4] = @17 */
+  if (res[1]) casadi_copy(w17, 2, res[1]+8);
+  /* #96: output[1][5] = @19 */
+  if (res[1]) casadi_copy(w19, 2, res[1]+10);
+  /* #97: output[1][6] = @21 */
+  if (res[1]) casadi_copy(w21, 2, res[1]+12);
+  /* #98: output[1][7] = @23 */
+  if (res[1]) casadi_copy(w23, 2, res[1]+14);
+  /* #99: output[1][8] = @25 */
+  if (res[1]) casadi_copy(w25, 2, res[1]+16);
+  /* #100: output[1][9] = @27 */
+  if (res[1]) casadi_copy(w27, 2, res[1]+18);
+  /* #101: output[2][0] = @10 */
+  casadi_copy(w10, 2, res[2]);
+  /* #102: output[2][1] = @12 */
+  if (res[2]) casadi_copy(w12, 2, res[2]+2);
+  /* #103: output[2][2] = @14 */
+  if (res[2]) casadi_copy(w14, 2, res[2]+4);
+  /* #104: output[2][3] = @16 */
+  if (res[2]) casadi_copy(w16, 2, res[2]+6);
+  /* #105: output[2][4] = @18 */
+  if (res[2]) casadi_copy(w18, 2, res[2]+8);
+  /* #106: output[2][5] = @20 */
+  if (res[2]) casadi_copy(w20, 2, res[2]+10);
+  /* #107: output[2][6] = @22 */
+  if (res[2]) casadi_copy(w22, 2, res[2]+12);
+  /* #108: output[2][7] = @24 */
+  if (res[2]) casadi_copy(w24, 2, res[2]+14);
+  /* #109: output[2][8] = @26 */
+  if (res[2]) casadi_copy(w26, 2, res[2]+16);
+  /* #110: output[2][9] = @28 */
+  if (res[2]) casadi_copy(w28, 2, res[2]+18);
   return 0;
 }
 
-/* rk4_step_ctrl_paper_acc10_acc10:(xi[8],ref3[18x100],eta3[6x100],gains[8x100],p[11x100],p_ctrl[9x100],h[1x100])->(xi_next[8x100],tau[2x100],y[2x100]) */
-static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *w00=w+205, *w03=w+213, *w07=w+293, *w08=w+373, *w09=w+393, *w10=w+413, *w11=w+433, *w12=w+453, *w13=w+473, *w14=w+493, *w15=w+513;
-  casadi_real *w16=w+533, *w17=w+553, *w18=w+573, *w19=w+593, *w20=w+613, *w21=w+633, *w22=w+653, *w23=w+673, *w24=w+693, *w25=w+713, *w26=w+733, *w27=w+753;
-  const casadi_real **arg1=arg+7, *wr00, *wr01, *wr02, *wr03, *wr04, *wr05, *wr06, *wr07;
+/* rk4_chunk_ctrl_paper_step_acc10_acc10:(i0[8],i1[18x100],i2[6x100],i3[27x100],i4[8x100],i5[11x100],i6[9x100],i7[1x100])->(o0[8x100],o1[2x100],o2[2x100]) */
+static int casadi_f30(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real **res1=res+3, *w00=w+231, *w04=w+239, *w08=w+319, *w09=w+399, *w10=w+419, *w11=w+439, *w12=w+459, *w13=w+479, *w14=w+499, *w15=w+519, *w16=w+539;
+  casadi_real *w17=w+559, *w18=w+579, *w19=w+599, *w20=w+619, *w21=w+639, *w22=w+659, *w23=w+679, *w24=w+699, *w25=w+719, *w26=w+739, *w27=w+759, *w28=w+779;
+  const casadi_real **arg1=arg+8, *wr00, *wr01, *wr02, *wr03, *wr04, *wr05, *wr06, *wr07, *wr08;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
   /* #1: @1 = input[1][0] */
@@ -7000,7 +9162,9 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
   wr05 = arg[5] ? arg[5] : casadi_zeros;
   /* #6: @6 = input[6][0] */
   wr06 = arg[6] ? arg[6] : casadi_zeros;
-  /* #7: {@7, @8, @9} = rk4_step_ctrl_paper_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  /* #7: @7 = input[7][0] */
+  wr07 = arg[7] ? arg[7] : casadi_zeros;
+  /* #8: {@8, @9, @10} = rk4_chunk_ctrl_paper_step_acc10(@0, @1, @2, @3, @4, @5, @6, @7) */
   arg1[0]=wr00;
   arg1[1]=wr01;
   arg1[2]=wr02;
@@ -7008,312 +9172,340 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[4]=wr04;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w07;
-  res1[1]=w08;
-  res1[2]=w09;
-  if (casadi_f28(arg1, res1, iw, w, 0)) return 1;
-  /* #8: output[0][0] = @7 */
-  casadi_copy(w07, 80, res[0]);
-  /* #9: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w07+72, 8, w00);
-  /* #10: @1 = input[1][1] */
+  arg1[7]=wr07;
+  res1[0]=w08;
+  res1[1]=w09;
+  res1[2]=w10;
+  if (casadi_f31(arg1, res1, iw, w, 0)) return 1;
+  /* #9: output[0][0] = @8 */
+  casadi_copy(w08, 80, res[0]);
+  /* #10: {NULL, @0} = horzsplit(@8) */
+  casadi_copy(w08+72, 8, w00);
+  /* #11: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+180 : casadi_zeros;
-  /* #11: @2 = input[2][1] */
+  /* #12: @2 = input[2][1] */
   wr02 = arg[2] ? arg[2]+60 : casadi_zeros;
-  /* #12: @7 = input[3][1] */
-  wr07 = arg[3] ? arg[3]+80 : casadi_zeros;
-  /* #13: @4 = input[4][1] */
-  wr04 = arg[4] ? arg[4]+110 : casadi_zeros;
-  /* #14: @5 = input[5][1] */
-  wr05 = arg[5] ? arg[5]+90 : casadi_zeros;
-  /* #15: @6 = input[6][1] */
-  wr06 = arg[6] ? arg[6]+10 : casadi_zeros;
-  /* #16: {@3, @10, @11} = rk4_step_ctrl_paper_acc10(@0, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  arg1[2]=wr02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
-  arg1[5]=wr05;
-  arg1[6]=wr06;
-  res1[0]=w03;
-  res1[1]=w10;
-  res1[2]=w11;
-  if (casadi_f28(arg1, res1, iw, w, 0)) return 1;
-  /* #17: output[0][1] = @3 */
-  if (res[0]) casadi_copy(w03, 80, res[0]+80);
-  /* #18: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w03+72, 8, w00);
-  /* #19: @1 = input[1][2] */
-  wr01 = arg[1] ? arg[1]+360 : casadi_zeros;
-  /* #20: @2 = input[2][2] */
-  wr02 = arg[2] ? arg[2]+120 : casadi_zeros;
-  /* #21: @3 = input[3][2] */
-  wr03 = arg[3] ? arg[3]+160 : casadi_zeros;
-  /* #22: @4 = input[4][2] */
-  wr04 = arg[4] ? arg[4]+220 : casadi_zeros;
-  /* #23: @5 = input[5][2] */
-  wr05 = arg[5] ? arg[5]+180 : casadi_zeros;
-  /* #24: @6 = input[6][2] */
-  wr06 = arg[6] ? arg[6]+20 : casadi_zeros;
-  /* #25: {@7, @12, @13} = rk4_step_ctrl_paper_acc10(@0, @1, @2, @3, @4, @5, @6) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  arg1[2]=wr02;
-  arg1[3]=wr03;
-  arg1[4]=wr04;
-  arg1[5]=wr05;
-  arg1[6]=wr06;
-  res1[0]=w07;
-  res1[1]=w12;
-  res1[2]=w13;
-  if (casadi_f28(arg1, res1, iw, w, 0)) return 1;
-  /* #26: output[0][2] = @7 */
-  if (res[0]) casadi_copy(w07, 80, res[0]+160);
-  /* #27: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w07+72, 8, w00);
-  /* #28: @1 = input[1][3] */
-  wr01 = arg[1] ? arg[1]+540 : casadi_zeros;
-  /* #29: @2 = input[2][3] */
-  wr02 = arg[2] ? arg[2]+180 : casadi_zeros;
-  /* #30: @7 = input[3][3] */
-  wr07 = arg[3] ? arg[3]+240 : casadi_zeros;
-  /* #31: @4 = input[4][3] */
-  wr04 = arg[4] ? arg[4]+330 : casadi_zeros;
-  /* #32: @5 = input[5][3] */
-  wr05 = arg[5] ? arg[5]+270 : casadi_zeros;
-  /* #33: @6 = input[6][3] */
-  wr06 = arg[6] ? arg[6]+30 : casadi_zeros;
-  /* #34: {@3, @14, @15} = rk4_step_ctrl_paper_acc10(@0, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  arg1[2]=wr02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
-  arg1[5]=wr05;
-  arg1[6]=wr06;
-  res1[0]=w03;
-  res1[1]=w14;
-  res1[2]=w15;
-  if (casadi_f28(arg1, res1, iw, w, 0)) return 1;
-  /* #35: output[0][3] = @3 */
-  if (res[0]) casadi_copy(w03, 80, res[0]+240);
-  /* #36: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w03+72, 8, w00);
-  /* #37: @1 = input[1][4] */
-  wr01 = arg[1] ? arg[1]+720 : casadi_zeros;
-  /* #38: @2 = input[2][4] */
-  wr02 = arg[2] ? arg[2]+240 : casadi_zeros;
-  /* #39: @3 = input[3][4] */
-  wr03 = arg[3] ? arg[3]+320 : casadi_zeros;
-  /* #40: @4 = input[4][4] */
-  wr04 = arg[4] ? arg[4]+440 : casadi_zeros;
-  /* #41: @5 = input[5][4] */
-  wr05 = arg[5] ? arg[5]+360 : casadi_zeros;
-  /* #42: @6 = input[6][4] */
-  wr06 = arg[6] ? arg[6]+40 : casadi_zeros;
-  /* #43: {@7, @16, @17} = rk4_step_ctrl_paper_acc10(@0, @1, @2, @3, @4, @5, @6) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  arg1[2]=wr02;
-  arg1[3]=wr03;
-  arg1[4]=wr04;
-  arg1[5]=wr05;
-  arg1[6]=wr06;
-  res1[0]=w07;
-  res1[1]=w16;
-  res1[2]=w17;
-  if (casadi_f28(arg1, res1, iw, w, 0)) return 1;
-  /* #44: output[0][4] = @7 */
-  if (res[0]) casadi_copy(w07, 80, res[0]+320);
-  /* #45: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w07+72, 8, w00);
-  /* #46: @1 = input[1][5] */
-  wr01 = arg[1] ? arg[1]+900 : casadi_zeros;
-  /* #47: @2 = input[2][5] */
-  wr02 = arg[2] ? arg[2]+300 : casadi_zeros;
-  /* #48: @7 = input[3][5] */
-  wr07 = arg[3] ? arg[3]+400 : casadi_zeros;
-  /* #49: @4 = input[4][5] */
-  wr04 = arg[4] ? arg[4]+550 : casadi_zeros;
-  /* #50: @5 = input[5][5] */
-  wr05 = arg[5] ? arg[5]+450 : casadi_zeros;
-  /* #51: @6 = input[6][5] */
-  wr06 = arg[6] ? arg[6]+50 : casadi_zeros;
-  /* #52: {@3, @18, @19} = rk4_step_ctrl_paper_acc10(@0, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  arg1[2]=wr02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
-  arg1[5]=wr05;
-  arg1[6]=wr06;
-  res1[0]=w03;
-  res1[1]=w18;
-  res1[2]=w19;
-  if (casadi_f28(arg1, res1, iw, w, 0)) return 1;
-  /* #53: output[0][5] = @3 */
-  if (res[0]) casadi_copy(w03, 80, res[0]+400);
-  /* #54: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w03+72, 8, w00);
-  /* #55: @1 = input[1][6] */
-  wr01 = arg[1] ? arg[1]+1080 : casadi_zeros;
-  /* #56: @2 = input[2][6] */
-  wr02 = arg[2] ? arg[2]+360 : casadi_zeros;
-  /* #57: @3 = input[3][6] */
-  wr03 = arg[3] ? arg[3]+480 : casadi_zeros;
-  /* #58: @4 = input[4][6] */
-  wr04 = arg[4] ? arg[4]+660 : casadi_zeros;
-  /* #59: @5 = input[5][6] */
-  wr05 = arg[5] ? arg[5]+540 : casadi_zeros;
-  /* #60: @6 = input[6][6] */
-  wr06 = arg[6] ? arg[6]+60 : casadi_zeros;
-  /* #61: {@7, @20, @21} = rk4_step_ctrl_paper_acc10(@0, @1, @2, @3, @4, @5, @6) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  arg1[2]=wr02;
-  arg1[3]=wr03;
-  arg1[4]=wr04;
-  arg1[5]=wr05;
-  arg1[6]=wr06;
-  res1[0]=w07;
-  res1[1]=w20;
-  res1[2]=w21;
-  if (casadi_f28(arg1, res1, iw, w, 0)) return 1;
-  /* #62: output[0][6] = @7 */
-  if (res[0]) casadi_copy(w07, 80, res[0]+480);
-  /* #63: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w07+72, 8, w00);
-  /* #64: @1 = input[1][7] */
-  wr01 = arg[1] ? arg[1]+1260 : casadi_zeros;
-  /* #65: @2 = input[2][7] */
-  wr02 = arg[2] ? arg[2]+420 : casadi_zeros;
-  /* #66: @7 = input[3][7] */
-  wr07 = arg[3] ? arg[3]+560 : casadi_zeros;
-  /* #67: @4 = input[4][7] */
-  wr04 = arg[4] ? arg[4]+770 : casadi_zeros;
-  /* #68: @5 = input[5][7] */
-  wr05 = arg[5] ? arg[5]+630 : casadi_zeros;
-  /* #69: @6 = input[6][7] */
-  wr06 = arg[6] ? arg[6]+70 : casadi_zeros;
-  /* #70: {@3, @22, @23} = rk4_step_ctrl_paper_acc10(@0, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  arg1[2]=wr02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
-  arg1[5]=wr05;
-  arg1[6]=wr06;
-  res1[0]=w03;
-  res1[1]=w22;
-  res1[2]=w23;
-  if (casadi_f28(arg1, res1, iw, w, 0)) return 1;
-  /* #71: output[0][7] = @3 */
-  if (res[0]) casadi_copy(w03, 80, res[0]+560);
-  /* #72: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w03+72, 8, w00);
-  /* #73: @1 = input[1][8] */
-  wr01 = arg[1] ? arg[1]+1440 : casadi_zeros;
-  /* #74: @2 = input[2][8] */
-  wr02 = arg[2] ? arg[2]+480 : casadi_zeros;
-  /* #75: @3 = input[3][8] */
-  wr03 = arg[3] ? arg[3]+640 : casadi_zeros;
-  /* #76: @4 = input[4][8] */
-  wr04 = arg[4] ? arg[4]+880 : casadi_zeros;
-  /* #77: @5 = input[5][8] */
-  wr05 = arg[5] ? arg[5]+720 : casadi_zeros;
-  /* #78: @6 = input[6][8] */
-  wr06 = arg[6] ? arg[6]+80 : casadi_zeros;
-  /* #79: {@7, @24, @25} = rk4_step_ctrl_paper_acc10(@0, @1, @2, @3, @4, @5, @6) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  arg1[2]=wr02;
-  arg1[3]=wr03;
-  arg1[4]=wr04;
-  arg1[5]=wr05;
-  arg1[6]=wr06;
-  res1[0]=w07;
-  res1[1]=w24;
-  res1[2]=w25;
-  if (casadi_f28(arg1, res1, iw, w, 0)) return 1;
-  /* #80: output[0][8] = @7 */
-  if (res[0]) casadi_copy(w07, 80, res[0]+640);
-  /* #81: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w07+72, 8, w00);
-  /* #82: @1 = input[1][9] */
-  wr01 = arg[1] ? arg[1]+1620 : casadi_zeros;
-  /* #83: @2 = input[2][9] */
-  wr02 = arg[2] ? arg[2]+540 : casadi_zeros;
-  /* #84: @7 = input[3][9] */
-  wr07 = arg[3] ? arg[3]+720 : casadi_zeros;
-  /* #85: @4 = input[4][9] */
-  wr04 = arg[4] ? arg[4]+990 : casadi_zeros;
-  /* #86: @5 = input[5][9] */
-  wr05 = arg[5] ? arg[5]+810 : casadi_zeros;
-  /* #87: @6 = input[6][9] */
+  /* #13: @3 = input[3][1] */
+  wr03 = arg[3] ? arg[3]+270 : casadi_zeros;
+  /* #14: @8 = input[4][1] */
+  wr08 = arg[4] ? arg[4]+80 : casadi_zeros;
+  /* #15: @5 = input[5][1] */
+  wr05 = arg[5] ? arg[5]+110 : casadi_zeros;
+  /* #16: @6 = input[6][1] */
   wr06 = arg[6] ? arg[6]+90 : casadi_zeros;
-  /* #88: {@3, @26, @27} = rk4_step_ctrl_paper_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  /* #17: @7 = input[7][1] */
+  wr07 = arg[7] ? arg[7]+10 : casadi_zeros;
+  /* #18: {@4, @11, @12} = rk4_chunk_ctrl_paper_step_acc10(@0, @1, @2, @3, @8, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=wr02;
-  arg1[3]=wr07;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  arg1[7]=wr07;
+  res1[0]=w04;
+  res1[1]=w11;
+  res1[2]=w12;
+  if (casadi_f31(arg1, res1, iw, w, 0)) return 1;
+  /* #19: output[0][1] = @4 */
+  if (res[0]) casadi_copy(w04, 80, res[0]+80);
+  /* #20: {NULL, @0} = horzsplit(@4) */
+  casadi_copy(w04+72, 8, w00);
+  /* #21: @1 = input[1][2] */
+  wr01 = arg[1] ? arg[1]+360 : casadi_zeros;
+  /* #22: @2 = input[2][2] */
+  wr02 = arg[2] ? arg[2]+120 : casadi_zeros;
+  /* #23: @3 = input[3][2] */
+  wr03 = arg[3] ? arg[3]+540 : casadi_zeros;
+  /* #24: @4 = input[4][2] */
+  wr04 = arg[4] ? arg[4]+160 : casadi_zeros;
+  /* #25: @5 = input[5][2] */
+  wr05 = arg[5] ? arg[5]+220 : casadi_zeros;
+  /* #26: @6 = input[6][2] */
+  wr06 = arg[6] ? arg[6]+180 : casadi_zeros;
+  /* #27: @7 = input[7][2] */
+  wr07 = arg[7] ? arg[7]+20 : casadi_zeros;
+  /* #28: {@8, @13, @14} = rk4_chunk_ctrl_paper_step_acc10(@0, @1, @2, @3, @4, @5, @6, @7) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
   arg1[4]=wr04;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w03;
-  res1[1]=w26;
-  res1[2]=w27;
-  if (casadi_f28(arg1, res1, iw, w, 0)) return 1;
-  /* #89: output[0][9] = @3 */
-  if (res[0]) casadi_copy(w03, 80, res[0]+720);
-  /* #90: output[1][0] = @8 */
-  casadi_copy(w08, 20, res[1]);
-  /* #91: output[1][1] = @10 */
-  if (res[1]) casadi_copy(w10, 20, res[1]+20);
-  /* #92: output[1][2] = @12 */
-  if (res[1]) casadi_copy(w12, 20, res[1]+40);
-  /* #93: output[1][3] = @14 */
-  if (res[1]) casadi_copy(w14, 20, res[1]+60);
-  /* #94: output[1][4] = @16 */
-  if (res[1]) casadi_copy(w16, 20, res[1]+80);
-  /* #95: output[1][5] = @18 */
-  if (res[1]) casadi_copy(w18, 20, res[1]+100);
-  /* #96: output[1][6] = @20 */
-  if (res[1]) casadi_copy(w20, 20, res[1]+120);
-  /* #97: output[1][7] = @22 */
-  if (res[1]) casadi_copy(w22, 20, res[1]+140);
-  /* #98: output[1][8] = @24 */
-  if (res[1]) casadi_copy(w24, 20, res[1]+160);
-  /* #99: output[1][9] = @26 */
-  if (res[1]) casadi_copy(w26, 20, res[1]+180);
-  /* #100: output[2][0] = @9 */
-  casadi_copy(w09, 20, res[2]);
-  /* #101: output[2][1] = @11 */
-  if (res[2]) casadi_copy(w11, 20, res[2]+20);
-  /* #102: output[2][2] = @13 */
-  if (res[2]) casadi_copy(w13, 20, res[2]+40);
-  /* #103: output[2][3] = @15 */
-  if (res[2]) casadi_copy(w15, 20, res[2]+60);
-  /* #104: output[2][4] = @17 */
-  if (res[2]) casadi_copy(w17, 20, res[2]+80);
-  /* #105: output[2][5] = @19 */
-  if (res[2]) casadi_copy(w19, 20, res[2]+100);
-  /* #106: output[2][6] = @21 */
-  if (res[2]) casadi_copy(w21, 20, res[2]+120);
-  /* #107: output[2][7] = @23 */
-  if (res[2]) casadi_copy(w23, 20, res[2]+140);
-  /* #108: output[2][8] = @25 */
-  if (res[2]) casadi_copy(w25, 20, res[2]+160);
-  /* #109: output[2][9] = @27 */
-  if (res[2]) casadi_copy(w27, 20, res[2]+180);
+  arg1[7]=wr07;
+  res1[0]=w08;
+  res1[1]=w13;
+  res1[2]=w14;
+  if (casadi_f31(arg1, res1, iw, w, 0)) return 1;
+  /* #29: output[0][2] = @8 */
+  if (res[0]) casadi_copy(w08, 80, res[0]+160);
+  /* #30: {NULL, @0} = horzsplit(@8) */
+  casadi_copy(w08+72, 8, w00);
+  /* #31: @1 = input[1][3] */
+  wr01 = arg[1] ? arg[1]+540 : casadi_zeros;
+  /* #32: @2 = input[2][3] */
+  wr02 = arg[2] ? arg[2]+180 : casadi_zeros;
+  /* #33: @3 = input[3][3] */
+  wr03 = arg[3] ? arg[3]+810 : casadi_zeros;
+  /* #34: @8 = input[4][3] */
+  wr08 = arg[4] ? arg[4]+240 : casadi_zeros;
+  /* #35: @5 = input[5][3] */
+  wr05 = arg[5] ? arg[5]+330 : casadi_zeros;
+  /* #36: @6 = input[6][3] */
+  wr06 = arg[6] ? arg[6]+270 : casadi_zeros;
+  /* #37: @7 = input[7][3] */
+  wr07 = arg[7] ? arg[7]+30 : casadi_zeros;
+  /* #38: {@4, @15, @16} = rk4_chunk_ctrl_paper_step_acc10(@0, @1, @2, @3, @8, @5, @6, @7) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  arg1[7]=wr07;
+  res1[0]=w04;
+  res1[1]=w15;
+  res1[2]=w16;
+  if (casadi_f31(arg1, res1, iw, w, 0)) return 1;
+  /* #39: output[0][3] = @4 */
+  if (res[0]) casadi_copy(w04, 80, res[0]+240);
+  /* #40: {NULL, @0} = horzsplit(@4) */
+  casadi_copy(w04+72, 8, w00);
+  /* #41: @1 = input[1][4] */
+  wr01 = arg[1] ? arg[1]+720 : casadi_zeros;
+  /* #42: @2 = input[2][4] */
+  wr02 = arg[2] ? arg[2]+240 : casadi_zeros;
+  /* #43: @3 = input[3][4] */
+  wr03 = arg[3] ? arg[3]+1080 : casadi_zeros;
+  /* #44: @4 = input[4][4] */
+  wr04 = arg[4] ? arg[4]+320 : casadi_zeros;
+  /* #45: @5 = input[5][4] */
+  wr05 = arg[5] ? arg[5]+440 : casadi_zeros;
+  /* #46: @6 = input[6][4] */
+  wr06 = arg[6] ? arg[6]+360 : casadi_zeros;
+  /* #47: @7 = input[7][4] */
+  wr07 = arg[7] ? arg[7]+40 : casadi_zeros;
+  /* #48: {@8, @17, @18} = rk4_chunk_ctrl_paper_step_acc10(@0, @1, @2, @3, @4, @5, @6, @7) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  arg1[7]=wr07;
+  res1[0]=w08;
+  res1[1]=w17;
+  res1[2]=w18;
+  if (casadi_f31(arg1, res1, iw, w, 0)) return 1;
+  /* #49: output[0][4] = @8 */
+  if (res[0]) casadi_copy(w08, 80, res[0]+320);
+  /* #50: {NULL, @0} = horzsplit(@8) */
+  casadi_copy(w08+72, 8, w00);
+  /* #51: @1 = input[1][5] */
+  wr01 = arg[1] ? arg[1]+900 : casadi_zeros;
+  /* #52: @2 = input[2][5] */
+  wr02 = arg[2] ? arg[2]+300 : casadi_zeros;
+  /* #53: @3 = input[3][5] */
+  wr03 = arg[3] ? arg[3]+1350 : casadi_zeros;
+  /* #54: @8 = input[4][5] */
+  wr08 = arg[4] ? arg[4]+400 : casadi_zeros;
+  /* #55: @5 = input[5][5] */
+  wr05 = arg[5] ? arg[5]+550 : casadi_zeros;
+  /* #56: @6 = input[6][5] */
+  wr06 = arg[6] ? arg[6]+450 : casadi_zeros;
+  /* #57: @7 = input[7][5] */
+  wr07 = arg[7] ? arg[7]+50 : casadi_zeros;
+  /* #58: {@4, @19, @20} = rk4_chunk_ctrl_paper_step_acc10(@0, @1, @2, @3, @8, @5, @6, @7) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  arg1[7]=wr07;
+  res1[0]=w04;
+  res1[1]=w19;
+  res1[2]=w20;
+  if (casadi_f31(arg1, res1, iw, w, 0)) return 1;
+  /* #59: output[0][5] = @4 */
+  if (res[0]) casadi_copy(w04, 80, res[0]+400);
+  /* #60: {NULL, @0} = horzsplit(@4) */
+  casadi_copy(w04+72, 8, w00);
+  /* #61: @1 = input[1][6] */
+  wr01 = arg[1] ? arg[1]+1080 : casadi_zeros;
+  /* #62: @2 = input[2][6] */
+  wr02 = arg[2] ? arg[2]+360 : casadi_zeros;
+  /* #63: @3 = input[3][6] */
+  wr03 = arg[3] ? arg[3]+1620 : casadi_zeros;
+  /* #64: @4 = input[4][6] */
+  wr04 = arg[4] ? arg[4]+480 : casadi_zeros;
+  /* #65: @5 = input[5][6] */
+  wr05 = arg[5] ? arg[5]+660 : casadi_zeros;
+  /* #66: @6 = input[6][6] */
+  wr06 = arg[6] ? arg[6]+540 : casadi_zeros;
+  /* #67: @7 = input[7][6] */
+  wr07 = arg[7] ? arg[7]+60 : casadi_zeros;
+  /* #68: {@8, @21, @22} = rk4_chunk_ctrl_paper_step_acc10(@0, @1, @2, @3, @4, @5, @6, @7) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  arg1[7]=wr07;
+  res1[0]=w08;
+  res1[1]=w21;
+  res1[2]=w22;
+  if (casadi_f31(arg1, res1, iw, w, 0)) return 1;
+  /* #69: output[0][6] = @8 */
+  if (res[0]) casadi_copy(w08, 80, res[0]+480);
+  /* #70: {NULL, @0} = horzsplit(@8) */
+  casadi_copy(w08+72, 8, w00);
+  /* #71: @1 = input[1][7] */
+  wr01 = arg[1] ? arg[1]+1260 : casadi_zeros;
+  /* #72: @2 = input[2][7] */
+  wr02 = arg[2] ? arg[2]+420 : casadi_zeros;
+  /* #73: @3 = input[3][7] */
+  wr03 = arg[3] ? arg[3]+1890 : casadi_zeros;
+  /* #74: @8 = input[4][7] */
+  wr08 = arg[4] ? arg[4]+560 : casadi_zeros;
+  /* #75: @5 = input[5][7] */
+  wr05 = arg[5] ? arg[5]+770 : casadi_zeros;
+  /* #76: @6 = input[6][7] */
+  wr06 = arg[6] ? arg[6]+630 : casadi_zeros;
+  /* #77: @7 = input[7][7] */
+  wr07 = arg[7] ? arg[7]+70 : casadi_zeros;
+  /* #78: {@4, @23, @24} = rk4_chunk_ctrl_paper_step_acc10(@0, @1, @2, @3, @8, @5, @6, @7) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  arg1[7]=wr07;
+  res1[0]=w04;
+  res1[1]=w23;
+  res1[2]=w24;
+  if (casadi_f31(arg1, res1, iw, w, 0)) return 1;
+  /* #79: output[0][7] = @4 */
+  if (res[0]) casadi_copy(w04, 80, res[0]+560);
+  /* #80: {NULL, @0} = horzsplit(@4) */
+  casadi_copy(w04+72, 8, w00);
+  /* #81: @1 = input[1][8] */
+  wr01 = arg[1] ? arg[1]+1440 : casadi_zeros;
+  /* #82: @2 = input[2][8] */
+  wr02 = arg[2] ? arg[2]+480 : casadi_zeros;
+  /* #83: @3 = input[3][8] */
+  wr03 = arg[3] ? arg[3]+2160 : casadi_zeros;
+  /* #84: @4 = input[4][8] */
+  wr04 = arg[4] ? arg[4]+640 : casadi_zeros;
+  /* #85: @5 = input[5][8] */
+  wr05 = arg[5] ? arg[5]+880 : casadi_zeros;
+  /* #86: @6 = input[6][8] */
+  wr06 = arg[6] ? arg[6]+720 : casadi_zeros;
+  /* #87: @7 = input[7][8] */
+  wr07 = arg[7] ? arg[7]+80 : casadi_zeros;
+  /* #88: {@8, @25, @26} = rk4_chunk_ctrl_paper_step_acc10(@0, @1, @2, @3, @4, @5, @6, @7) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  arg1[7]=wr07;
+  res1[0]=w08;
+  res1[1]=w25;
+  res1[2]=w26;
+  if (casadi_f31(arg1, res1, iw, w, 0)) return 1;
+  /* #89: output[0][8] = @8 */
+  if (res[0]) casadi_copy(w08, 80, res[0]+640);
+  /* #90: {NULL, @0} = horzsplit(@8) */
+  casadi_copy(w08+72, 8, w00);
+  /* #91: @1 = input[1][9] */
+  wr01 = arg[1] ? arg[1]+1620 : casadi_zeros;
+  /* #92: @2 = input[2][9] */
+  wr02 = arg[2] ? arg[2]+540 : casadi_zeros;
+  /* #93: @3 = input[3][9] */
+  wr03 = arg[3] ? arg[3]+2430 : casadi_zeros;
+  /* #94: @8 = input[4][9] */
+  wr08 = arg[4] ? arg[4]+720 : casadi_zeros;
+  /* #95: @5 = input[5][9] */
+  wr05 = arg[5] ? arg[5]+990 : casadi_zeros;
+  /* #96: @6 = input[6][9] */
+  wr06 = arg[6] ? arg[6]+810 : casadi_zeros;
+  /* #97: @7 = input[7][9] */
+  wr07 = arg[7] ? arg[7]+90 : casadi_zeros;
+  /* #98: {@4, @27, @28} = rk4_chunk_ctrl_paper_step_acc10(@0, @1, @2, @3, @8, @5, @6, @7) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  arg1[7]=wr07;
+  res1[0]=w04;
+  res1[1]=w27;
+  res1[2]=w28;
+  if (casadi_f31(arg1, res1, iw, w, 0)) return 1;
+  /* #99: output[0][9] = @4 */
+  if (res[0]) casadi_copy(w04, 80, res[0]+720);
+  /* #100: output[1][0] = @9 */
+  casadi_copy(w09, 20, res[1]);
+  /* #101: output[1][1] = @11 */
+  if (res[1]) casadi_copy(w11, 20, res[1]+20);
+  /* #102: output[1][2] = @13 */
+  if (res[1]) casadi_copy(w13, 20, res[1]+40);
+  /* #103: output[1][3] = @15 */
+  if (res[1]) casadi_copy(w15, 20, res[1]+60);
+  /* #104: output[1][4] = @17 */
+  if (res[1]) casadi_copy(w17, 20, res[1]+80);
+  /* #105: output[1][5] = @19 */
+  if (res[1]) casadi_copy(w19, 20, res[1]+100);
+  /* #106: output[1][6] = @21 */
+  if (res[1]) casadi_copy(w21, 20, res[1]+120);
+  /* #107: output[1][7] = @23 */
+  if (res[1]) casadi_copy(w23, 20, res[1]+140);
+  /* #108: output[1][8] = @25 */
+  if (res[1]) casadi_copy(w25, 20, res[1]+160);
+  /* #109: output[1][9] = @27 */
+  if (res[1]) casadi_copy(w27, 20, res[1]+180);
+  /* #110: output[2][0] = @10 */
+  casadi_copy(w10, 20, res[2]);
+  /* #111: output[2][1] = @12 */
+  if (res[2]) casadi_copy(w12, 20, res[2]+20);
+  /* #112: output[2][2] = @14 */
+  if (res[2]) casadi_copy(w14, 20, res[2]+40);
+  /* #113: output[2][3] = @16 */
+  if (res[2]) casadi_copy(w16, 20, res[2]+60);
+  /* #114: output[2][4] = @18 */
+  if (res[2]) casadi_copy(w18, 20, res[2]+80);
+  /* #115: output[2][5] = @20 */
+  if (res[2]) casadi_copy(w20, 20, res[2]+100);
+  /* #116: output[2][6] = @22 */
+  if (res[2]) casadi_copy(w22, 20, res[2]+120);
+  /* #117: output[2][7] = @24 */
+  if (res[2]) casadi_copy(w24, 20, res[2]+140);
+  /* #118: output[2][8] = @26 */
+  if (res[2]) casadi_copy(w26, 20, res[2]+160);
+  /* #119: output[2][9] = @28 */
+  if (res[2]) casadi_copy(w28, 20, res[2]+180);
   return 0;
 }
 
-/* rk4_step_ctrl_paper_acc10_acc10_acc10:(xi[8],ref3[18x1000],eta3[6x1000],gains[8x1000],p[11x1000],p_ctrl[9x1000],h[1x1000])->(xi_next[8x1000],tau[2x1000],y[2x1000]) */
-static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *w00=w+1223, *w03=w+1231, *w07=w+2031, *w08=w+2831, *w09=w+3031, *w10=w+3231, *w11=w+3431, *w12=w+3631, *w13=w+3831, *w14=w+4031, *w15=w+4231;
-  casadi_real *w16=w+4431, *w17=w+4631, *w18=w+4831, *w19=w+5031, *w20=w+5231, *w21=w+5431, *w22=w+5631, *w23=w+5831, *w24=w+6031, *w25=w+6231, *w26=w+6431, *w27=w+6631;
-  const casadi_real **arg1=arg+7, *wr00, *wr01, *wr02, *wr03, *wr04, *wr05, *wr06, *wr07;
+/* rk4_chunk_ctrl_paper_step_acc10_acc10_acc10:(i0[8],i1[18x1000],i2[6x1000],i3[27x1000],i4[8x1000],i5[11x1000],i6[9x1000],i7[1x1000])->(o0[8x1000],o1[2x1000],o2[2x1000]) */
+static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real **res1=res+3, *w00=w+1519, *w04=w+1527, *w08=w+2327, *w09=w+3127, *w10=w+3327, *w11=w+3527, *w12=w+3727, *w13=w+3927, *w14=w+4127, *w15=w+4327, *w16=w+4527;
+  casadi_real *w17=w+4727, *w18=w+4927, *w19=w+5127, *w20=w+5327, *w21=w+5527, *w22=w+5727, *w23=w+5927, *w24=w+6127, *w25=w+6327, *w26=w+6527, *w27=w+6727, *w28=w+6927;
+  const casadi_real **arg1=arg+8, *wr00, *wr01, *wr02, *wr03, *wr04, *wr05, *wr06, *wr07, *wr08;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
   /* #1: @1 = input[1][0] */
@@ -7328,7 +9520,9 @@ static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw
   wr05 = arg[5] ? arg[5] : casadi_zeros;
   /* #6: @6 = input[6][0] */
   wr06 = arg[6] ? arg[6] : casadi_zeros;
-  /* #7: {@7, @8, @9} = rk4_step_ctrl_paper_acc10_acc10(@0, @1, @2, @3, @4, @5, @6) */
+  /* #7: @7 = input[7][0] */
+  wr07 = arg[7] ? arg[7] : casadi_zeros;
+  /* #8: {@8, @9, @10} = rk4_chunk_ctrl_paper_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6, @7) */
   arg1[0]=wr00;
   arg1[1]=wr01;
   arg1[2]=wr02;
@@ -7336,312 +9530,340 @@ static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[4]=wr04;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w07;
-  res1[1]=w08;
-  res1[2]=w09;
-  if (casadi_f27(arg1, res1, iw, w, 0)) return 1;
-  /* #8: output[0][0] = @7 */
-  casadi_copy(w07, 800, res[0]);
-  /* #9: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w07+792, 8, w00);
-  /* #10: @1 = input[1][1] */
+  arg1[7]=wr07;
+  res1[0]=w08;
+  res1[1]=w09;
+  res1[2]=w10;
+  if (casadi_f30(arg1, res1, iw, w, 0)) return 1;
+  /* #9: output[0][0] = @8 */
+  casadi_copy(w08, 800, res[0]);
+  /* #10: {NULL, @0} = horzsplit(@8) */
+  casadi_copy(w08+792, 8, w00);
+  /* #11: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+1800 : casadi_zeros;
-  /* #11: @2 = input[2][1] */
+  /* #12: @2 = input[2][1] */
   wr02 = arg[2] ? arg[2]+600 : casadi_zeros;
-  /* #12: @7 = input[3][1] */
-  wr07 = arg[3] ? arg[3]+800 : casadi_zeros;
-  /* #13: @4 = input[4][1] */
-  wr04 = arg[4] ? arg[4]+1100 : casadi_zeros;
-  /* #14: @5 = input[5][1] */
-  wr05 = arg[5] ? arg[5]+900 : casadi_zeros;
-  /* #15: @6 = input[6][1] */
-  wr06 = arg[6] ? arg[6]+100 : casadi_zeros;
-  /* #16: {@3, @10, @11} = rk4_step_ctrl_paper_acc10_acc10(@0, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  arg1[2]=wr02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
-  arg1[5]=wr05;
-  arg1[6]=wr06;
-  res1[0]=w03;
-  res1[1]=w10;
-  res1[2]=w11;
-  if (casadi_f27(arg1, res1, iw, w, 0)) return 1;
-  /* #17: output[0][1] = @3 */
-  if (res[0]) casadi_copy(w03, 800, res[0]+800);
-  /* #18: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w03+792, 8, w00);
-  /* #19: @1 = input[1][2] */
-  wr01 = arg[1] ? arg[1]+3600 : casadi_zeros;
-  /* #20: @2 = input[2][2] */
-  wr02 = arg[2] ? arg[2]+1200 : casadi_zeros;
-  /* #21: @3 = input[3][2] */
-  wr03 = arg[3] ? arg[3]+1600 : casadi_zeros;
-  /* #22: @4 = input[4][2] */
-  wr04 = arg[4] ? arg[4]+2200 : casadi_zeros;
-  /* #23: @5 = input[5][2] */
-  wr05 = arg[5] ? arg[5]+1800 : casadi_zeros;
-  /* #24: @6 = input[6][2] */
-  wr06 = arg[6] ? arg[6]+200 : casadi_zeros;
-  /* #25: {@7, @12, @13} = rk4_step_ctrl_paper_acc10_acc10(@0, @1, @2, @3, @4, @5, @6) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  arg1[2]=wr02;
-  arg1[3]=wr03;
-  arg1[4]=wr04;
-  arg1[5]=wr05;
-  arg1[6]=wr06;
-  res1[0]=w07;
-  res1[1]=w12;
-  res1[2]=w13;
-  if (casadi_f27(arg1, res1, iw, w, 0)) return 1;
-  /* #26: output[0][2] = @7 */
-  if (res[0]) casadi_copy(w07, 800, res[0]+1600);
-  /* #27: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w07+792, 8, w00);
-  /* #28: @1 = input[1][3] */
-  wr01 = arg[1] ? arg[1]+5400 : casadi_zeros;
-  /* #29: @2 = input[2][3] */
-  wr02 = arg[2] ? arg[2]+1800 : casadi_zeros;
-  /* #30: @7 = input[3][3] */
-  wr07 = arg[3] ? arg[3]+2400 : casadi_zeros;
-  /* #31: @4 = input[4][3] */
-  wr04 = arg[4] ? arg[4]+3300 : casadi_zeros;
-  /* #32: @5 = input[5][3] */
-  wr05 = arg[5] ? arg[5]+2700 : casadi_zeros;
-  /* #33: @6 = input[6][3] */
-  wr06 = arg[6] ? arg[6]+300 : casadi_zeros;
-  /* #34: {@3, @14, @15} = rk4_step_ctrl_paper_acc10_acc10(@0, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  arg1[2]=wr02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
-  arg1[5]=wr05;
-  arg1[6]=wr06;
-  res1[0]=w03;
-  res1[1]=w14;
-  res1[2]=w15;
-  if (casadi_f27(arg1, res1, iw, w, 0)) return 1;
-  /* #35: output[0][3] = @3 */
-  if (res[0]) casadi_copy(w03, 800, res[0]+2400);
-  /* #36: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w03+792, 8, w00);
-  /* #37: @1 = input[1][4] */
-  wr01 = arg[1] ? arg[1]+7200 : casadi_zeros;
-  /* #38: @2 = input[2][4] */
-  wr02 = arg[2] ? arg[2]+2400 : casadi_zeros;
-  /* #39: @3 = input[3][4] */
-  wr03 = arg[3] ? arg[3]+3200 : casadi_zeros;
-  /* #40: @4 = input[4][4] */
-  wr04 = arg[4] ? arg[4]+4400 : casadi_zeros;
-  /* #41: @5 = input[5][4] */
-  wr05 = arg[5] ? arg[5]+3600 : casadi_zeros;
-  /* #42: @6 = input[6][4] */
-  wr06 = arg[6] ? arg[6]+400 : casadi_zeros;
-  /* #43: {@7, @16, @17} = rk4_step_ctrl_paper_acc10_acc10(@0, @1, @2, @3, @4, @5, @6) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  arg1[2]=wr02;
-  arg1[3]=wr03;
-  arg1[4]=wr04;
-  arg1[5]=wr05;
-  arg1[6]=wr06;
-  res1[0]=w07;
-  res1[1]=w16;
-  res1[2]=w17;
-  if (casadi_f27(arg1, res1, iw, w, 0)) return 1;
-  /* #44: output[0][4] = @7 */
-  if (res[0]) casadi_copy(w07, 800, res[0]+3200);
-  /* #45: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w07+792, 8, w00);
-  /* #46: @1 = input[1][5] */
-  wr01 = arg[1] ? arg[1]+9000 : casadi_zeros;
-  /* #47: @2 = input[2][5] */
-  wr02 = arg[2] ? arg[2]+3000 : casadi_zeros;
-  /* #48: @7 = input[3][5] */
-  wr07 = arg[3] ? arg[3]+4000 : casadi_zeros;
-  /* #49: @4 = input[4][5] */
-  wr04 = arg[4] ? arg[4]+5500 : casadi_zeros;
-  /* #50: @5 = input[5][5] */
-  wr05 = arg[5] ? arg[5]+4500 : casadi_zeros;
-  /* #51: @6 = input[6][5] */
-  wr06 = arg[6] ? arg[6]+500 : casadi_zeros;
-  /* #52: {@3, @18, @19} = rk4_step_ctrl_paper_acc10_acc10(@0, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  arg1[2]=wr02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
-  arg1[5]=wr05;
-  arg1[6]=wr06;
-  res1[0]=w03;
-  res1[1]=w18;
-  res1[2]=w19;
-  if (casadi_f27(arg1, res1, iw, w, 0)) return 1;
-  /* #53: output[0][5] = @3 */
-  if (res[0]) casadi_copy(w03, 800, res[0]+4000);
-  /* #54: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w03+792, 8, w00);
-  /* #55: @1 = input[1][6] */
-  wr01 = arg[1] ? arg[1]+10800 : casadi_zeros;
-  /* #56: @2 = input[2][6] */
-  wr02 = arg[2] ? arg[2]+3600 : casadi_zeros;
-  /* #57: @3 = input[3][6] */
-  wr03 = arg[3] ? arg[3]+4800 : casadi_zeros;
-  /* #58: @4 = input[4][6] */
-  wr04 = arg[4] ? arg[4]+6600 : casadi_zeros;
-  /* #59: @5 = input[5][6] */
-  wr05 = arg[5] ? arg[5]+5400 : casadi_zeros;
-  /* #60: @6 = input[6][6] */
-  wr06 = arg[6] ? arg[6]+600 : casadi_zeros;
-  /* #61: {@7, @20, @21} = rk4_step_ctrl_paper_acc10_acc10(@0, @1, @2, @3, @4, @5, @6) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  arg1[2]=wr02;
-  arg1[3]=wr03;
-  arg1[4]=wr04;
-  arg1[5]=wr05;
-  arg1[6]=wr06;
-  res1[0]=w07;
-  res1[1]=w20;
-  res1[2]=w21;
-  if (casadi_f27(arg1, res1, iw, w, 0)) return 1;
-  /* #62: output[0][6] = @7 */
-  if (res[0]) casadi_copy(w07, 800, res[0]+4800);
-  /* #63: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w07+792, 8, w00);
-  /* #64: @1 = input[1][7] */
-  wr01 = arg[1] ? arg[1]+12600 : casadi_zeros;
-  /* #65: @2 = input[2][7] */
-  wr02 = arg[2] ? arg[2]+4200 : casadi_zeros;
-  /* #66: @7 = input[3][7] */
-  wr07 = arg[3] ? arg[3]+5600 : casadi_zeros;
-  /* #67: @4 = input[4][7] */
-  wr04 = arg[4] ? arg[4]+7700 : casadi_zeros;
-  /* #68: @5 = input[5][7] */
-  wr05 = arg[5] ? arg[5]+6300 : casadi_zeros;
-  /* #69: @6 = input[6][7] */
-  wr06 = arg[6] ? arg[6]+700 : casadi_zeros;
-  /* #70: {@3, @22, @23} = rk4_step_ctrl_paper_acc10_acc10(@0, @1, @2, @7, @4, @5, @6) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  arg1[2]=wr02;
-  arg1[3]=wr07;
-  arg1[4]=wr04;
-  arg1[5]=wr05;
-  arg1[6]=wr06;
-  res1[0]=w03;
-  res1[1]=w22;
-  res1[2]=w23;
-  if (casadi_f27(arg1, res1, iw, w, 0)) return 1;
-  /* #71: output[0][7] = @3 */
-  if (res[0]) casadi_copy(w03, 800, res[0]+5600);
-  /* #72: {NULL, @0} = horzsplit(@3) */
-  casadi_copy(w03+792, 8, w00);
-  /* #73: @1 = input[1][8] */
-  wr01 = arg[1] ? arg[1]+14400 : casadi_zeros;
-  /* #74: @2 = input[2][8] */
-  wr02 = arg[2] ? arg[2]+4800 : casadi_zeros;
-  /* #75: @3 = input[3][8] */
-  wr03 = arg[3] ? arg[3]+6400 : casadi_zeros;
-  /* #76: @4 = input[4][8] */
-  wr04 = arg[4] ? arg[4]+8800 : casadi_zeros;
-  /* #77: @5 = input[5][8] */
-  wr05 = arg[5] ? arg[5]+7200 : casadi_zeros;
-  /* #78: @6 = input[6][8] */
-  wr06 = arg[6] ? arg[6]+800 : casadi_zeros;
-  /* #79: {@7, @24, @25} = rk4_step_ctrl_paper_acc10_acc10(@0, @1, @2, @3, @4, @5, @6) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  arg1[2]=wr02;
-  arg1[3]=wr03;
-  arg1[4]=wr04;
-  arg1[5]=wr05;
-  arg1[6]=wr06;
-  res1[0]=w07;
-  res1[1]=w24;
-  res1[2]=w25;
-  if (casadi_f27(arg1, res1, iw, w, 0)) return 1;
-  /* #80: output[0][8] = @7 */
-  if (res[0]) casadi_copy(w07, 800, res[0]+6400);
-  /* #81: {NULL, @0} = horzsplit(@7) */
-  casadi_copy(w07+792, 8, w00);
-  /* #82: @1 = input[1][9] */
-  wr01 = arg[1] ? arg[1]+16200 : casadi_zeros;
-  /* #83: @2 = input[2][9] */
-  wr02 = arg[2] ? arg[2]+5400 : casadi_zeros;
-  /* #84: @7 = input[3][9] */
-  wr07 = arg[3] ? arg[3]+7200 : casadi_zeros;
-  /* #85: @4 = input[4][9] */
-  wr04 = arg[4] ? arg[4]+9900 : casadi_zeros;
-  /* #86: @5 = input[5][9] */
-  wr05 = arg[5] ? arg[5]+8100 : casadi_zeros;
-  /* #87: @6 = input[6][9] */
+  /* #13: @3 = input[3][1] */
+  wr03 = arg[3] ? arg[3]+2700 : casadi_zeros;
+  /* #14: @8 = input[4][1] */
+  wr08 = arg[4] ? arg[4]+800 : casadi_zeros;
+  /* #15: @5 = input[5][1] */
+  wr05 = arg[5] ? arg[5]+1100 : casadi_zeros;
+  /* #16: @6 = input[6][1] */
   wr06 = arg[6] ? arg[6]+900 : casadi_zeros;
-  /* #88: {@3, @26, @27} = rk4_step_ctrl_paper_acc10_acc10(@0, @1, @2, @7, @4, @5, @6) */
+  /* #17: @7 = input[7][1] */
+  wr07 = arg[7] ? arg[7]+100 : casadi_zeros;
+  /* #18: {@4, @11, @12} = rk4_chunk_ctrl_paper_step_acc10_acc10(@0, @1, @2, @3, @8, @5, @6, @7) */
   arg1[0]=w00;
   arg1[1]=wr01;
   arg1[2]=wr02;
-  arg1[3]=wr07;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  arg1[7]=wr07;
+  res1[0]=w04;
+  res1[1]=w11;
+  res1[2]=w12;
+  if (casadi_f30(arg1, res1, iw, w, 0)) return 1;
+  /* #19: output[0][1] = @4 */
+  if (res[0]) casadi_copy(w04, 800, res[0]+800);
+  /* #20: {NULL, @0} = horzsplit(@4) */
+  casadi_copy(w04+792, 8, w00);
+  /* #21: @1 = input[1][2] */
+  wr01 = arg[1] ? arg[1]+3600 : casadi_zeros;
+  /* #22: @2 = input[2][2] */
+  wr02 = arg[2] ? arg[2]+1200 : casadi_zeros;
+  /* #23: @3 = input[3][2] */
+  wr03 = arg[3] ? arg[3]+5400 : casadi_zeros;
+  /* #24: @4 = input[4][2] */
+  wr04 = arg[4] ? arg[4]+1600 : casadi_zeros;
+  /* #25: @5 = input[5][2] */
+  wr05 = arg[5] ? arg[5]+2200 : casadi_zeros;
+  /* #26: @6 = input[6][2] */
+  wr06 = arg[6] ? arg[6]+1800 : casadi_zeros;
+  /* #27: @7 = input[7][2] */
+  wr07 = arg[7] ? arg[7]+200 : casadi_zeros;
+  /* #28: {@8, @13, @14} = rk4_chunk_ctrl_paper_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6, @7) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
   arg1[4]=wr04;
   arg1[5]=wr05;
   arg1[6]=wr06;
-  res1[0]=w03;
-  res1[1]=w26;
-  res1[2]=w27;
-  if (casadi_f27(arg1, res1, iw, w, 0)) return 1;
-  /* #89: output[0][9] = @3 */
-  if (res[0]) casadi_copy(w03, 800, res[0]+7200);
-  /* #90: output[1][0] = @8 */
-  casadi_copy(w08, 200, res[1]);
-  /* #91: output[1][1] = @10 */
-  if (res[1]) casadi_copy(w10, 200, res[1]+200);
-  /* #92: output[1][2] = @12 */
-  if (res[1]) casadi_copy(w12, 200, res[1]+400);
-  /* #93: output[1][3] = @14 */
-  if (res[1]) casadi_copy(w14, 200, res[1]+600);
-  /* #94: output[1][4] = @16 */
-  if (res[1]) casadi_copy(w16, 200, res[1]+800);
-  /* #95: output[1][5] = @18 */
-  if (res[1]) casadi_copy(w18, 200, res[1]+1000);
-  /* #96: output[1][6] = @20 */
-  if (res[1]) casadi_copy(w20, 200, res[1]+1200);
-  /* #97: output[1][7] = @22 */
-  if (res[1]) casadi_copy(w22, 200, res[1]+1400);
-  /* #98: output[1][8] = @24 */
-  if (res[1]) casadi_copy(w24, 200, res[1]+1600);
-  /* #99: output[1][9] = @26 */
-  if (res[1]) casadi_copy(w26, 200, res[1]+1800);
-  /* #100: output[2][0] = @9 */
-  casadi_copy(w09, 200, res[2]);
-  /* #101: output[2][1] = @11 */
-  if (res[2]) casadi_copy(w11, 200, res[2]+200);
-  /* #102: output[2][2] = @13 */
-  if (res[2]) casadi_copy(w13, 200, res[2]+400);
-  /* #103: output[2][3] = @15 */
-  if (res[2]) casadi_copy(w15, 200, res[2]+600);
-  /* #104: output[2][4] = @17 */
-  if (res[2]) casadi_copy(w17, 200, res[2]+800);
-  /* #105: output[2][5] = @19 */
-  if (res[2]) casadi_copy(w19, 200, res[2]+1000);
-  /* #106: output[2][6] = @21 */
-  if (res[2]) casadi_copy(w21, 200, res[2]+1200);
-  /* #107: output[2][7] = @23 */
-  if (res[2]) casadi_copy(w23, 200, res[2]+1400);
-  /* #108: output[2][8] = @25 */
-  if (res[2]) casadi_copy(w25, 200, res[2]+1600);
-  /* #109: output[2][9] = @27 */
-  if (res[2]) casadi_copy(w27, 200, res[2]+1800);
+  arg1[7]=wr07;
+  res1[0]=w08;
+  res1[1]=w13;
+  res1[2]=w14;
+  if (casadi_f30(arg1, res1, iw, w, 0)) return 1;
+  /* #29: output[0][2] = @8 */
+  if (res[0]) casadi_copy(w08, 800, res[0]+1600);
+  /* #30: {NULL, @0} = horzsplit(@8) */
+  casadi_copy(w08+792, 8, w00);
+  /* #31: @1 = input[1][3] */
+  wr01 = arg[1] ? arg[1]+5400 : casadi_zeros;
+  /* #32: @2 = input[2][3] */
+  wr02 = arg[2] ? arg[2]+1800 : casadi_zeros;
+  /* #33: @3 = input[3][3] */
+  wr03 = arg[3] ? arg[3]+8100 : casadi_zeros;
+  /* #34: @8 = input[4][3] */
+  wr08 = arg[4] ? arg[4]+2400 : casadi_zeros;
+  /* #35: @5 = input[5][3] */
+  wr05 = arg[5] ? arg[5]+3300 : casadi_zeros;
+  /* #36: @6 = input[6][3] */
+  wr06 = arg[6] ? arg[6]+2700 : casadi_zeros;
+  /* #37: @7 = input[7][3] */
+  wr07 = arg[7] ? arg[7]+300 : casadi_zeros;
+  /* #38: {@4, @15, @16} = rk4_chunk_ctrl_paper_step_acc10_acc10(@0, @1, @2, @3, @8, @5, @6, @7) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  arg1[7]=wr07;
+  res1[0]=w04;
+  res1[1]=w15;
+  res1[2]=w16;
+  if (casadi_f30(arg1, res1, iw, w, 0)) return 1;
+  /* #39: output[0][3] = @4 */
+  if (res[0]) casadi_copy(w04, 800, res[0]+2400);
+  /* #40: {NULL, @0} = horzsplit(@4) */
+  casadi_copy(w04+792, 8, w00);
+  /* #41: @1 = input[1][4] */
+  wr01 = arg[1] ? arg[1]+7200 : casadi_zeros;
+  /* #42: @2 = input[2][4] */
+  wr02 = arg[2] ? arg[2]+2400 : casadi_zeros;
+  /* #43: @3 = input[3][4] */
+  wr03 = arg[3] ? arg[3]+10800 : casadi_zeros;
+  /* #44: @4 = input[4][4] */
+  wr04 = arg[4] ? arg[4]+3200 : casadi_zeros;
+  /* #45: @5 = input[5][4] */
+  wr05 = arg[5] ? arg[5]+4400 : casadi_zeros;
+  /* #46: @6 = input[6][4] */
+  wr06 = arg[6] ? arg[6]+3600 : casadi_zeros;
+  /* #47: @7 = input[7][4] */
+  wr07 = arg[7] ? arg[7]+400 : casadi_zeros;
+  /* #48: {@8, @17, @18} = rk4_chunk_ctrl_paper_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6, @7) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  arg1[7]=wr07;
+  res1[0]=w08;
+  res1[1]=w17;
+  res1[2]=w18;
+  if (casadi_f30(arg1, res1, iw, w, 0)) return 1;
+  /* #49: output[0][4] = @8 */
+  if (res[0]) casadi_copy(w08, 800, res[0]+3200);
+  /* #50: {NULL, @0} = horzsplit(@8) */
+  casadi_copy(w08+792, 8, w00);
+  /* #51: @1 = input[1][5] */
+  wr01 = arg[1] ? arg[1]+9000 : casadi_zeros;
+  /* #52: @2 = input[2][5] */
+  wr02 = arg[2] ? arg[2]+3000 : casadi_zeros;
+  /* #53: @3 = input[3][5] */
+  wr03 = arg[3] ? arg[3]+13500 : casadi_zeros;
+  /* #54: @8 = input[4][5] */
+  wr08 = arg[4] ? arg[4]+4000 : casadi_zeros;
+  /* #55: @5 = input[5][5] */
+  wr05 = arg[5] ? arg[5]+5500 : casadi_zeros;
+  /* #56: @6 = input[6][5] */
+  wr06 = arg[6] ? arg[6]+4500 : casadi_zeros;
+  /* #57: @7 = input[7][5] */
+  wr07 = arg[7] ? arg[7]+500 : casadi_zeros;
+  /* #58: {@4, @19, @20} = rk4_chunk_ctrl_paper_step_acc10_acc10(@0, @1, @2, @3, @8, @5, @6, @7) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  arg1[7]=wr07;
+  res1[0]=w04;
+  res1[1]=w19;
+  res1[2]=w20;
+  if (casadi_f30(arg1, res1, iw, w, 0)) return 1;
+  /* #59: output[0][5] = @4 */
+  if (res[0]) casadi_copy(w04, 800, res[0]+4000);
+  /* #60: {NULL, @0} = horzsplit(@4) */
+  casadi_copy(w04+792, 8, w00);
+  /* #61: @1 = input[1][6] */
+  wr01 = arg[1] ? arg[1]+10800 : casadi_zeros;
+  /* #62: @2 = input[2][6] */
+  wr02 = arg[2] ? arg[2]+3600 : casadi_zeros;
+  /* #63: @3 = input[3][6] */
+  wr03 = arg[3] ? arg[3]+16200 : casadi_zeros;
+  /* #64: @4 = input[4][6] */
+  wr04 = arg[4] ? arg[4]+4800 : casadi_zeros;
+  /* #65: @5 = input[5][6] */
+  wr05 = arg[5] ? arg[5]+6600 : casadi_zeros;
+  /* #66: @6 = input[6][6] */
+  wr06 = arg[6] ? arg[6]+5400 : casadi_zeros;
+  /* #67: @7 = input[7][6] */
+  wr07 = arg[7] ? arg[7]+600 : casadi_zeros;
+  /* #68: {@8, @21, @22} = rk4_chunk_ctrl_paper_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6, @7) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  arg1[7]=wr07;
+  res1[0]=w08;
+  res1[1]=w21;
+  res1[2]=w22;
+  if (casadi_f30(arg1, res1, iw, w, 0)) return 1;
+  /* #69: output[0][6] = @8 */
+  if (res[0]) casadi_copy(w08, 800, res[0]+4800);
+  /* #70: {NULL, @0} = horzsplit(@8) */
+  casadi_copy(w08+792, 8, w00);
+  /* #71: @1 = input[1][7] */
+  wr01 = arg[1] ? arg[1]+12600 : casadi_zeros;
+  /* #72: @2 = input[2][7] */
+  wr02 = arg[2] ? arg[2]+4200 : casadi_zeros;
+  /* #73: @3 = input[3][7] */
+  wr03 = arg[3] ? arg[3]+18900 : casadi_zeros;
+  /* #74: @8 = input[4][7] */
+  wr08 = arg[4] ? arg[4]+5600 : casadi_zeros;
+  /* #75: @5 = input[5][7] */
+  wr05 = arg[5] ? arg[5]+7700 : casadi_zeros;
+  /* #76: @6 = input[6][7] */
+  wr06 = arg[6] ? arg[6]+6300 : casadi_zeros;
+  /* #77: @7 = input[7][7] */
+  wr07 = arg[7] ? arg[7]+700 : casadi_zeros;
+  /* #78: {@4, @23, @24} = rk4_chunk_ctrl_paper_step_acc10_acc10(@0, @1, @2, @3, @8, @5, @6, @7) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  arg1[7]=wr07;
+  res1[0]=w04;
+  res1[1]=w23;
+  res1[2]=w24;
+  if (casadi_f30(arg1, res1, iw, w, 0)) return 1;
+  /* #79: output[0][7] = @4 */
+  if (res[0]) casadi_copy(w04, 800, res[0]+5600);
+  /* #80: {NULL, @0} = horzsplit(@4) */
+  casadi_copy(w04+792, 8, w00);
+  /* #81: @1 = input[1][8] */
+  wr01 = arg[1] ? arg[1]+14400 : casadi_zeros;
+  /* #82: @2 = input[2][8] */
+  wr02 = arg[2] ? arg[2]+4800 : casadi_zeros;
+  /* #83: @3 = input[3][8] */
+  wr03 = arg[3] ? arg[3]+21600 : casadi_zeros;
+  /* #84: @4 = input[4][8] */
+  wr04 = arg[4] ? arg[4]+6400 : casadi_zeros;
+  /* #85: @5 = input[5][8] */
+  wr05 = arg[5] ? arg[5]+8800 : casadi_zeros;
+  /* #86: @6 = input[6][8] */
+  wr06 = arg[6] ? arg[6]+7200 : casadi_zeros;
+  /* #87: @7 = input[7][8] */
+  wr07 = arg[7] ? arg[7]+800 : casadi_zeros;
+  /* #88: {@8, @25, @26} = rk4_chunk_ctrl_paper_step_acc10_acc10(@0, @1, @2, @3, @4, @5, @6, @7) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr04;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  arg1[7]=wr07;
+  res1[0]=w08;
+  res1[1]=w25;
+  res1[2]=w26;
+  if (casadi_f30(arg1, res1, iw, w, 0)) return 1;
+  /* #89: output[0][8] = @8 */
+  if (res[0]) casadi_copy(w08, 800, res[0]+6400);
+  /* #90: {NULL, @0} = horzsplit(@8) */
+  casadi_copy(w08+792, 8, w00);
+  /* #91: @1 = input[1][9] */
+  wr01 = arg[1] ? arg[1]+16200 : casadi_zeros;
+  /* #92: @2 = input[2][9] */
+  wr02 = arg[2] ? arg[2]+5400 : casadi_zeros;
+  /* #93: @3 = input[3][9] */
+  wr03 = arg[3] ? arg[3]+24300 : casadi_zeros;
+  /* #94: @8 = input[4][9] */
+  wr08 = arg[4] ? arg[4]+7200 : casadi_zeros;
+  /* #95: @5 = input[5][9] */
+  wr05 = arg[5] ? arg[5]+9900 : casadi_zeros;
+  /* #96: @6 = input[6][9] */
+  wr06 = arg[6] ? arg[6]+8100 : casadi_zeros;
+  /* #97: @7 = input[7][9] */
+  wr07 = arg[7] ? arg[7]+900 : casadi_zeros;
+  /* #98: {@4, @27, @28} = rk4_chunk_ctrl_paper_step_acc10_acc10(@0, @1, @2, @3, @8, @5, @6, @7) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  arg1[2]=wr02;
+  arg1[3]=wr03;
+  arg1[4]=wr08;
+  arg1[5]=wr05;
+  arg1[6]=wr06;
+  arg1[7]=wr07;
+  res1[0]=w04;
+  res1[1]=w27;
+  res1[2]=w28;
+  if (casadi_f30(arg1, res1, iw, w, 0)) return 1;
+  /* #99: output[0][9] = @4 */
+  if (res[0]) casadi_copy(w04, 800, res[0]+7200);
+  /* #100: output[1][0] = @9 */
+  casadi_copy(w09, 200, res[1]);
+  /* #101: output[1][1] = @11 */
+  if (res[1]) casadi_copy(w11, 200, res[1]+200);
+  /* #102: output[1][2] = @13 */
+  if (res[1]) casadi_copy(w13, 200, res[1]+400);
+  /* #103: output[1][3] = @15 */
+  if (res[1]) casadi_copy(w15, 200, res[1]+600);
+  /* #104: output[1][4] = @17 */
+  if (res[1]) casadi_copy(w17, 200, res[1]+800);
+  /* #105: output[1][5] = @19 */
+  if (res[1]) casadi_copy(w19, 200, res[1]+1000);
+  /* #106: output[1][6] = @21 */
+  if (res[1]) casadi_copy(w21, 200, res[1]+1200);
+  /* #107: output[1][7] = @23 */
+  if (res[1]) casadi_copy(w23, 200, res[1]+1400);
+  /* #108: output[1][8] = @25 */
+  if (res[1]) casadi_copy(w25, 200, res[1]+1600);
+  /* #109: output[1][9] = @27 */
+  if (res[1]) casadi_copy(w27, 200, res[1]+1800);
+  /* #110: output[2][0] = @10 */
+  casadi_copy(w10, 200, res[2]);
+  /* #111: output[2][1] = @12 */
+  if (res[2]) casadi_copy(w12, 200, res[2]+200);
+  /* #112: output[2][2] = @14 */
+  if (res[2]) casadi_copy(w14, 200, res[2]+400);
+  /* #113: output[2][3] = @16 */
+  if (res[2]) casadi_copy(w16, 200, res[2]+600);
+  /* #114: output[2][4] = @18 */
+  if (res[2]) casadi_copy(w18, 200, res[2]+800);
+  /* #115: output[2][5] = @20 */
+  if (res[2]) casadi_copy(w20, 200, res[2]+1000);
+  /* #116: output[2][6] = @22 */
+  if (res[2]) casadi_copy(w22, 200, res[2]+1200);
+  /* #117: output[2][7] = @24 */
+  if (res[2]) casadi_copy(w24, 200, res[2]+1400);
+  /* #118: output[2][8] = @26 */
+  if (res[2]) casadi_copy(w26, 200, res[2]+1600);
+  /* #119: output[2][9] = @28 */
+  if (res[2]) casadi_copy(w28, 200, res[2]+1800);
   return 0;
 }
 
 /* rk4_chunk_ctrl_paper:(xi0[8],REF[18x1000],ETA[6x1000],gains[8],p[11],p_ctrl[9],h)->(XI[8x1000],TAU[2x1000],Y[2x1000]) */
-static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+3, *w04=w+11331, *w06=w+19331, *w08=w+30331, w09, *w10=w+39331, *w11=w+40331, *w12=w+48331, *w13=w+50331;
-  const casadi_real **arg1=arg+7, *wr00, *wr01, *wr02, *wr03, *wr05, *wr07;
+  casadi_real **res1=res+3, w06, *w07=w+14327, *w08=w+14354, *w09=w+41354, *w10=w+49354, *w11=w+60354, *w12=w+69354, *w13=w+70354, *w14=w+78354, *w15=w+80354;
+  const casadi_real **arg1=arg+7, *wr00, *wr01, *wr02, *wr03, *wr04, *wr05;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
   /* #1: @1 = input[1][0] */
@@ -7650,51 +9872,63 @@ static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw
   wr02 = arg[2] ? arg[2] : casadi_zeros;
   /* #3: @3 = input[3][0] */
   wr03 = arg[3] ? arg[3] : casadi_zeros;
-  /* #4: @4 = repmat(@3, 1000) */
-  for (i=0;i<1000;++i) {
-    casadi_copy(wr03, 8, w04+ i*8);
-  }
-  /* #5: @5 = input[4][0] */
-  wr05 = arg[4] ? arg[4] : casadi_zeros;
-  /* #6: @6 = repmat(@5, 1000) */
-  for (i=0;i<1000;++i) {
-    casadi_copy(wr05, 11, w06+ i*11);
-  }
-  /* #7: @7 = input[5][0] */
-  wr07 = arg[5] ? arg[5] : casadi_zeros;
+  /* #4: @4 = input[4][0] */
+  wr04 = arg[4] ? arg[4] : casadi_zeros;
+  /* #5: @5 = input[5][0] */
+  wr05 = arg[5] ? arg[5] : casadi_zeros;
+  /* #6: @6 = input[6][0] */
+  w06 = arg[6] ? arg[6][0] : 0;
+  /* #7: @7 = rk4_chunk_ctrl_paper_constants(@3, @4, @5, @6) */
+  arg1[0]=wr03;
+  arg1[1]=wr04;
+  arg1[2]=wr05;
+  arg1[3]=(&w06);
+  res1[0]=w07;
+  if (casadi_f28(arg1, res1, iw, w, 0)) return 1;
   /* #8: @8 = repmat(@7, 1000) */
   for (i=0;i<1000;++i) {
-    casadi_copy(wr07, 9, w08+ i*9);
+    casadi_copy(w07, 27, w08+ i*27);
   }
-  /* #9: @9 = input[6][0] */
-  w09 = arg[6] ? arg[6][0] : 0;
-  /* #10: @10 = repmat(@9, 1000) */
+  /* #9: @9 = repmat(@3, 1000) */
   for (i=0;i<1000;++i) {
-    casadi_copy((&w09), 1, w10+ i*1);
+    casadi_copy(wr03, 8, w09+ i*8);
   }
-  /* #11: {@11, @12, @13} = rk4_step_ctrl_paper_acc10_acc10_acc10(@0, @1, @2, @4, @6, @8, @10) */
+  /* #10: @10 = repmat(@4, 1000) */
+  for (i=0;i<1000;++i) {
+    casadi_copy(wr04, 11, w10+ i*11);
+  }
+  /* #11: @11 = repmat(@5, 1000) */
+  for (i=0;i<1000;++i) {
+    casadi_copy(wr05, 9, w11+ i*9);
+  }
+  /* #12: @12 = repmat(@6, 1000) */
+  for (i=0;i<1000;++i) {
+    casadi_copy((&w06), 1, w12+ i*1);
+  }
+  /* #13: {@13, @14, @15} = rk4_chunk_ctrl_paper_step_acc10_acc10_acc10(@0, @1, @2, @8, @9, @10, @11, @12) */
   arg1[0]=wr00;
   arg1[1]=wr01;
   arg1[2]=wr02;
-  arg1[3]=w04;
-  arg1[4]=w06;
-  arg1[5]=w08;
-  arg1[6]=w10;
-  res1[0]=w11;
-  res1[1]=w12;
-  res1[2]=w13;
-  if (casadi_f26(arg1, res1, iw, w, 0)) return 1;
-  /* #12: output[0][0] = @11 */
-  casadi_copy(w11, 8000, res[0]);
-  /* #13: output[1][0] = @12 */
-  casadi_copy(w12, 2000, res[1]);
-  /* #14: output[2][0] = @13 */
-  casadi_copy(w13, 2000, res[2]);
+  arg1[3]=w08;
+  arg1[4]=w09;
+  arg1[5]=w10;
+  arg1[6]=w11;
+  arg1[7]=w12;
+  res1[0]=w13;
+  res1[1]=w14;
+  res1[2]=w15;
+  if (casadi_f29(arg1, res1, iw, w, 0)) return 1;
+  /* #14: output[0][0] = @13 */
+  casadi_copy(w13, 8000, res[0]);
+  /* #15: output[1][0] = @14 */
+  casadi_copy(w14, 2000, res[1]);
+  /* #16: output[2][0] = @15 */
+  casadi_copy(w15, 2000, res[2]);
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int rk4_chunk_ctrl_paper(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f25(arg, res, iw, w, mem);
+  return casadi_f27(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rk4_chunk_ctrl_paper_checkout(void) {
@@ -7765,18 +9999,18 @@ CASADI_SYMBOL_EXPORT const casadi_int* rk4_chunk_ctrl_paper_sparsity_out(casadi_
 }
 
 CASADI_SYMBOL_EXPORT int rk4_chunk_ctrl_paper_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 35;
+  if (sz_arg) *sz_arg = 39;
   if (sz_res) *sz_res = 15;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 52331;
+  if (sz_w) *sz_w = 82354;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int rk4_chunk_ctrl_paper_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 35*sizeof(const casadi_real*);
+  if (sz_arg) *sz_arg = 39*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 15*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 52331*sizeof(casadi_real);
+  if (sz_w) *sz_w = 82354*sizeof(casadi_real);
   return 0;
 }
 

@@ -414,10 +414,10 @@ const casadi_int* rk4_chunk_sparsity_in(casadi_int i);
 const casadi_int* rk4_chunk_sparsity_out(casadi_int i);
 int rk4_chunk_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int rk4_chunk_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define rk4_chunk_SZ_ARG 35
+#define rk4_chunk_SZ_ARG 39
 #define rk4_chunk_SZ_RES 15
 #define rk4_chunk_SZ_IW 0
-#define rk4_chunk_SZ_W 54552
+#define rk4_chunk_SZ_W 85687
 int rk4_chunk_ctrl_paper(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int rk4_chunk_ctrl_paper_checkout(void);
 void rk4_chunk_ctrl_paper_release(int mem);
@@ -432,10 +432,10 @@ const casadi_int* rk4_chunk_ctrl_paper_sparsity_in(casadi_int i);
 const casadi_int* rk4_chunk_ctrl_paper_sparsity_out(casadi_int i);
 int rk4_chunk_ctrl_paper_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int rk4_chunk_ctrl_paper_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define rk4_chunk_ctrl_paper_SZ_ARG 35
+#define rk4_chunk_ctrl_paper_SZ_ARG 39
 #define rk4_chunk_ctrl_paper_SZ_RES 15
 #define rk4_chunk_ctrl_paper_SZ_IW 0
-#define rk4_chunk_ctrl_paper_SZ_W 52331
+#define rk4_chunk_ctrl_paper_SZ_W 82354
 void a4wd1_casadi_version(int* major, int* minor, int* patch);
 int a4wd1_casadi_int_size(void);
 int a4wd1_casadi_real_size(void);
