@@ -255,3 +255,26 @@ def test_c_compiles_without_warnings_except_unused_parameters(tmp_path):
                            capture_output=True, text=True)
     kinds = {line.rsplit("[", 1)[-1].rstrip("]") for line in loose.stderr.splitlines() if "warning:" in line}
     assert kinds <= {"-Wunused-parameter"}, kinds
+
+
+@pytest.mark.parametrize("model", ["paper", "rigid_body"])
+def test_rk4_chunk_equals_repeated_rk4_step(model):
+    """The chunk lifts the parameter-only work out of the loop; it must still be the same steps."""
+    import a4wd1_codegen as a4
+    from a4wd1_codegen.params import params_class
+
+    F = a4.load("c", model=model)
+    chunk = F.rk4_chunk
+    n = chunk.size2_in(1)
+    rng = np.random.default_rng(7)
+    p = params_class(model).paper().as_vector()
+    g = np.array([6, 6, 3, 3, 2, 2, 3, 3.0])
+    REF = rng.uniform(-1, 1, (18, n)) * 0.1
+    ETA = rng.uniform(-1, 1, (6, n))
+    xi = np.concatenate([rng.uniform(-1, 1, 4), rng.uniform(-1, 1, 2), [0.0, 0.0]])
+    X, TAU, Y = (np.asarray(a) for a in chunk(xi, REF, ETA, g, p, p, 1e-3))
+    for k in range(n):
+        xn, tau, y = (np.asarray(a).reshape(-1) for a in F.rk4_step(xi, REF[:, k], ETA[:, k], g, p, p, 1e-3))
+        assert np.allclose(TAU[:, k], tau, rtol=1e-12, atol=1e-15) and np.allclose(Y[:, k], y, rtol=1e-12, atol=1e-15)
+        xi = xn
+        assert np.allclose(X[:, k], xi, rtol=1e-11, atol=1e-13), k
