@@ -7,7 +7,6 @@ named after it. Each step is a pure function citing its paper equation.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import sympy as sp
 
@@ -101,12 +100,34 @@ class Derivation:
         return self.Phi_dot * delta + self.Phi * ddelta
 
 
+_DERIVED: dict[Model, Derivation] = {}
+
+
 def derive(model: Model | str = "paper") -> Derivation:
-    """Run the pipeline on ``model`` (a :class:`Model` or the name of one in ``MODELS``)."""
-    return _derive(MODELS[model] if isinstance(model, str) else model)
+    """Run the pipeline on ``model`` (a :class:`Model` or the name of one in ``MODELS``), once."""
+    model = MODELS[model] if isinstance(model, str) else model
+    if model not in _DERIVED:
+        _DERIVED[model] = _derive(model)
+    return _DERIVED[model]
 
 
-@lru_cache(maxsize=None)
+def derive_all_in_parallel(names: list[str]) -> None:
+    """Derive several models at once, one process each (the results are cached here)."""
+    todo = [n for n in names if MODELS[n] not in _DERIVED]
+    if len(todo) < 2:
+        for n in todo:
+            derive(n)
+        return
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=len(todo) - 1, mp_context=mp.get_context("fork")) as pool:
+        remote = {n: pool.submit(_derive, MODELS[n]) for n in todo[1:]}
+        derive(todo[0])
+        for n, fut in remote.items():
+            _DERIVED[MODELS[n]] = fut.result()
+
+
 def _derive(model: Model) -> Derivation:
     K = model.kinetic_energy()
     M = mass_matrix(K)

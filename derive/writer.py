@@ -20,7 +20,7 @@ import sympy as sp
 from a4wd1_codegen.params import PARAM_UNITS
 
 from . import codegen
-from .dynamics import derive
+from .dynamics import derive, derive_all_in_parallel
 from .models import DEFAULT_MODEL, MODELS
 from .writer_banner import BANNER_LINES, GENERATOR, banner, c_banner, md_banner
 
@@ -117,13 +117,22 @@ def write_all(out: Path, on_c_source: Callable[[str, Path], None] | None = None)
             else:
                 child.unlink()
     out.mkdir(parents=True, exist_ok=True)
-    models = {}
-    for name in MODELS:
-        models[name] = write_model(name, out, "" if name == DEFAULT_MODEL else name, on_c_source)
-
+    derive_all_in_parallel(list(MODELS))
     from . import docs  # the docs need the whole derivation and the printed equations
 
-    docs.write_docs(out / "docs")
+    # the docs are independent of the code generation: a forked process writes them meanwhile
+    import multiprocessing as mp
+
+    docs_proc = mp.get_context("fork").Process(target=docs.write_docs, args=(out / "docs",), name="derive-docs")
+    docs_proc.start()
+    try:
+        models = {}
+        for name in MODELS:
+            models[name] = write_model(name, out, "" if name == DEFAULT_MODEL else name, on_c_source)
+    finally:
+        docs_proc.join()
+    if docs_proc.exitcode != 0:
+        raise RuntimeError(f"writing {out / 'docs'} failed (exit code {docs_proc.exitcode})")
     (out / "README.md").write_text(md_banner() + "\n" + README_TEXT)
     # generated/ is installed as the package a4wd1_codegen._generated (package data)
     (out / "__init__.py").write_text(banner("#") + '"""Generated functions and docs of a4wd1_codegen (package data)."""\n')
