@@ -1,6 +1,7 @@
 /* The hardware-limit baseline: a plain C loop, RK4 over the generated closed_loop right-hand side.
  * Build and run: see benchmarks/run.py (links generated/c/a4wd1.c). Prints the wall time of the
- * median of R repetitions of a 20 s simulation at dt = 1 ms, and the final state for a check. */
+ * median of R repetitions of a 20 s simulation at dt = 1 ms, and the final state for a check;
+ * then the same through the generated rk4_chunk called from C. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -39,6 +40,12 @@ static void rhs(const double *xi, const double *ref, const double *eta, const do
   closed_loop(arg, res, iw_work, w_work, 0);
 }
 
+static void sort(double *v, int n) {
+  for (int i = 0; i < n; i++)
+    for (int j = i + 1; j < n; j++)
+      if (v[j] < v[i]) { double s = v[i]; v[i] = v[j]; v[j] = s; }
+}
+
 int main(int argc, char **argv) {
   int steps = 20000, reps = argc > 1 ? atoi(argv[1]) : 21;
   const double h = 1e-3;
@@ -69,13 +76,43 @@ int main(int argc, char **argv) {
     }
     times[r] = now() - t0;
   }
-  /* median */
-  for (int i = 0; i < reps; i++)
-    for (int j = i + 1; j < reps; j++)
-      if (times[j] < times[i]) { double s = times[i]; times[i] = times[j]; times[j] = s; }
+  sort(times, reps);
   printf("median_s %.9f\n", times[reps / 2]);
   printf("final");
   for (int i = 0; i < NX; i++) printf(" %.17g", xi[i]);
   printf("\n");
+
+  /* the same 20 s through the generated rk4_chunk (1000 steps a call), called from C */
+  {
+    static double REF[18 * 1000], ETA[6 * 1000], X[8 * 1000], TAU[2 * 1000], Y[2 * 1000];
+    static casadi_real wc[rk4_chunk_SZ_W + 1];
+    static casadi_int iwc[rk4_chunk_SZ_IW + 1];
+    const casadi_real *arg[rk4_chunk_SZ_ARG];
+    casadi_real *res[rk4_chunk_SZ_RES];
+    double hh = h;
+    for (int r = 0; r < reps; r++) {
+      const double th = PI / 2, c = p[0] / p[1];
+      memset(xi, 0, sizeof xi);
+      xi[0] = 1.0 - p[2] * cos(th); xi[1] = 0.0 - p[2] * sin(th);
+      xi[2] = th / (2 * c); xi[3] = -th / (2 * c);
+      double t0 = now();
+      for (int k = 0; k < steps / 1000; k++) {
+        for (int j = 0; j < 1000; j++) {
+          double t = (k * 1000 + j) * h;
+          ellipse(t, REF + 18 * j); ellipse(t + h / 2, REF + 18 * j + 6); ellipse(t + h, REF + 18 * j + 12);
+        }
+        arg[0] = xi; arg[1] = REF; arg[2] = ETA; arg[3] = g; arg[4] = p; arg[5] = p; arg[6] = &hh;
+        res[0] = X; res[1] = TAU; res[2] = Y;
+        rk4_chunk(arg, res, iwc, wc, 0);
+        memcpy(xi, X + 8 * 999, sizeof xi);
+      }
+      times[r] = now() - t0;
+    }
+    sort(times, reps);
+    printf("chunk_median_s %.9f\n", times[reps / 2]);
+    printf("chunk_final");
+    for (int i = 0; i < NX; i++) printf(" %.17g", xi[i]);
+    printf("\n");
+  }
   return 0;
 }

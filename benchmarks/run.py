@@ -105,11 +105,13 @@ def build_c_loop(tmp: Path) -> Path:
     return exe
 
 
-def run_c_loop(exe: Path, reps: int) -> tuple[float, np.ndarray]:
+def run_c_loop(exe: Path, reps: int) -> tuple[float, np.ndarray, float]:
+    """(median of the plain C loop, its final state, median of the rk4_chunk loop from C)."""
     out = subprocess.run([str(exe), str(reps)], capture_output=True, text=True, check=True).stdout.split("\n")
     med = float(out[0].split()[1])
     final = np.array([float(v) for v in out[1].split()[1:]])
-    return med, final
+    chunk = float(out[2].split()[1])
+    return med, final, chunk
 
 
 def bench_rhs_and_sim(quick: bool) -> tuple[list, list, dict]:
@@ -142,7 +144,7 @@ def bench_rhs_and_sim(quick: bool) -> tuple[list, list, dict]:
     ]
     with tempfile.TemporaryDirectory() as tmp:
         exe = build_c_loop(Path(tmp))
-        c_med, c_final = run_c_loop(exe, 21)
+        c_med, c_final, c_chunk = run_c_loop(exe, 21)
     calls.append(("compiled C in a C loop (`benchmarks/c_loop.c`, per RK4 stage)", c_med / (4 * 20000)))
 
     # --- 20 s simulations at dt = 1 ms -------------------------------------------------------------
@@ -179,7 +181,8 @@ def bench_rhs_and_sim(quick: bool) -> tuple[list, list, dict]:
         ("`a4wd1_codegen.simulate`, CVODES (rtol 1e-10) on the CasADi VM", median_time(lambda: a4.simulate("test3", method="cvodes"), 5), 5),
         ("`a4wd1_codegen.simulate`, RK4, CasADi VM backend", median_time(lambda: a4.simulate("test3", backend="casadi"), 5), 5),
         ("`a4wd1_codegen.simulate`, RK4, C backend", ours_c, 21),
-        ("plain C loop over the generated `closed_loop` (the hardware limit)", c_med, 21),
+        ("plain C loop over the generated `closed_loop` (the baseline)", c_med, 21),
+        ("the generated `rk4_chunk` called from C, no Python (what `simulate` runs)", c_chunk, 21),
     ]
     # the same trajectory: check our C path against the C loop
     res = a4.simulate("test3", backend="c")
