@@ -205,13 +205,13 @@ def simulate(
     n_steps = int(math.ceil(T / h - 1e-9))
     t = np.arange(n_steps + 1) * h
     bar = _Progress(progress, n_steps * h, f"{scn.name} {method}")
-    y_d, yd_d, ydd_d = scn.trajectory(t)
     if method == "rk4":
-        XI, tau, y = _run_rk4(F, scn, xi0, g, p, pc, h, n_steps, bar, suffix)
+        XI, tau, y, y_d = _run_rk4(F, scn, xi0, g, p, pc, h, n_steps, bar, suffix)
     else:
         XI = _run_cvodes(scn, xi0, g, p, pc, t, bar, suffix)
-        ref = np.column_stack([y_d, yd_d, ydd_d]).T
-        tau = np.asarray(F["closed_loop" + suffix].map(t.size)(XI.T, ref, scn.perturbation(t).T, g, p, pc)[1]).T
+        ref = scn.trajectory.table(t)
+        y_d = ref[:, :2]
+        tau = np.asarray(F["closed_loop" + suffix].map(t.size)(XI.T, ref.T, scn.perturbation(t).T, g, p, pc)[1]).T
         y = np.asarray(F["output"].map(t.size)(XI[:, :4].T, p)).T
     _check_run(scn.name, t, XI, tau, tau_limit)
     return SimResult(t=t, x=XI[:, :6], z=XI[:, 6:], y=y, y_d=y_d, e=y - y_d, tau=tau, scenario=scn,
@@ -220,6 +220,13 @@ def simulate(
 
 def _check_run(name: str, t: np.ndarray, XI: np.ndarray, tau: np.ndarray, tau_limit: float) -> None:
     """Raise on the earliest failure of a run: a non-finite state or a torque beyond the limit."""
+    # a non-finite value propagates to the end of a run, and a finite maximum bounds every torque:
+    # the full scans are needed only when these cheap checks fail
+    ok_state = bool(np.all(np.isfinite(XI[-1])))
+    with np.errstate(invalid="ignore"):
+        ok_tau = bool(np.nanmax(np.abs(tau)) <= tau_limit) if ok_state else False
+    if ok_state and ok_tau:
+        return
     bad = np.nonzero(~np.all(np.isfinite(XI), axis=1))[0]
     with np.errstate(invalid="ignore"):
         over = np.nonzero(np.abs(tau).max(axis=1) > tau_limit)[0]
@@ -299,8 +306,8 @@ def rk4_run(F: Functions, REF: np.ndarray, ETA: np.ndarray, xi0: np.ndarray, g: 
 
 def _run_rk4(F: Functions, scn: Scenario, xi0: np.ndarray, g: np.ndarray, p: np.ndarray, pc: np.ndarray,
              h: float, n_steps: int, bar: Callable[[float], None], suffix: str
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """States, torques and outputs at every sample."""
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """States, torques, outputs and desired outputs at every sample."""
     chunk = F["rk4_chunk" + suffix].size2_in(1)
     REF, ETA = step_inputs(scn, 0.0, h, -(-n_steps // chunk) * chunk)
     XI, TAU, Y = rk4_run(F, REF, ETA, xi0, g, p, pc, h, n_steps, bar, suffix)
@@ -313,7 +320,8 @@ def _run_rk4(F: Functions, scn: Scenario, xi0: np.ndarray, g: np.ndarray, p: np.
         eta_end = scn.perturbation(np.array([n_steps * h])).reshape(-1)
         TAU[-1] = np.asarray(F["closed_loop" + suffix](xi, ref_end, eta_end, g, p, pc)[1]).reshape(-1)
         Y[-1] = np.asarray(F["output"](xi[:4], p)).reshape(-1)
-    return XI, TAU, Y
+    y_d = np.vstack([REF[:n_steps, 0:2], REF[n_steps - 1, 12:14]])  # y_d at t_k, and at the end of the last step
+    return XI, TAU, Y, y_d
 
 
 def _run_cvodes(scn: Scenario, xi0: np.ndarray, g: np.ndarray, p: np.ndarray, pc: np.ndarray,
