@@ -9,7 +9,6 @@ Every number is the median of repeated runs on this machine (the count is in the
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import platform
 import re

@@ -270,14 +270,11 @@ def build(D: Derivation, controllers: tuple[Derivation, ...] = ()) -> tuple[dict
             "(49), (60)-(63)", "closed-loop right-hand side: plant (49) under the NPID (62) and torque law (60), "
             "perturbed by eta (63)" + who)
         f_cl = funcs[f"closed_loop{suffix}"]
-
-        def rhs(xx, k):
-            return f_cl(xx, ref3[6 * k:6 * k + 6], eta3[2 * k:2 * k + 2], gains, p, p_ctrl)[0]
-
-        k1, tau0 = f_cl(xi, ref3[0:6], eta3[0:2], gains, p, p_ctrl)
-        k2 = rhs(xi + hh / 2 * k1, 1)
-        k3 = rhs(xi + hh / 2 * k2, 1)
-        k4 = rhs(xi + hh * k3, 2)
+        stage = [(ref3[6 * k:6 * k + 6], eta3[2 * k:2 * k + 2]) for k in range(3)]  # t, t + h/2, t + h
+        k1, tau0 = f_cl(xi, *stage[0], gains, p, p_ctrl)
+        k2 = f_cl(xi + hh / 2 * k1, *stage[1], gains, p, p_ctrl)[0]
+        k3 = f_cl(xi + hh / 2 * k2, *stage[1], gains, p, p_ctrl)[0]
+        k4 = f_cl(xi + hh * k3, *stage[2], gains, p, p_ctrl)[0]
         xn = xi + hh / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         y0 = funcs["output"](xi[:4], p)
         add(f"rk4_step{suffix}", [("xi", xi), ("ref3", ref3), ("eta3", eta3), ("gains", gains), ("p", p), ("p_ctrl", p_ctrl), ("h", hh)],

@@ -7,7 +7,6 @@ import sympy as sp
 from .simplify import canon_matrix
 from .symbols import (
     L,
-    c,
     d,
     delta,
     dphi_L,

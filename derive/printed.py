@@ -106,7 +106,6 @@ def equations() -> tuple[Printed, ...]:
     add(Printed("(14)", "no lateral velocity of G: dy_G cos - dx_G sin = 0",
                 _M(s.dy_G * cos - s.dx_G * sin), (D.A5[0, :] * s.q5dot_G), "agrees",
                 "test_printed_equations_that_agree"))
-    G_of_P = kin.G_from_P()
     add(Printed("(15)-(16)", "P, d behind G: x_P = x_G - d cos, y_P = y_G - d sin",
                 _M(s.x_G - d * cos, s.y_G - d * sin),
                 _M(s.x_P, s.y_P).xreplace({s.x_P: s.x_G - d * cos, s.y_P: s.y_G - d * sin}), "agrees",
