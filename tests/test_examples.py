@@ -61,6 +61,8 @@ def test_non_editable_install_loads_both_backends_anywhere(tmp_path):
             "assert 'site-packages' in a.__file__, a.__file__; "
             "vm, c = a.load('casadi'), a.load('c'); p = a.Params.paper().as_vector(); q = np.zeros(4); "
             "assert np.allclose(np.asarray(vm.mass_matrix(q, p)), np.asarray(c.mass_matrix(q, p))); "
+            "pr = a.params.RigidBodyParams.paper().as_vector(); rb = a.load('c', model='rigid_body'); "
+            "assert np.allclose(np.asarray(rb.mass_matrix(q, pr)), np.asarray(a.load('casadi', model='rigid_body').mass_matrix(q, pr))); "
             "r = a.simulate('test2', duration=1.0); assert 'sympy' not in sys.modules; print('ok', r.t.size)")
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "A4WD1_GENERATED")}
     env["A4WD1_CACHE"] = str(tmp_path / "cache")

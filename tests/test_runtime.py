@@ -179,6 +179,23 @@ def test_cli_list_and_simulate(tmp_path):
     assert (tmp_path / "a.csv").exists() and (tmp_path / "a.png").exists()
 
 
+def test_cli_plant_and_controller_models(tmp_path):
+    res = _cli("simulate", "--scenario", "test2", "--duration", "2", "--plant", "rigid_body", "--controller-model", "paper",
+               "--csv", str(tmp_path / "r.csv"))
+    assert res.returncode == 0, res.stderr
+    mismatch = np.loadtxt(tmp_path / "r.csv", delimiter=",", skiprows=1)
+    direct = simulate(SCENARIOS["test2-rigid"], duration=2.0)
+    assert np.allclose(mismatch[:, 12:14], direct.e, atol=1e-9)
+    rigid = tmp_path / "rigid.toml"
+    rigid.write_text("[robot]\na = 0.12\nI_wz = 5e-4\n")
+    res = _cli("simulate", "--scenario", "test2", "--duration", "1", "--plant", "rigid_body", "--params", str(rigid))
+    assert res.returncode == 0, res.stderr
+    res = _cli("simulate", "--scenario", "test2", "--duration", "1", "--params", str(rigid))
+    assert res.returncode == 2 and "unknown parameter name(s) I_wz, a" in res.stderr
+    res = _cli("simulate", "--plant", "tricycle")
+    assert res.returncode == 2 and "unknown model 'tricycle'" in res.stderr
+
+
 def test_cli_params_file(tmp_path):
     good = tmp_path / "p.toml"
     good.write_text("[robot]\nm_m = 1.2\n")
