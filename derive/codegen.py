@@ -155,7 +155,7 @@ def build(D: Derivation, controllers: tuple[Derivation, ...] = ()) -> tuple[dict
 
     cv = B.conv(q, p, qdot=qdot)
     add("kinetic_energy", [("q", q), ("qdot", qdot), ("p", p)], [("K", cv(B.block("K")), "J")],
-        "(39)", "kinetic energy K(q, qdot), eq. (39) with the cross-term offset d")
+        D.model.equation, f"kinetic energy K(q, qdot): {D.model.description}")
     cv = B.conv(q, p)
     add("mass_matrix", [("q", q), ("p", p)], [("M", cv(B.block("M")), "SI, 4x4")],
         "(44)", "inertia matrix M(q) = d^2 K / d qdot^2")
@@ -172,14 +172,20 @@ def build(D: Derivation, controllers: tuple[Derivation, ...] = ()) -> tuple[dict
 
     blocks = B.blocks
 
+    def state_rate(bl: dict[str, ca.SX], dl: ca.SX, tt: ca.SX) -> ca.SX:
+        """(49): xdot = [S delta; (S^T M S)^-1 (tau - n)]."""
+        return ca.vertcat(ca.mtimes(bl["S"], dl), ca.mtimes(bl["SMS_inv"], tt - bl["bias"]))
+
+    def torque_for(bl: dict[str, ca.SX], dl: ca.SX, vv: ca.SX) -> ca.SX:
+        """(57), (60): tau = n + S^T M S Phi^-1 (v - dPhi/dt delta)."""
+        u = ca.mtimes(bl["Phi_inv"], vv - ca.mtimes(bl["Phi_dot"], dl))
+        return bl["bias"] + ca.mtimes(bl["SMS"], u)
+
     def fd(xx: ca.SX, tt: ca.SX, pp: ca.SX) -> ca.SX:
-        bl = blocks(xx[:4], xx[4:], pp)
-        return ca.vertcat(ca.mtimes(bl["S"], xx[4:]), ca.mtimes(bl["SMS_inv"], tt - bl["bias"]))
+        return state_rate(blocks(xx[:4], xx[4:], pp), xx[4:], tt)
 
     def torque_law(xx: ca.SX, vv: ca.SX, pp: ca.SX) -> ca.SX:
-        bl = blocks(xx[:4], xx[4:], pp)
-        u = ca.mtimes(bl["Phi_inv"], vv - ca.mtimes(bl["Phi_dot"], xx[4:]))
-        return bl["bias"] + ca.mtimes(bl["SMS"], u)
+        return torque_for(blocks(xx[:4], xx[4:], pp), xx[4:], vv)
 
     add("forward_dynamics", [("x", x), ("tau", tau), ("p", p)], [("xdot", fd(x, tau, p), "SI")],
         "(49)-(50)", "state-space dynamics xdot = [S delta; rho + (S^T M S)^-1 tau]")
@@ -248,13 +254,11 @@ def build(D: Derivation, controllers: tuple[Derivation, ...] = ()) -> tuple[dict
         y = bc["h"]
         ydot = ca.mtimes(bc["Phi"], xs[4:])
         vv, zd = npid(y - rr[0:2], ydot - rr[2:4], zz, rr[4:6], g)
-        u = ca.mtimes(bc["Phi_inv"], vv - ca.mtimes(bc["Phi_dot"], xs[4:]))
-        tq = bc["bias"] + ca.mtimes(bc["SMS"], u)
+        tq = torque_for(bc, xs[4:], vv)
         bp = blocks(xs[:4], xs[4:], pp)
         # eta enters as an output acceleration (63): the plant torque that adds eta to yddot
         t_eta = ca.mtimes(bp["SMS"], ca.mtimes(bp["Phi_inv"], et))
-        dx = ca.vertcat(ca.mtimes(bp["S"], xs[4:]), ca.mtimes(bp["SMS_inv"], tq + t_eta - bp["bias"]))
-        return ca.vertcat(dx, zd), tq
+        return ca.vertcat(state_rate(bp, xs[4:], tq + t_eta), zd), tq
 
     ref3 = ca.SX.sym("ref3", 18)
     eta3 = ca.SX.sym("eta3", 6)
