@@ -162,14 +162,18 @@ def simulate(
         ``ceil(duration/dt)`` steps of exactly ``dt``; ``cvodes`` samples every ``dt``.
     method : {"rk4", "cvodes"}
     backend : {"c", "casadi"}
-        Compiled C through ``casadi.external``, or the CasADi VM.
+        The compiled generated C (its RK4 loop called through ctypes without copies, other
+        calls through ``casadi.external``), or the CasADi VM.
     params, controller_params : Params, optional
         The plant's and the controller's model parameters (defaults: the scenario's; the
-        controller defaults to the plant).
+        controller defaults to the plant when both use the same model). Their classes must
+        match the scenario's ``plant_model`` and ``controller_model``.
     x0 : array, optional
         Initial ``x`` (6) or ``[x; z]`` (8); default: F on the path (plus the scenario's offset), at rest.
     tau_limit : float
-        A run whose ``|tau|`` exceeds this [N m] stops with :class:`SimulationError`.
+        A run whose ``|tau|`` exceeds this [N m] stops with :class:`SimulationError`, as does
+        a non-finite state; both name the time. ``det Phi = -r^2 f_G / L`` does not depend on
+        the state, so a nearly singular Phi (below :data:`DET_PHI_MIN`) is refused before the run.
 
     Returns
     -------
