@@ -150,3 +150,39 @@ def test_time_derivatives_by_chain_rule(name):
     got = diff.xreplace(back).xreplace({theta_t: s.theta})
     got = got.applyfunc(lambda e: e.subs(theta_t, s.theta))
     assert is_zero(got - getattr(D, name))
+
+
+@pytest.mark.slow
+def test_lumped_model_derived_a_second_way_with_sympy_mechanics():
+    """LagrangesMethod on the same K (39) with the nonholonomic constraints and the torques as
+    generalised forces gives the constrained accelerations of our reduced dynamics (49)."""
+    import numpy as np
+    from sympy.physics import mechanics as me
+
+    from derive.models import lumped_kinetic_energy
+
+    t = me.dynamicsymbols._t
+    q_t = me.dynamicsymbols("x y phi_R phi_L")
+    qd_t = [v.diff(t) for v in q_t]
+    th = s.c * (q_t[2] - q_t[3])
+    K = lumped_kinetic_energy().xreplace({s.theta: th, **dict(zip(s.qdot, qd_t))})
+    lag = K + s.tau_R * q_t[2] + s.tau_L * q_t[3]  # tau does the work tau . dphi
+    cons = [-sp.sin(th) * qd_t[0] + sp.cos(th) * qd_t[1],
+            -sp.cos(th) * qd_t[0] - sp.sin(th) * qd_t[1] + s.r / 2 * (qd_t[2] + qd_t[3])]
+    lm = me.LagrangesMethod(lag, q_t, nonhol_coneqs=cons)
+    lm.form_lagranges_equations()
+    sub = {**dict(zip(qd_t, s.qdot)), **dict(zip(q_t, s.q))}
+    args = [list(s.q), list(s.qdot), list(s.tau), list(s.PARAMS)]
+    Mf = sp.lambdify(args, lm.mass_matrix_full.xreplace(sub))
+    ff = sp.lambdify(args, lm.forcing_full.xreplace(sub))
+    ours = sp.lambdify(args, (D.S * D.xdot[4:, 0] + D.S_dot * s.delta).xreplace({s.theta: s.theta_of_q}))
+    rng = np.random.default_rng(31)
+    for _ in range(20):
+        p = [0.06, 0.34, 0.12, 0.02, 0.575, 0.332, 0.595, 4.15e-4, 6.609e-4] * rng.uniform(0.7, 1.3, 9)
+        q = rng.uniform(-3, 3, 4)
+        delta = rng.uniform(-5, 5, 2)
+        th_v = p[0] / p[1] * (q[2] - q[3])
+        qdot = np.array([p[0] / 2 * np.cos(th_v) * delta.sum(), p[0] / 2 * np.sin(th_v) * delta.sum(), *delta])
+        tau = rng.uniform(-0.2, 0.2, 2)
+        sol = np.linalg.solve(np.asarray(Mf(q, qdot, tau, p), float), np.asarray(ff(q, qdot, tau, p), float).reshape(-1))
+        np.testing.assert_allclose(np.asarray(ours(q, qdot, tau, p), float).reshape(-1), sol[4:8], rtol=1e-9, atol=1e-12)
