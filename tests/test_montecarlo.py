@@ -79,3 +79,11 @@ def test_throughput_on_all_cores():
 
     if (os.cpu_count() or 1) >= 2:
         assert par.throughput > 1.3 * ser.throughput
+
+
+def test_study_on_the_rigid_plant_with_the_paper_controller():
+    mc = monte_carlo("test2-rigid", runs=4, duration=2.0, workers=2, seed=3, eta=1.0)
+    assert mc.params.shape == (4, 11)
+    single = a4.simulate(mc.scenario_of(2), duration=2.0)
+    assert single.scenario.plant_model == "rigid_body" and single.scenario.controller_model == "paper"
+    assert mc.final_error[2] == single.error_norm[-1]
