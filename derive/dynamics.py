@@ -7,26 +7,22 @@ named after it. Each step is a pure function citing its paper equation.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import sympy as sp
 
 from . import kinematics as kin
 from .models import MODELS, Model
-from .simplify import canon, canon_matrix, nice_matrix
+from .simplify import canon, canon_matrix
 from .symbols import (
-    L,
-    c,
     ddelta,
     ddt,
     delta,
     dq,
-    f_G,
     jacobian_q,
-    lam,
     q,
     qddot,
     qdot,
-    r,
     tau,
     v,
 )
@@ -82,17 +78,35 @@ class Derivation:
     SMS: sp.Matrix  # S^T M S, (48)
     SMS_inv: sp.Matrix
     bias: sp.Matrix  # n = S^T (M Sdot delta + C), (48)/(60)
-    rho: sp.Matrix  # (50)
-    xdot: sp.Matrix  # (49), with tau
     h: sp.Matrix  # (51)
     J_h: sp.Matrix  # (52)
     Phi: sp.Matrix  # (53)
     Phi_det: sp.Expr
     Phi_inv: sp.Matrix
     Phi_dot: sp.Matrix  # (54)
-    u_law: sp.Matrix  # (57): u = Phi^-1 (v - Phi_dot delta)
-    torque: sp.Matrix  # (60) with (57)
     lam: sp.Matrix  # the Lagrange multipliers eliminated from (44)
+
+    # The composed quantities below are not needed to generate code (it composes the blocks
+    # above in CasADi); they are derived on first use, for the tests and the docs.
+    @cached_property
+    def rho(self) -> sp.Matrix:
+        """rho = -(S^T M S)^-1 n, eq. (50)."""
+        return canon_matrix(-self.SMS_inv * self.bias)
+
+    @cached_property
+    def xdot(self) -> sp.Matrix:
+        """xdot = [S delta; rho + (S^T M S)^-1 tau], eq. (49)."""
+        return sp.Matrix.vstack(self.S * delta, canon_matrix(self.rho + self.SMS_inv * tau))
+
+    @cached_property
+    def u_law(self) -> sp.Matrix:
+        """u = Phi^-1 (v - Phi_dot delta), eq. (57)."""
+        return canon_matrix(self.Phi_inv * (v - self.Phi_dot * delta))
+
+    @cached_property
+    def torque(self) -> sp.Matrix:
+        """tau = n + S^T M S u, eq. (60) with (57)."""
+        return canon_matrix(self.bias + self.SMS * self.u_law)
 
     @property
     def ydd(self) -> sp.Matrix:
@@ -139,16 +153,12 @@ def _derive(model: Model) -> Derivation:
     SMS = canon_matrix(S.T * M * S)
     SMS_inv = canon_matrix(inverse_2x2(SMS))
     bias = canon_matrix(on_constraints(S.T * (M * S_dot * delta + C), S))
-    rho = canon_matrix(-SMS_inv * bias)
-    xdot = sp.Matrix.vstack(S * delta, canon_matrix(rho + SMS_inv * tau))
     h = kin.output_point()
     J_h = jacobian_q(h)
     Phi = canon_matrix(J_h * S)
     Phi_det = sp.factor(canon(Phi.det()))
     Phi_inv = canon_matrix(inverse_2x2(Phi))
     Phi_dot = canon_matrix(on_constraints(ddt(Phi), S))
-    u_law = canon_matrix(Phi_inv * (v - Phi_dot * delta))
-    torque = canon_matrix(bias + SMS * u_law)
     # lambda from (44): A^T lambda = E tau - M qddot - C on the constrained motion
     qdd = S * ddelta + S_dot * delta
     rhs = on_constraints(E * tau - M * qdd - C, S)
@@ -168,24 +178,15 @@ def _derive(model: Model) -> Derivation:
         SMS=SMS,
         SMS_inv=SMS_inv,
         bias=bias,
-        rho=rho,
-        xdot=xdot,
         h=h,
         J_h=J_h,
         Phi=Phi,
         Phi_det=Phi_det,
         Phi_inv=Phi_inv,
         Phi_dot=Phi_dot,
-        u_law=u_law,
-        torque=torque,
         lam=lam_expr,
     )
 
 
-def pretty(D: Derivation) -> dict[str, sp.Matrix]:
-    """Compact forms of the main quantities, for the docs."""
-    return {k: nice_matrix(getattr(D, k)) for k in ("M", "C", "SMS", "bias", "Phi", "Phi_dot")}
-
-
-__all__ = ["Derivation", "derive", "inverse_2x2", "mass_matrix", "coriolis", "euler_lagrange",
-           "input_matrix", "on_constraints", "lam", "L", "r", "c", "f_G"]
+__all__ = ["Derivation", "derive", "derive_all_in_parallel", "inverse_2x2", "mass_matrix", "coriolis",
+           "euler_lagrange", "input_matrix", "on_constraints"]
