@@ -289,12 +289,11 @@ class RandomPerturbation(Perturbation):
         if t.size and (t.max() > self.horizon or t.min() < 0):
             raise InputError(f"random perturbation defined on [0, {self.horizon}] s, asked for t in "
                              f"[{t.min()}, {t.max()}] s")
-        _, vals = self._knots()
-        # linear interpolation on the uniform grid of knots
-        u = t / self.hold
-        k = np.minimum(u.astype(np.intp), vals.shape[0] - 2)
-        w = (u - k)[:, None]
-        return vals[k] * (1.0 - w) + vals[k + 1] * w
+        grid, vals = self._knots()
+        out = np.empty((t.size, 2))
+        for i in range(2):
+            out[:, i] = np.interp(t, grid, vals[:, i])
+        return out
 
     def symbolic(self, t: ca.MX) -> ca.MX:
         grid, vals = self._knots()
