@@ -40,6 +40,16 @@ static void rhs(const double *xi, const double *ref, const double *eta, const do
   closed_loop(arg, res, iw_work, w_work, 0);
 }
 
+/* F on the ellipse at t = 0, heading +y (pi/2), at rest */
+static void start(double xi[NX], const double p[9]) {
+  const double th = PI / 2, c = p[0] / p[1];
+  memset(xi, 0, NX * sizeof xi[0]);
+  xi[0] = 1.0 - p[2] * cos(th);
+  xi[1] = 0.0 - p[2] * sin(th);
+  xi[2] = th / (2 * c);
+  xi[3] = -th / (2 * c);
+}
+
 static void sort(double *v, int n) {
   for (int i = 0; i < n; i++)
     for (int j = i + 1; j < n; j++)
@@ -56,11 +66,7 @@ int main(int argc, char **argv) {
   double xi[NX];
   if (reps > 101) reps = 101;
   for (int r = 0; r < reps; r++) {
-    /* F on the ellipse at t = 0, heading +y (pi/2), at rest */
-    const double th = PI / 2, c = p[0] / p[1];
-    memset(xi, 0, sizeof xi);
-    xi[0] = 1.0 - p[2] * cos(th); xi[1] = 0.0 - p[2] * sin(th);
-    xi[2] = th / (2 * c); xi[3] = -th / (2 * c);
+    start(xi, p);
     double t0 = now();
     for (int k = 0; k < steps; k++) {
       double t = k * h, r0[6], r1[6], r2[6], k1[NX], k2[NX], k3[NX], k4[NX], tmp[NX];
@@ -91,10 +97,7 @@ int main(int argc, char **argv) {
     casadi_real *res[rk4_chunk_SZ_RES];
     double hh = h;
     for (int r = 0; r < reps; r++) {
-      const double th = PI / 2, c = p[0] / p[1];
-      memset(xi, 0, sizeof xi);
-      xi[0] = 1.0 - p[2] * cos(th); xi[1] = 0.0 - p[2] * sin(th);
-      xi[2] = th / (2 * c); xi[3] = -th / (2 * c);
+      start(xi, p);
       double t0 = now();
       for (int k = 0; k < steps / 1000; k++) {
         for (int j = 0; j < 1000; j++) {
