@@ -68,10 +68,10 @@ GROUPS = {"q": list(s.q), "qdot": list(s.qdot), "delta": list(s.delta), "x": X, 
           "v": list(s.v), "p": P, "q5": Q5}
 
 
-def _lambdify(expr, groups):
+def _lambdify(expr, groups, params=P):
     """The SymPy expression evaluated in 40-digit arithmetic: an exact reference."""
     e = expr if "q5" in groups else expr.xreplace({s.theta: s.theta_of_q})
-    f = sp.lambdify([GROUPS[g] for g in groups], e, modules="mpmath")
+    f = sp.lambdify([params if g == "p" else GROUPS[g] for g in groups], e, modules="mpmath")
 
     def ref(*args):
         with mpmath.workdps(40):
@@ -109,15 +109,41 @@ def test_shared_contract_checker():
     assert res.returncode == 0, res.stdout + res.stderr
 
 
+@pytest.fixture(scope="module")
+def models():
+    """model name -> (derivation, VM functions, C functions, parameter symbols, sample parameters)."""
+    import a4wd1_codegen as a4
+    from a4wd1_codegen.params import RigidBodyParams
+    from derive.dynamics import derive
+
+    rng = np.random.default_rng(11)
+    base = RigidBodyParams.paper().as_vector()
+    rigid_p = []
+    while len(rigid_p) < 200:
+        f = rng.uniform(0.5, 1.5, base.size)
+        try:
+            rigid_p.append(RigidBodyParams.from_vector(base * f).as_vector())
+        except a4.InputError:
+            continue
+    return {"rigid_body": (derive("rigid_body"), a4.load("casadi", model="rigid_body"), a4.load("c", model="rigid_body"),
+                           list(s.PARAMS_RIGID), rigid_p)}
+
+
+@pytest.mark.parametrize("model", ["paper", "rigid_body"])
 @pytest.mark.parametrize("name", [
     "kinetic_energy", "mass_matrix", "coriolis", "constraint_matrix", "null_space", "reduced_inertia",
     "forward_dynamics", "output", "decoupling_matrix", "decoupling_matrix_dot", "torque_law",
     "wheel_kinematics", "body_kinematics", "front_point_kinematics", "constraint_matrix_5", "constraint_forces"])
-def test_sympy_vm_c_agree(name, D, vm, cfn, samples):
+def test_sympy_vm_c_agree(name, model, D, vm, cfn, samples, models):
+    params, plist = P, None
+    if model != "paper":
+        D, vm, cfn, params, plist = models[model]
     expr, groups = _sympy_reference(D)[name]
-    ref = _lambdify(expr, groups)
+    ref = _lambdify(expr, groups, params)
     worst_vm = worst_c = 0.0
-    for smp in samples:
+    for k, smp in enumerate(samples):
+        if plist is not None:
+            smp = {**smp, "p": plist[k]}
         args = _args(smp, groups)
         want = np.asarray(ref(*args), dtype=float)
         got_vm = np.asarray(vm[name](*args))
@@ -151,7 +177,7 @@ def test_npid_agrees(vm, cfn):
 def test_closed_loop_is_the_composition(vm, cfn, samples):
     """closed_loop = forward_dynamics(torque_law(npid(...)) + eta torque), on both backends."""
     rng = np.random.default_rng(63)
-    for smp in samples[:100]:
+    for smp in samples:
         p = smp["p"]
         x = np.concatenate([smp["q"], smp["delta"]])
         z = rng.uniform(-1, 1, 2)
@@ -217,7 +243,7 @@ def test_rk4_step_matches_classical_rk4(vm, cfn):
     rng = np.random.default_rng(4)
     p = Params.paper().as_vector()
     g = np.array([2, 2, 5, 5, 3, 3, 2, 2.0])
-    for _ in range(20):
+    for _ in range(200):
         xi = np.concatenate([rng.uniform(-1, 1, 4), rng.uniform(-3, 3, 2), rng.uniform(-0.1, 0.1, 2)])
         ref3 = rng.uniform(-1, 1, 18)
         eta3 = rng.uniform(-1, 1, 6)
