@@ -263,3 +263,36 @@ def test_property_backends_agree(vm, cfn, st_):
                        ("decoupling_matrix_dot", (q, delta, p)), ("coriolis", (q, np.concatenate([q[:2], delta]), p))):
         a, b = np.asarray(vm[name](*args)), np.asarray(cfn[name](*args))
         assert np.allclose(a, b, rtol=1e-13, atol=1e-13 * max(1.0, np.abs(a).max())), name
+
+
+@st.composite
+def rigid_states(draw):
+    from a4wd1_codegen.params import RigidBodyParams
+
+    base = RigidBodyParams.paper().as_vector()
+    p = base * np.array([draw(FACTOR) for _ in range(11)])
+    try:
+        P = RigidBodyParams.from_vector(p)
+    except InputError:
+        P = RigidBodyParams.paper()
+    q = np.array([draw(st.floats(-5, 5)), draw(st.floats(-5, 5)), draw(ANGLE), draw(ANGLE)])
+    delta = np.array([draw(RATE), draw(RATE)])
+    v = np.array([draw(st.floats(-3, 3)), draw(st.floats(-3, 3))])
+    return P.as_vector(), q, delta, v
+
+
+@SETTINGS
+@given(rigid_states())
+def test_property_rigid_body_model(st_):
+    p, q, delta, v = st_
+    for backend in ("casadi", "c"):
+        F = a4.load(backend, model="rigid_body")
+        M = np.asarray(F.mass_matrix(q, p))
+        assert np.array_equal(M, M.T) and np.linalg.eigvalsh(M).min() > 0
+        A, S = np.asarray(F.constraint_matrix(q, p)), np.asarray(F.null_space(q, p))
+        assert np.abs(A @ S).max() <= 1e-15 * max(1.0, np.abs(A).max() * np.abs(S).max())
+        x = np.concatenate([q, delta])
+        tau = np.asarray(F.torque_law(x, v, p)).reshape(-1)
+        dd = np.asarray(F.forward_dynamics(x, tau, p)).reshape(-1)[4:]
+        ydd = np.asarray(F.decoupling_matrix_dot(q, delta, p)) @ delta + np.asarray(F.decoupling_matrix(q, p)) @ dd
+        assert np.allclose(ydd, v, rtol=1e-9, atol=1e-9 * (1 + np.abs(v).max()))
