@@ -30,7 +30,7 @@ from .iohelpers import atomic_write_text
 from .params import Params
 from .scenarios import Scenario, get_scenario
 from .signals import NoPerturbation, RandomPerturbation
-from .simulate import initial_state, rk4_run, step_inputs
+from .simulate import half_step_times, initial_state, rk4_run, stage_rows, step_inputs
 
 #: the error history is kept every this many steps
 DECIMATE = 10
@@ -158,6 +158,7 @@ def monte_carlo(
     REF, _ = step_inputs(scn.with_(perturbation=NoPerturbation()), 0.0, dt, n_pad)  # shared by every run
     y_d = scn.trajectory.table(np.arange(n_steps + 1) * dt)[:, :2]
     keep = np.arange(0, n_steps + 1, DECIMATE)
+    th = half_step_times(0.0, dt, n_pad)  # shared by every run
 
     children = np.random.SeedSequence(seed).spawn(runs)
     rngs = [np.random.default_rng(c) for c in children]
@@ -174,9 +175,7 @@ def monte_carlo(
     def one(i: int) -> None:
         pert = RandomPerturbation(bound=eta_bound, seed=int(seeds[i]), horizon=duration + 1.0) \
             if eta_bound > 0 else NoPerturbation()
-        th = np.arange(2 * n_pad + 1) * (dt / 2)
-        E = pert(th)
-        ETA = np.concatenate([E[0:-1:2], E[1::2], E[2::2]], axis=1)
+        ETA = stage_rows(pert(th))
         p = params[i]
         xi0 = initial_state(scn, type(nominal).from_vector(p))
         XI, TAU, Y = rk4_run(F, REF, ETA, xi0, g, p, ctrl, dt, n_steps, suffix=suffix)

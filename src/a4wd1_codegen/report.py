@@ -102,8 +102,9 @@ def run_report(out: str | Path, backend: str = "c", progress: bool = False) -> l
     except OSError as exc:
         raise InputError(f"cannot create report folder {str(out)!r}: {exc.strerror}") from None
     rows = []
+    runs: dict[str, SimResult] = {}
     for name in PAPER_TESTS:
-        res = simulate(name, backend=backend, progress=progress)
+        res = runs[name] = simulate(name, backend=backend, progress=progress)
         plot_run(res, str(out / f"{name}.png"))
         plot_torques(res, str(out / f"{name}_torques.png"))
         res.to_csv(str(out / f"{name}.csv"))
@@ -123,7 +124,7 @@ def run_report(out: str | Path, backend: str = "c", progress: bool = False) -> l
                f"slowest decay rate {a.decay_rate:.4f} 1/s (2 % settling of the linearised error ≈ {_fmt_t(a.settling_time_2pct)})",
                f"* measured: max |e| {r.max_error * 1e3:.1f} mm, final |e| {r.final_error * 1e3:.3f} mm, max |τ| {r.max_torque:.3f} N m",
                "", f"![{name}]({name}.png)", ""]
-    md += models_section(out, backend)
+    md += models_section(out, backend, runs)
     atomic_write_text(out / "report.md", "\n".join(md))
     return rows
 
@@ -136,8 +137,10 @@ def _bias_coefficient(F, p: np.ndarray) -> float:
     return float(n[0] / (x[5] * (x[4] - x[5])))
 
 
-def models_section(out: Path, backend: str = "c") -> list[str]:
-    """The paper's lumped model (39) against the rigid-body model: inertia, bias, torques, tracking."""
+def models_section(out: Path, backend: str = "c", done: dict[str, SimResult] | None = None) -> list[str]:
+    """The paper's lumped model (39) against the rigid-body model: inertia, bias, torques, tracking.
+
+    ``done`` holds runs already simulated (by name), which are not simulated again."""
     from .artifacts import load
     from .params import Params, RigidBodyParams
 
@@ -145,7 +148,9 @@ def models_section(out: Path, backend: str = "c") -> list[str]:
     pp, pr = Params.paper(), RigidBodyParams.paper()
     Sp = np.asarray(Fp["reduced_inertia"](np.zeros(4), pp.as_vector()))
     Sr = np.asarray(Fr["reduced_inertia"](np.zeros(4), pr.as_vector()))
-    runs = {name: simulate(name, backend=backend) for name in ("test2", "test2-rigid-matched", "test2-rigid", "test3", "test3-rigid")}
+    done = done or {}
+    runs = {name: done.get(name) or simulate(name, backend=backend)
+            for name in ("test2", "test2-rigid-matched", "test2-rigid", "test3", "test3-rigid")}
 
     def tau_stats(r: SimResult) -> str:
         half = r.t >= r.t[-1] / 2

@@ -248,12 +248,18 @@ def step_inputs(scn: Scenario, t0: float, h: float, n: int) -> tuple[np.ndarray,
 
     Row k is the column k of ``rk4_chunk``'s REF / ETA input (C-order rows = CasADi columns).
     """
-    th = t0 + np.arange(2 * n + 1) * (h / 2)
-    R = scn.trajectory.table(th)  # (2n+1, 6)
-    E = scn.perturbation(th)  # (2n+1, 2)
-    REF = np.concatenate([R[0:-1:2], R[1::2], R[2::2]], axis=1)
-    ETA = np.concatenate([E[0:-1:2], E[1::2], E[2::2]], axis=1)
-    return REF, ETA
+    th = half_step_times(t0, h, n)
+    return stage_rows(scn.trajectory.table(th)), stage_rows(scn.perturbation(th))
+
+
+def half_step_times(t0: float, h: float, n: int) -> np.ndarray:
+    """The 2n+1 times t0 + k h/2 at which n RK4 steps evaluate their inputs."""
+    return t0 + np.arange(2 * n + 1) * (h / 2)
+
+
+def stage_rows(A: np.ndarray) -> np.ndarray:
+    """Samples at the half-step times (2n+1, m) -> (n, 3m): row k holds t_k, t_k + h/2, t_k + h."""
+    return np.concatenate([A[0:-1:2], A[1::2], A[2::2]], axis=1)
 
 
 def rk4_run(F: Functions, REF: np.ndarray, ETA: np.ndarray, xi0: np.ndarray, g: np.ndarray, p: np.ndarray,
