@@ -70,15 +70,12 @@ def test_cli_montecarlo(tmp_path):
 
 
 @pytest.mark.slow
-def test_throughput_on_all_cores():
-    """1000 runs of 20 s at 1 ms: parallel beats serial (the README reports the measured numbers)."""
-    par = monte_carlo("test4", runs=200, workers=2)
-    ser = monte_carlo("test4", runs=200, workers=1)
+def test_parallel_study_equals_the_serial_one():
+    """The parallel engine gives the serial rows exactly (its speed is measured by `make bench`)."""
+    par = monte_carlo("test4", runs=40, workers=2)
+    ser = monte_carlo("test4", runs=40, workers=1)
     assert np.array_equal(par.final_error, ser.final_error)
-    import os
-
-    if (os.cpu_count() or 1) >= 2:
-        assert par.throughput > 1.3 * ser.throughput
+    assert np.array_equal(par.max_error_after, ser.max_error_after, equal_nan=True)
 
 
 def test_study_on_the_rigid_plant_with_the_paper_controller():

@@ -235,19 +235,12 @@ def test_a_local_dask_cluster_and_an_unreachable_scheduler(threaded):
 
 
 @pytest.mark.slow
-def test_processes_scale_with_the_cores():
-    """The bench measures this in earnest; here: two processes do clearly better than one."""
-    if (os.cpu_count() or 1) < 2:
-        pytest.skip("one core")  # pragma: no cover - CI and this machine have two
-    # in this test session other threads run, so the workers come from a fork server, started once
-    monte_carlo("test4", runs=4, duration=0.5, workers=2, engine="processes")
-    # long enough (about 2 s of work) that starting the two workers from the fork server and
-    # loading the library in each (about 0.2 s) leaves the scaling visible on a shared machine
-    one = monte_carlo("test4", runs=200, duration=20.0, seed=1, workers=1)
-    two = monte_carlo("test4", runs=200, duration=20.0, seed=1, workers=2, engine="processes")
+def test_processes_from_the_fork_server_give_the_serial_rows():
+    """Worker processes (from a fork server, as other threads run in a test session) compute the
+    serial rows exactly. How much faster they are is measured by `make bench`, not asserted here."""
+    one = monte_carlo("test4", runs=24, duration=5.0, seed=1, workers=1)
+    two = monte_carlo("test4", runs=24, duration=5.0, seed=1, workers=2, engine="processes")
     _same_rows(one, two)
-    # a loose bound: `make bench` (where fork is safe) measures 1.9x and more
-    assert two.throughput > 1.3 * one.throughput, (one.throughput, two.throughput)
 
 
 def test_a_diverging_study_counts_on_every_engine():
