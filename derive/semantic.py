@@ -196,9 +196,9 @@ def semantic_report(committed: Path, fresh: Path) -> list[str]:
             if _signature(fa[fn]) != _signature(fb[fn]):
                 out.append(f"{model}: {fn} signature changed: {_signature(fa[fn])} -> {_signature(fb[fn])}")
         for fn in sorted(set(fa) & set(fb)):
-            rel = fb[fn]["file"]
-            if _signature(fa[fn]) != _signature(fb[fn]):
-                continue
+            rel = fb[fn].get("file")
+            if rel is None or _signature(fa[fn]) != _signature(fb[fn]):
+                continue  # a loop assembled on first use changes with the step it repeats
             try:
                 same = (committed / rel).read_bytes() == (fresh / rel).read_bytes()
             except OSError:

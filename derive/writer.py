@@ -8,15 +8,15 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import shutil
-import tempfile
 from pathlib import Path
 from typing import Callable
 
 import casadi as ca
 import sympy as sp
 
+from a4wd1_codegen.c_code import C_NAME, c_prefix, renamed, write_c
+from a4wd1_codegen.loops import build_chunk, build_signal_chunk
 from a4wd1_codegen.params import PARAM_UNITS
 
 from . import codegen
@@ -24,16 +24,6 @@ from .dynamics import derive, derive_all_in_parallel
 from .models import DEFAULT_MODEL, MODELS
 from .writer_banner import BANNER_LINES, GENERATOR, banner, c_banner, md_banner
 
-C_NAME = "a4wd1"
-C_DERIV_NAME = "a4wd1_derivatives"
-# Families whose exact Hessians are not generated: a second derivative of an RK4 step or a whole
-# closed loop is 10^5-10^6 operations (about 30 MB of C per model). Their first derivatives are
-# generated; second-order information for an optimizer comes from the model functions.
-FIRST_ORDER_ONLY = ("rk4_", "closed_loop", "control")
-#: the largest derivative generated as C, in CasADi instructions (about 30 bytes of C each). A
-#: larger one (the whole-body model's RK4-step Jacobian is 1.2 million) is left to CasADi, which
-#: assembles what an optimizer asks for from the smaller ones; the manifest lists what is omitted.
-DERIVATIVE_BUDGET = 60_000
 DERIVE_DIR = Path(__file__).resolve().parent
 
 
@@ -50,95 +40,30 @@ def sha256_file(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def c_prefix(model_name: str) -> str:
-    """What every exported C symbol of a model carries: ``a4wd1_<model>_``."""
-    return f"{C_NAME}_{model_name}_"
-
-
-def _renamed(f: ca.Function, name: str) -> ca.Function:
-    """``f`` under another name. An SX function is re-evaluated on its own symbols, which gives
-    the same algorithm (checked: the same number of instructions); an MX one is wrapped."""
-    ins = f.sx_in() if f.is_a("SXFunction") else f.mx_in()
-    g = ca.Function(name, ins, f.call(ins), f.name_in(), f.name_out())
-    if f.is_a("SXFunction") and g.n_instructions() != f.n_instructions():
-        raise RuntimeError(f"renaming {f.name()} changed its algorithm")
-    return g
-
-
-def _loop_step(name: str, funcs: dict[str, ca.Function]) -> str | None:
-    """The SX step an MX loop (``rk4_chunk*``) repeats: its derivatives' size stands for the loop's."""
-    if not name.startswith("rk4_chunk"):
-        return None
-    step = "rk4_step" + name[len("rk4_chunk"):]
-    return step if step in funcs else "rk4_step"
-
-
-def c_derivatives(name: str, f: ca.Function, loop_omits: list[str] | None = None
-                  ) -> tuple[list[ca.Function], list[str]]:
-    """The derivative functions generated for ``f``, under the names ``casadi.external`` looks up
-    (``fwd1_<f>``, ``adj1_<f>``, ``jac_<f>``, ``jac_adj1_<f>``), and the kinds left out.
-
-    Every function gets one forward and one reverse directional derivative. Every SX function
-    gets its Jacobian; a chunk of ``CHUNK`` steps does not (its Jacobian with respect to the
-    reference table would hold about 10^8 entries; CasADi assembles any needed column from the
-    directional derivatives). The model functions also get ``jac_adj1``, the Jacobian of the
-    reverse derivative, which an optimizer's exact Hessian uses.
-
-    A derivative larger than :data:`DERIVATIVE_BUDGET` is left out. An MX loop's are judged by
-    those of the step it repeats: ``loop_omits``, the kinds left out of that step (they are not
-    built)."""
-    kinds = [("fwd1", lambda: f.forward(1)), ("adj1", lambda: f.reverse(1))]
-    if f.is_a("SXFunction"):
-        kinds.append(("jac", f.jacobian))
-        if not name.startswith(FIRST_ORDER_ONLY):
-            kinds.append(("jac_adj1", lambda: f.reverse(1).jacobian()))
-    kept, omitted = [], []
-    for kind, build in kinds:
-        if loop_omits is not None and kind in loop_omits:
-            omitted.append(kind)
-            continue
-        d = build()
-        if loop_omits is None and d.n_instructions() > DERIVATIVE_BUDGET:
-            omitted.append(kind)
-        else:
-            kept.append(d)
-    return kept, omitted
-
-
-def _write_c(stem: Path, funcs: list[ca.Function], prefix: str) -> None:
-    """One C99 source and its header holding ``funcs``; CasADi's internal symbols get ``prefix``."""
-    with tempfile.TemporaryDirectory() as tmp:
-        gen = ca.CodeGenerator(f"{stem.name}.c", {"with_header": True, "prefix": prefix})
-        for f in funcs:
-            gen.add(f)
-        gen.generate(tmp + os.sep)
-        for suffix in (".c", ".h"):
-            text = (Path(tmp) / f"{stem.name}{suffix}").read_text()
-            stem.with_suffix(suffix).write_text(c_banner() + text)
-
-
 def _sparsity_shape(f: ca.Function, i: int, out: bool) -> list[int]:
     return [f.size1_out(i), f.size2_out(i)] if out else [f.size1_in(i), f.size2_in(i)]
 
 
 def write_functions(name: str, funcs: dict[str, ca.Function], specs: dict, out: Path, subdir: str,
-                    entry: dict, on_c_source: Callable[[str, Path], None] | None = None) -> None:
-    """Save ``funcs`` (``.casadi`` files, prefixed C and its derivatives) under ``subdir`` and fill
-    ``entry`` (the manifest's: functions, files, C symbols). ``on_c_source(name, path)`` is called
-    as soon as the C source is written (to start compiling it while the rest is generated)."""
+                    entry: dict, on_c_source: Callable[[str, Path], None] | None = None,
+                    assembled: dict[str, dict] | None = None) -> None:
+    """Save ``funcs`` (``.casadi`` files and one prefixed C source) under ``subdir`` and fill
+    ``entry`` (the manifest's: functions, files, C symbols). ``assembled``: the loops the runtime
+    assembles on first use from other committed functions (``a4wd1_codegen.loops``), by name, with
+    what they are built from; their C is written, their serialized graph is not.
+    ``on_c_source(name, path)`` is called as soon as the C source is written (to start compiling
+    it while the rest is generated)."""
+    assembled = assembled or {}
     cas_dir = out / "casadi" / subdir if subdir else out / "casadi"
     c_dir = out / "c" / subdir if subdir else out / "c"
     cas_dir.mkdir(parents=True, exist_ok=True)
     c_dir.mkdir(parents=True, exist_ok=True)
     entry.setdefault("functions", {})
     for fname, f in funcs.items():
-        path = cas_dir / f"{fname}.casadi"
-        f.save(str(path))
         sp_ = specs[fname]
-        entry["functions"][fname] = {
+        meta: dict = {
             "equation": sp_.equation,
             "doc": sp_.doc,
-            "file": path.relative_to(out).as_posix(),
             "inputs": [{"name": n, "shape": _sparsity_shape(f, i, False), "meaning": u}
                        for i, (n, u) in enumerate(sp_.inputs)],
             "outputs": [{"name": n, "shape": _sparsity_shape(f, i, True), "unit": u}
@@ -148,30 +73,22 @@ def write_functions(name: str, funcs: dict[str, ca.Function], specs: dict, out: 
             "work": {"sz_arg": int(f.sz_arg()), "sz_res": int(f.sz_res()),
                      "sz_iw": int(f.sz_iw()), "sz_w": int(f.sz_w())},
         }
-    # Two C sources, with every exported symbol prefixed: the functions (what the runtime's hot
-    # loops compile, fast), and their derivatives (compiled on demand).
+        if fname in assembled:
+            meta["assembled"] = assembled[fname]
+        else:
+            path = cas_dir / f"{fname}.casadi"
+            f.save(str(path))
+            meta["file"] = path.relative_to(out).as_posix()
+        entry["functions"][fname] = meta
+    # One C source with every exported symbol prefixed (what the runtime's hot loops compile);
+    # the derivatives are generated from the committed functions on first use.
     prefix = c_prefix(name)
     entry["c_prefix"] = prefix
-    renamed = {n: _renamed(f, prefix + n) for n, f in funcs.items()}
-    derivs, omitted = {}, {}
-    for n, f in renamed.items():  # each step before its loop (codegen's order)
-        step = _loop_step(n, renamed)
-        derivs[n], left = c_derivatives(n, f, None if step is None else omitted.get(step, []))
-        if left:
-            omitted[n] = left
-    for n, ds in derivs.items():
+    for n in funcs:
         entry["functions"][n]["c_symbol"] = prefix + n
-        entry["functions"][n]["c_derivatives"] = [d.name() for d in ds]
-        if n in omitted:
-            entry["functions"][n]["c_derivatives_omitted"] = omitted[n]
-    if omitted:
-        entry["c_derivative_budget"] = DERIVATIVE_BUDGET
-    _write_c(c_dir / C_NAME, list(renamed.values()), prefix)
-    _write_c(c_dir / C_DERIV_NAME, [d for ds in derivs.values() for d in ds], prefix + "d_")
+    write_c(c_dir / C_NAME, [renamed(f, prefix + n) for n, f in funcs.items()], prefix, c_banner())
     entry["c_source"] = (c_dir / f"{C_NAME}.c").relative_to(out).as_posix()
     entry["c_header"] = (c_dir / f"{C_NAME}.h").relative_to(out).as_posix()
-    entry["c_derivatives_source"] = (c_dir / f"{C_DERIV_NAME}.c").relative_to(out).as_posix()
-    entry["c_derivatives_header"] = (c_dir / f"{C_DERIV_NAME}.h").relative_to(out).as_posix()
     if on_c_source is not None:
         on_c_source(name, c_dir / f"{C_NAME}.c")
 
@@ -205,9 +122,11 @@ def write_model(model_name: str, out: Path, subdir: str,
         step_docs = whole_body.INPUT_DOC
     else:
         step_docs = codegen.INPUT_DOC if D.model.constrained else {**codegen.INPUT_DOC, **codegen.FREE_INPUT_DOC}
+    assembled: dict[str, dict] = {}
     for step in [n for n in funcs if n.startswith("rk4_step")]:
         name = step.replace("rk4_step", "rk4_chunk")
-        funcs[name] = codegen.build_chunk(funcs[step], name)
+        funcs[name] = build_chunk(funcs[step], name)
+        assembled[name] = {"builder": "chunk", "step": step}
         specs[name] = codegen.Spec(
             name, specs[step].equation,
             f"{codegen.CHUNK} RK4 steps of {step.replace('rk4_step', 'closed_loop')} in one call; "
@@ -224,7 +143,8 @@ def write_model(model_name: str, out: Path, subdir: str,
         sig = {}
     for name, cl in sig.items():
         nq = funcs["output"].size1_in(0)
-        funcs[name] = codegen.build_signal_chunk(funcs[cl], funcs["output"], nq, name)
+        funcs[name] = build_signal_chunk(funcs[cl], funcs["output"], nq, name)
+        assembled[name] = {"builder": "signal_chunk", "closed_loop": cl, "output": "output", "nq": nq}
         f_ = funcs[name]
         docs = {**codegen.INPUT_DOC, **({} if D.model.constrained else codegen.FREE_INPUT_DOC),
                 "REFC": f"the reference y_d as coefficients ({codegen.SIGNAL_SIZE}): " + codegen.SIGNAL_DOC,
@@ -257,7 +177,7 @@ def write_model(model_name: str, out: Path, subdir: str,
             entry["controller_state"] = list(whole_body.STATE)
             entry["controller_params"] = list(whole_body.ARM_CONTROL)
             entry["assumptions"] = list(ASSUMPTIONS[:2]) + list(whole_body.ASSUMPTIONS) + list(ASSUMPTIONS[3:])
-    write_functions(model_name, funcs, specs, out, subdir, entry, on_c_source)
+    write_functions(model_name, funcs, specs, out, subdir, entry, on_c_source, assembled)
     return entry
 
 
@@ -327,8 +247,13 @@ any difference (`make check-generated`).
 * `c/a4wd1.c`, `c/a4wd1.h` — the same functions as C99 source from CasADi's code generator,
   each exported as `a4wd1_<model>_<name>` (for example `a4wd1_paper_mass_matrix`), so that all
   models link into one binary.
-* `c/a4wd1_derivatives.c`, `.h` — their derivatives under the names `casadi.external` looks up:
-  `fwd1_<symbol>`, `adj1_<symbol>`, `jac_<symbol>` and, for the model functions, `jac_adj1_<symbol>`.
+* The loops `rk4_chunk*` (1000 RK4 steps in one call) are in the C; their CasADi functions are
+  assembled by the runtime from the committed `rk4_step*` (or `closed_loop*`) on first use
+  (`a4wd1_codegen.loops`; the manifest's `assembled` says from what), as their serialized graphs
+  would be tens of MB.
+* The derivatives' C (`fwd1_<symbol>`, `adj1_<symbol>`, `jac_<symbol>` and, for the model
+  functions, `jac_adj1_<symbol>`, the names `casadi.external` looks up) is generated from the
+  committed functions on first use (`load("c", derivatives=True)`) into the runtime's cache.
 * `c/<model>/` — the same for the models other than the default.
 * `casadi/al5a/`, `c/al5a/` — the AL5A arm's kinematics and fixed-base dynamics (`derive/arm.py`),
   a component beside the models (`manifest.json`: `components`).

@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 
 from a4wd1_codegen import StaleArtifactError, load
-from a4wd1_codegen.artifacts import DERIVATIVE_CFLAGS, build_library, c_symbol, check_casadi_version, generated_dir, manifest
+from a4wd1_codegen.artifacts import (DERIVATIVE_CFLAGS, build_library, c_symbol, check_casadi_version, derivative_plan,
+                                     derivative_source, generated_dir, manifest)
 from a4wd1_codegen.native import NativeFunction
 from a4wd1_codegen.params import params_class
 
@@ -25,15 +26,18 @@ MODELS = ("paper", "rigid_body", "skid_steer")
 DERIVATIVE_PREFIXES = ("fwd1_", "adj1_", "jac_adj1_", "jac_")
 
 
+@pytest.mark.slow
 def test_every_exported_symbol_names_the_project_and_the_model():
     man = manifest()
     for model in MODELS:
         entry = man["models"][model]
         assert entry["c_prefix"] == f"a4wd1_{model}_"
+        kept = derivative_plan(model)["kept"]
+        assert set(kept) == set(entry["functions"])
         for name, meta in entry["functions"].items():
             assert meta["c_symbol"] == f"a4wd1_{model}_{name}"
-            assert meta["c_derivatives"]
-            for d in meta["c_derivatives"]:
+            assert kept[name]
+            for d in kept[name]:
                 assert d.startswith(DERIVATIVE_PREFIXES) and d.endswith(meta["c_symbol"]), d
 
 
@@ -43,7 +47,7 @@ def one_library(tmp_path_factory):
     the link is what is tested; a duplicate global symbol fails it)."""
     gen = generated_dir()
     man = manifest()
-    sources = [gen / man["models"][m][k] for m in MODELS for k in ("c_source", "c_derivatives_source")]
+    sources = [p for m in MODELS for p in (gen / man["models"][m]["c_source"], derivative_source(m)[0])]
     out = tmp_path_factory.mktemp("onelib") / "liball.so"
     return build_library(sources, out, ("-O0", "-std=c99", "-fPIC", "-shared"))
 
@@ -110,11 +114,11 @@ def c_with_derivatives():
 def test_generated_c_derivatives_equal_the_vms(model, c_with_derivatives):
     rng = np.random.default_rng(15)
     C, VM = c_with_derivatives[model], load("casadi", model=model)
-    meta = manifest()["models"][model]["functions"]
+    kept = derivative_plan(model)["kept"]
     n_hess = 0
     for name in C:
         fc, fv = C[name], VM[name]
-        derivs = set(meta[name]["c_derivatives"])
+        derivs = set(kept[name])
         _compare(fc.forward(1), fv.forward(1), model, rng)
         _compare(fc.reverse(1), fv.reverse(1), model, rng)
         if f"jac_{c_symbol(model, name)}" in derivs:

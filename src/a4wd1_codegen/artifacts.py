@@ -19,8 +19,11 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import threading
+
 import casadi as ca
 
+from . import c_code, loops
 from .errors import InputError, StaleArtifactError
 
 BACKENDS = ("casadi", "c")
@@ -195,22 +198,94 @@ def build_library(sources: Path | list[Path], out: Path, cflags: tuple[str, ...]
     return out
 
 
+def _derivative_key(model: str, folder: Path) -> str:
+    """What shapes a model's derivative C: its committed functions (the manifest, which holds
+    every file's hash and the CasADi that wrote them, the one that can read them) and the code
+    that chooses and assembles the derivatives."""
+    h = hashlib.sha256(f"{model}\0".encode())
+    h.update((folder / "manifest.json").read_bytes())
+    for mod in (c_code, loops):
+        h.update(Path(mod.__file__).read_bytes())
+    return h.hexdigest()
+
+
+_DERIVATIVE_LOCK = threading.Lock()
+
+
+def derivative_source(model: str = "paper", folder: Path | None = None) -> tuple[Path, dict[str, Any]]:
+    """The C source of every derivative of ``model``'s functions, and its plan (per function, the
+    derivatives it holds, ``kept``, and the kinds left out as too large, ``omitted``).
+
+    The derivatives are not committed: they are generated on first use from the committed
+    functions by CasADi (:func:`a4wd1_codegen.c_code.derivative_functions`, a few seconds per
+    model), into the cache beside the compiled libraries, keyed by the manifest's hash."""
+    folder = folder or generated_dir()
+    entry = model_entry(model, folder)
+    key = _derivative_key(model, folder)
+    where = cache_dir() / f"a4wd1_{model}_derivatives_{key[:16]}"
+    plan_path = where / "plan.json"
+    with _DERIVATIVE_LOCK:
+        try:
+            plan = json.loads(plan_path.read_text())
+            if plan.get("key") == key and (where / plan["source"]).is_file():
+                return where / plan["source"], plan
+        except (OSError, ValueError, KeyError, TypeError):
+            pass
+        try:
+            funcs = _load("casadi", model, str(folder))
+        except StaleArtifactError as exc:
+            raise StaleArtifactError(f"the C derivatives of {model!r} are generated on first use from the .casadi files, "
+                                     f"and {exc}") from None
+        derivs, kept, omitted = c_code.derivative_functions(dict(funcs.items()), entry["c_prefix"])
+        try:
+            where.parent.mkdir(parents=True, exist_ok=True)
+            tmp = Path(tempfile.mkdtemp(dir=where.parent, prefix=f".{where.name}."))
+        except OSError as exc:
+            raise StaleArtifactError(f"cannot use the library cache {where.parent} ({exc.strerror or exc}); "
+                                     "set A4WD1_CACHE to a writable folder") from None
+        try:
+            banner = ("/*\n * GENERATED FILE - DO NOT EDIT BY HAND.\n * The derivatives of the committed "
+                      f"functions of model {model!r}, written on first use by a4wd1_codegen.c_code\n"
+                      f" * (casadi {ca.__version__}); the cache key is {key[:16]}.\n */\n")
+            c_code.write_c(tmp / f"{c_code.C_NAME}_derivatives", derivs, entry["c_prefix"] + "d_", banner)
+            plan = {"key": key, "source": f"{c_code.C_NAME}_derivatives.c", "budget": c_code.DERIVATIVE_BUDGET,
+                    "kept": kept, "omitted": omitted}
+            (tmp / "plan.json").write_text(json.dumps(plan, indent=1, sort_keys=True) + "\n")
+            if where.exists():
+                shutil.rmtree(where, ignore_errors=True)
+            os.replace(tmp, where)
+        except OSError as exc:
+            raise StaleArtifactError(f"cannot write the derivatives' C into {where}: {exc.strerror or exc}") from None
+        finally:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
+        return where / plan["source"], plan
+
+
+def derivative_plan(model: str = "paper", folder: Path | None = None) -> dict[str, Any]:
+    """Which derivatives the derivative library of ``model`` holds: ``kept`` (per function, the
+    C names ``casadi.external`` finds) and ``omitted`` (per function, the kinds too large to
+    generate; CasADi assembles them from the others when asked)."""
+    return derivative_source(model, folder)[1]
+
+
 def compile_library(model: str = "paper", folder: Path | None = None, derivatives: bool = False) -> Path:
     """Compile the model's generated C into a shared library, cached by the sources' hash.
 
     ``derivatives=True``: the library also holds every function's derivatives (``fwd1_``,
-    ``adj1_``, ``jac_``, ``jac_adj1_`` symbols), which ``casadi.external`` finds; it takes
-    about half a minute to build the first time."""
+    ``adj1_``, ``jac_``, ``jac_adj1_`` symbols), which ``casadi.external`` finds. Their C is
+    generated on first use (:func:`derivative_source`) and compiled at -O1; the first build of
+    a model takes tens of seconds."""
     folder = folder or generated_dir()
     entry = model_entry(model, folder)
-    keys = ["c_source", "c_derivatives_source"] if derivatives else ["c_source"]
-    for key in keys:
-        if key not in entry:
-            raise StaleArtifactError(f"the generated manifest has no {key} for model {model!r}: {REGENERATE}")
-    sources = [verify_file(folder, entry[k]) for k in keys]
-    files = manifest(folder)["files"]
-    digest = files[entry[keys[0]]] if not derivatives else hashlib.sha256(
-        "".join(files[entry[k]] for k in keys).encode()).hexdigest()
+    if "c_source" not in entry:
+        raise StaleArtifactError(f"the generated manifest has no c_source for model {model!r}: {REGENERATE}")
+    sources = [verify_file(folder, entry["c_source"])]
+    digest = manifest(folder)["files"][entry["c_source"]]
+    if derivatives:
+        src, _ = derivative_source(model, folder)
+        sources.append(src)
+        digest = hashlib.sha256((digest + _sha256(src)).encode()).hexdigest()
     name = model + ("_derivatives" if derivatives else "")
     cflags = DERIVATIVE_CFLAGS if derivatives else CFLAGS
     return build_library(sources, library_path(name, digest, cflags), cflags)
@@ -251,37 +326,75 @@ def check_casadi_version(folder: Path | None = None) -> None:
 class Functions(Mapping[str, ca.Function]):
     """The generated functions of one model and backend, by their contract names.
 
-    ``fns["mass_matrix"]`` or ``fns.mass_matrix``; ``fns.manifest`` gives their metadata.
+    ``fns["mass_matrix"]`` or ``fns.mass_matrix``; ``fns.manifest`` gives their metadata. On the
+    CasADi VM, the loops (``rk4_chunk*``) are assembled from the committed step the first time
+    they are asked for (:mod:`a4wd1_codegen.loops`).
     """
 
-    def __init__(self, funcs: dict[str, ca.Function], backend: str, model: str, entry: dict[str, Any]):
+    def __init__(self, funcs: dict[str, ca.Function], backend: str, model: str, entry: dict[str, Any],
+                 assemble: dict[str, Any] | None = None):
         self._funcs = funcs
+        self._assemble = dict(assemble or {})
+        self._names = [n for n in entry["functions"] if n in funcs or n in self._assemble]
+        self._lock = threading.Lock()
         self.backend = backend
         self.model = model
         self.entry = entry
 
+    def _get(self, name: str) -> ca.Function:
+        f = self._funcs.get(name)
+        if f is not None:
+            return f
+        build = self._assemble.get(name)
+        if build is None:
+            raise KeyError(name)
+        with self._lock:
+            if name not in self._funcs:
+                self._funcs[name] = build()
+            return self._funcs[name]
+
     def __getitem__(self, name: str) -> ca.Function:
         try:
-            return self._funcs[name]
+            return self._get(name)
         except KeyError:
-            raise KeyError(f"no generated function {name!r}; have {', '.join(self._funcs)}") from None
+            raise KeyError(f"no generated function {name!r}; have {', '.join(self._names)}") from None
 
     def __getattr__(self, name: str) -> ca.Function:
         if name.startswith("_"):
             raise AttributeError(name)
         try:
-            return self._funcs[name]
+            return self._get(name)
         except KeyError:
             raise AttributeError(f"no generated function {name!r}") from None
 
+    def __contains__(self, name: object) -> bool:
+        return name in self._funcs or name in self._assemble
+
     def __iter__(self) -> Iterator[str]:
-        return iter(self._funcs)
+        return iter(self._names)
 
     def __len__(self) -> int:
-        return len(self._funcs)
+        return len(self._names)
 
     def __repr__(self) -> str:
-        return f"<a4wd1 functions model={self.model!r} backend={self.backend!r}: {', '.join(self._funcs)}>"
+        return f"<a4wd1 functions model={self.model!r} backend={self.backend!r}: {', '.join(self._names)}>"
+
+
+def _assembler(funcs: Functions, name: str, how: Any, chunk: Any):
+    """How the loop ``name`` is built from the committed functions (the manifest's ``assembled``)."""
+    def bad() -> StaleArtifactError:
+        return StaleArtifactError(f"the generated manifest's recipe for {funcs.model}.{name} is malformed: {REGENERATE}")
+
+    if not isinstance(how, dict) or not isinstance(chunk, int) or isinstance(chunk, bool) or chunk < 1:
+        raise bad()
+    builder = how.get("builder")
+    if builder == "chunk" and isinstance(how.get("step"), str):
+        return lambda: loops.build_chunk(funcs._get(how["step"]), name, chunk)
+    if (builder == "signal_chunk" and isinstance(how.get("closed_loop"), str) and isinstance(how.get("output"), str)
+            and isinstance(how.get("nq"), int)):
+        return lambda: loops.build_signal_chunk(funcs._get(how["closed_loop"]), funcs._get(how["output"]),
+                                                how["nq"], name, chunk)
+    raise bad()
 
 
 @lru_cache(maxsize=None)
@@ -291,18 +404,28 @@ def _load(backend: str, model: str, folder: str, derivatives: bool = False) -> F
     funcs: dict[str, ca.Function] = {}
     if backend == "casadi":
         check_casadi_version(root)
+        recipes = {}
         for name, meta in entry["functions"].items():
+            if isinstance(meta, dict) and "assembled" in meta:
+                recipes[name] = meta["assembled"]
+                continue
+            if not isinstance(meta, dict) or not isinstance(meta.get("file"), str):
+                raise StaleArtifactError(f"the generated manifest has no file for {model}.{name}: {REGENERATE}")
             path = verify_file(root, meta["file"])
             try:
                 funcs[name] = ca.Function.load(str(path))
             except RuntimeError as exc:
                 raise StaleArtifactError(f"cannot load {path} ({str(exc).splitlines()[-1]}): {REGENERATE}") from None
-    else:
-        lib = compile_library(model, root, derivatives)
-        if not library_ok(lib):
-            raise StaleArtifactError(f"the compiled library {lib} does not match its recorded hash; delete it")
-        for name in entry["functions"]:
-            funcs[name] = ca.external(c_symbol(model, name, root), str(lib))
+        out = Functions(funcs, backend, model, entry)
+        chunk = manifest(root).get("chunk")
+        out._assemble = {n: _assembler(out, n, how, chunk) for n, how in recipes.items()}
+        out._names = list(entry["functions"])
+        return out
+    lib = compile_library(model, root, derivatives)
+    if not library_ok(lib):
+        raise StaleArtifactError(f"the compiled library {lib} does not match its recorded hash; delete it")
+    for name in entry["functions"]:
+        funcs[name] = ca.external(c_symbol(model, name, root), str(lib))
     return Functions(funcs, backend, model, entry)
 
 
