@@ -4,7 +4,7 @@ PYTHON ?= $(VENV)/bin/python
 OUT ?= out
 INSTALLED := $(VENV)/.installed
 
-.PHONY: help setup derive check-generated check-units mutation build test test-fast report manipulator bench examples fmu all clean
+.PHONY: help setup derive check-generated check-units mutation build test test-fast report manipulator bench docs examples fmu all clean
 
 help:  ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-16s %s\n", $$1, $$2}'
@@ -45,8 +45,11 @@ all: derive report manipulator  ## regenerate, then simulate and plot the paper'
 mutation: $(INSTALLED)  ## run every mutant of tests/mutation.py against the suite (about 30 min); writes docs/mutation.md
 	$(PYTHON) tests/mutation.py --markdown docs/mutation.md
 
-bench: $(INSTALLED)  ## run the benchmarks and update the README's benchmark section
-	$(PYTHON) -m benchmarks.run --update-readme README.md
+bench: $(INSTALLED)  ## run the benchmarks (long) and rewrite the tables of docs/performance.md
+	$(PYTHON) -m benchmarks.run --update docs/performance.md
+
+docs: $(INSTALLED)  ## build the documentation site (strict) into $(OUT)/site
+	$(PYTHON) -m mkdocs build --strict --site-dir $(OUT)/site
 
 fmu: $(INSTALLED)  ## build FMI 3 model-exchange FMUs (each model; the paper's closed loop) in $(OUT)/fmu
 	$(PYTHON) -m a4wd1_codegen fmu --out $(OUT)/fmu

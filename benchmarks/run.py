@@ -1,7 +1,8 @@
 """Benchmarks, side by side with the obvious alternatives. ``make bench`` runs it and rewrites
-the README section between ``<!-- bench:start -->`` and ``<!-- bench:end -->``.
+the section of the performance page (``docs/performance.md``) between ``<!-- bench:start -->``
+and ``<!-- bench:end -->``.
 
-    python -m benchmarks.run [--quick] [--update-readme README.md]
+    python -m benchmarks.run [--quick] [--update docs/performance.md]
 
 Every number is the median of repeated runs on this machine (the count is in the table).
 """
@@ -375,7 +376,8 @@ def markdown(deriv, make_s, calls, sims, info, mc, quick, skid, dask, manip) -> 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.run")
     ap.add_argument("--quick", action="store_true", help="fewer repetitions and runs")
-    ap.add_argument("--update-readme", type=Path, help="rewrite this README's benchmark section")
+    ap.add_argument("--update", type=Path, metavar="FILE",
+                    help="rewrite FILE's section between <!-- bench:start --> and <!-- bench:end --> (make bench: docs/performance.md)")
     args = ap.parse_args(argv)
     deriv = bench_derivation(3 if args.quick else 5)
     make_s = bench_make_derive(1 if args.quick else 3)
@@ -386,13 +388,13 @@ def main(argv: list[str] | None = None) -> int:
     manip = bench_manipulator(args.quick)
     md = markdown(deriv, make_s, calls, sims, info, mc, args.quick, skid, dask, manip)
     print(md)
-    if args.update_readme:
-        text = args.update_readme.read_text()
+    if args.update:
+        text = args.update.read_text()
         new, n = re.subn(r"<!-- bench:start -->.*?<!-- bench:end -->", lambda _: md, text, flags=re.S)
         if n != 1:
-            print("README has no <!-- bench:start --> ... <!-- bench:end --> section", file=sys.stderr)
+            print(f"{args.update} has no single <!-- bench:start --> ... <!-- bench:end --> section", file=sys.stderr)
             return 1
-        args.update_readme.write_text(new)
+        args.update.write_text(new)
     return 0
 
 
