@@ -49,7 +49,7 @@ bench: $(INSTALLED)  ## run the benchmarks (long) and rewrite the tables of docs
 	$(PYTHON) -m benchmarks.run --update docs/performance.md
 
 docs: $(INSTALLED)  ## build the documentation site (strict) into $(OUT)/site
-	$(PYTHON) -m mkdocs build --strict --site-dir $(OUT)/site
+	NO_MKDOCS_2_WARNING=1 $(PYTHON) -m mkdocs build --strict --site-dir $(OUT)/site
 
 fmu: $(INSTALLED)  ## build FMI 3 model-exchange FMUs (each model; the paper's closed loop) in $(OUT)/fmu
 	$(PYTHON) -m a4wd1_codegen fmu --out $(OUT)/fmu

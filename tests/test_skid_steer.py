@@ -356,17 +356,17 @@ def test_mjcf_is_made_from_the_parameters():
     assert math.isclose(x[7], 0.0, abs_tol=1e-9)
 
 
-def test_readme_controller_loop_runs_as_written():
-    """The README's external-plant example, taken from the README itself (shortened to 2 s)."""
+def test_docs_controller_loop_runs_as_written():
+    """The docs' external-plant example (docs/validation.md), taken from the page itself (shortened to 2 s)."""
     import re
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    text = (Path(__file__).resolve().parent.parent / "docs" / "validation.md").read_text()
     block = re.search(r"```python\n(import a4wd1_codegen as a4\nfrom a4wd1_codegen.mujoco_plant.*?)```", text, re.S)
-    assert block, "the README's controller example is missing"
+    assert block, "the controller example of docs/validation.md is missing"
     code = block.group(1).replace("range(20000)", "range(2000)")
     env: dict = {}
-    exec(compile(code, "README.md", "exec"), env)
+    exec(compile(code, "docs/validation.md", "exec"), env)
     x = env["bot"].state()
     assert np.all(np.isfinite(x)) and env["bot"].time > 1.9
     assert np.hypot(x[0] - 0.88, x[1]) > 0.05  # it moved along the path
