@@ -30,7 +30,7 @@ GENERATED_PAGES = {
 }
 CONTRACT_PAGE = "reference/contract.md"
 
-_ESCAPE = re.compile(r"([\\`*_\[\]<>|#])")
+_ESCAPE = re.compile(r"([\\`*_\[\]>|#])")
 
 
 def _root(config: Any) -> Path:
@@ -39,7 +39,7 @@ def _root(config: Any) -> Path:
 
 def text(value: Any) -> str:
     """Plain text for a Markdown table cell: Markdown's special characters escaped, one line."""
-    return _ESCAPE.sub(r"\\\1", " ".join(str(value).split()))
+    return _ESCAPE.sub(r"\\\1", " ".join(str(value).split())).replace("<", "&lt;")
 
 
 def code(value: Any) -> str:
@@ -71,7 +71,7 @@ def _names(values: Any) -> str:
 
 #: group-level keys shown as a list of names, with their label (in this order); others are ignored
 LIST_KEYS = (
-    ("params", "parameter vector `p`"),
+    ("params", "parameter vector"),
     ("state", "state `x`"),
     ("closed_loop_state", "closed-loop state `xi`"),
     ("inputs", "inputs `tau`"),
@@ -92,7 +92,8 @@ FILE_KEYS = (
 def render_group(name: str, group: dict, kind: str, units: dict) -> list[str]:
     lines = [f"## {code(name)}", ""]
     if group.get("description"):
-        lines += [text(group["description"]).capitalize() + ".", ""]
+        description = text(group["description"])
+        lines += [description[:1].upper() + description[1:] + ".", ""]
     if kind == "component":
         lines += ["A component beside the models (`load(model=\"" + name + "\")`).", ""]
     for key, label in LIST_KEYS:
@@ -182,10 +183,16 @@ def render_contract(manifest: dict) -> str:
     if manifest.get("versions"):
         facts.append("* Generated with " + ", ".join(f"{k} {v}" for k, v in manifest["versions"].items()) + ".")
     lines += facts + [""]
-    units = manifest.get("param_units", {})
+    # units of every parameter name the manifest knows (a component's too: the whole-body model reuses them)
+    units: dict = {}
+    for component in (manifest.get("components") or {}).values():
+        units.update(component.get("param_units", {}))
+        units.update(component.get("inertia_units", {}))
+    units.update(manifest.get("param_units", {}))
     groups = [(n, g, "model") for n, g in (manifest.get("models") or {}).items()]
     default = manifest.get("default_model")
-    groups.sort(key=lambda item: item[0] != default)
+    # the default model first, then by size: each model extends the parameter vector of the one before
+    groups.sort(key=lambda item: (item[0] != default, len(item[1].get("params") or ()), item[0]))
     groups += [(n, g, "component") for n, g in (manifest.get("components") or {}).items()]
     for name, group, kind in groups:
         lines += render_group(name, group, kind, units)
