@@ -52,6 +52,7 @@ def test_contract_page_renders_a_manifest_without_optional_fields():
                                                "g": {"inputs": [], "outputs": [], "file": "casadi/m/g.casadi", "where": "new"}}}}}
     md = hook.render_contract(manifest)
     assert "`f`" in md and "`g`" in md and "2×3" in md and "casadi/m/g.casadi" in md
+    assert "where: new" in md  # a field the hook does not know is shown as it is
     full = json.loads((ROOT / "generated" / "manifest.json").read_text())
     md = hook.render_contract(full)
     for group, names in manifest_functions().items():

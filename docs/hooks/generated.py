@@ -127,6 +127,11 @@ def render_group(name: str, group: dict, kind: str, units: dict) -> list[str]:
     return lines
 
 
+#: per-function keys rendered in their own place; any other key is listed as it is
+KNOWN_FUNCTION_KEYS = {"doc", "equation", "file", "c_symbol", "n_instructions", "n_nodes", "work", "inputs", "outputs",
+                       "c_derivatives", "c_derivatives_omitted"}
+
+
 def anchor(group: str, fname: str) -> str:
     return f"{group}-{fname}".replace("_", "-").lower()
 
@@ -147,6 +152,15 @@ def render_function(group: str, fname: str, fn: dict) -> list[str]:
     work = fn.get("work")
     if isinstance(work, dict) and work:
         facts.append("work arrays: " + ", ".join(f"{k} = {v}" for k, v in work.items()))
+    for key, value in fn.items():  # any other field the manifest gives, shown as it is
+        if key in KNOWN_FUNCTION_KEYS:
+            continue
+        if isinstance(value, (str, int, float)):
+            facts.append(f"{text(key)}: {code(value) if isinstance(value, str) and '/' in value else text(value)}")
+        elif isinstance(value, (list, tuple)) and all(isinstance(v, (str, int, float)) for v in value):
+            facts.append(f"{text(key)}: {_names(value)}")
+        elif isinstance(value, dict) and all(isinstance(v, (str, int, float)) for v in value.values()):
+            facts.append(f"{text(key)}: " + ", ".join(f"{text(k)} = {text(v)}" for k, v in value.items()))
     if facts:
         lines += [" · ".join(facts), ""]
     rows = ["| | name | shape | meaning |", "|---|---|---|---|"]
