@@ -21,7 +21,7 @@ validation:
   anchors: warn
 
 hooks:
-  - docs/hooks/generated.py
+  - docs/hooks/pages.py
 
 plugins:
   - search

@@ -3,6 +3,7 @@ and the README stays a short front door whose first screen says how to run the p
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import subprocess
@@ -43,11 +44,9 @@ def test_docs_build_strictly_and_the_contract_lists_every_function(tmp_path):
 
 def test_contract_page_renders_a_manifest_without_optional_fields():
     """The hook needs only a function's name, inputs and outputs; every other key may come or go."""
-    sys.path.insert(0, str(ROOT / "docs" / "hooks"))
-    try:
-        import generated as hook
-    finally:
-        sys.path.pop(0)
+    spec = importlib.util.spec_from_file_location("docs_hook_pages", ROOT / "docs" / "hooks" / "pages.py")
+    hook = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(hook)
     manifest = {"models": {"m": {"functions": {"f": {"inputs": [{"name": "q"}], "outputs": [{"name": "y", "shape": [2, 3]}]},
                                                "g": {"inputs": [], "outputs": [], "file": "casadi/m/g.casadi", "where": "new"}}}}}
     md = hook.render_contract(manifest)

@@ -228,7 +228,7 @@ def scenarios_markdown() -> str:
     try:
         from a4wd1_codegen.scenarios import SCENARIOS
     except Exception as exc:  # the page cannot be right without the package
-        raise PluginError(f"docs/hooks/generated.py: cannot import a4wd1_codegen.scenarios: {exc}") from exc
+        raise PluginError(f"docs/hooks/pages.py: cannot import a4wd1_codegen.scenarios: {exc}") from exc
     rows = ["| name | what it runs | plant | controller | duration |", "|---|---|---|---|---|"]
     for name, scn in SCENARIOS.items():
         rows.append(f"| {code(name)} | {text(getattr(scn, 'description', ''))} | {code(getattr(scn, 'plant_model', ''))} | "
