@@ -6,6 +6,7 @@ a fixed order of functions. ``make derive`` twice gives byte-identical files.
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import json
 import shutil
@@ -27,12 +28,66 @@ from .writer_banner import BANNER_LINES, GENERATOR, banner, c_banner, md_banner
 DERIVE_DIR = Path(__file__).resolve().parent
 
 
+def _imported_runtime_modules(path: Path, package: Path) -> set[Path]:
+    """The runtime modules (files of ``package``) that the module at ``path`` imports, found in its
+    source (``from a4wd1_codegen.x import``, and in the runtime's own modules ``from .x import``).
+    A package's ``__init__`` only re-exports: it is not followed."""
+    found: set[Path] = set()
+    in_package = package in path.parents
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        names: list[str] = []
+        if isinstance(node, ast.ImportFrom):
+            if node.level and in_package:
+                base = path.parent
+                for _ in range(node.level - 1):
+                    base = base.parent
+                mod = ".".join(base.relative_to(package).parts + tuple((node.module or "").split(".")))
+                names = [mod.strip(".")] if node.module else [".".join(base.relative_to(package).parts + (a.name,))
+                                                                 for a in node.names]
+            elif not node.level and node.module and node.module.split(".")[0] == package.name:
+                rest = node.module.split(".")[1:]
+                names = [".".join(rest)] if rest else [a.name for a in node.names]
+        elif isinstance(node, ast.Import):
+            names = [".".join(a.name.split(".")[1:]) for a in node.names if a.name.split(".")[0] == package.name]
+        for name in filter(None, names):
+            base = package.joinpath(*name.split("."))
+            for cand in (base.with_suffix(".py"), base / "__init__.py"):
+                if cand.is_file() and cand.name != "__init__.py":
+                    found.add(cand)
+    return found
+
+
+def input_files() -> list[Path]:
+    """Every file the derivation reads: the sources of derive/ and, transitively, the runtime
+    modules they import (the parameter contract, the loop and C builders)."""
+    import a4wd1_codegen
+
+    package = Path(a4wd1_codegen.__file__).resolve().parent
+    files = set(DERIVE_DIR.rglob("*.py"))
+    todo = list(files)
+    while todo:
+        for dep in _imported_runtime_modules(todo.pop(), package):
+            if dep not in files:
+                files.add(dep)
+                todo.append(dep)
+    return sorted(files, key=lambda f: _input_name(f, package))
+
+
+def _input_name(path: Path, package: Path) -> str:
+    return ("derive/" + path.relative_to(DERIVE_DIR).as_posix() if DERIVE_DIR in path.parents
+            else "a4wd1_codegen/" + path.relative_to(package).as_posix())
+
+
 def inputs_hash() -> str:
-    """Hash of what the derivation depends on: the sources of derive/ and the pinned versions."""
+    """Hash of what the derivation depends on: every file it reads (:func:`input_files`) and the
+    pinned versions."""
+    import a4wd1_codegen
+
+    package = Path(a4wd1_codegen.__file__).resolve().parent
     h = hashlib.sha256()
     h.update(f"sympy {sp.__version__}\ncasadi {ca.__version__}\n".encode())
-    for path in sorted(DERIVE_DIR.glob("*.py")):
-        h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    for path in input_files():
+        h.update(_input_name(path, package).encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()
 
 

@@ -84,7 +84,6 @@ LIST_KEYS = (
 FILE_KEYS = (
     ("c_source", "C source"),
     ("c_header", "C header"),
-    ("c_derivatives_source", "C derivatives"),
     ("c_prefix", "C symbol prefix"),
 )
 
