@@ -248,7 +248,7 @@ def build_dynamics(funcs: dict, specs: dict) -> None:
     """``arm_mass_matrix`` and ``arm_gravity`` of the fixed-base arm."""
     import casadi as ca
 
-    from a4wd1_codegen.params import G0
+    from a4wd1_codegen.contract import G as G0
 
     from .codegen import Spec
     from .sym2casadi import Converter

@@ -19,6 +19,8 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
+from a4wd1_codegen import contract
+
 #: functions with more nodes than this are reported numerically only
 MAX_NODES = 400
 #: differences of fewer distinct subexpressions than this are simplified by SymPy
@@ -80,17 +82,40 @@ def _signature(meta: dict) -> tuple:
             tuple((o["name"], tuple(o["shape"])) for o in meta.get("outputs", [])))
 
 
-def _inputs(f: ca.Function, model: str, rng: np.random.Generator) -> list[np.ndarray]:
-    from a4wd1_codegen.params import controller_params_class, params_class
+def _presets(model: str) -> dict[str, list[tuple[tuple[str, ...], np.ndarray]]]:
+    """Input name (``p``, ``p_ctrl``, ``p_arm``, ``p_inertia``) -> the (names, vector) of the runtime
+    presets an input of that name of ``model``'s functions may be, told apart by their sizes (a
+    controller's ``p_ctrl`` may be a platform model's ``p``)."""
+    from a4wd1_codegen.arm import ArmParams
+    from a4wd1_codegen.manipulator import ManipulatorControllerParams, ManipulatorParams
+    from a4wd1_codegen.params import MODEL_PARAMS, Params, RigidBodyParams, controller_params_class
 
+    platform = [(c.NAMES, c.paper().as_vector()) for c in (Params, RigidBodyParams)]
+    if model in MODEL_PARAMS:
+        ctrl = controller_params_class(model)
+        return {"p": [(MODEL_PARAMS[model].NAMES, MODEL_PARAMS[model].paper().as_vector())],
+                "p_ctrl": platform + [(ctrl.NAMES, ctrl.paper().as_vector())]}
+    if model == "mobile_manipulator":
+        return {"p": [(ManipulatorParams.NAMES, ManipulatorParams.paper().as_vector())],
+                "p_ctrl": [(ManipulatorControllerParams.NAMES, ManipulatorControllerParams.paper().as_vector())]}
+    arm = ArmParams.preset()
+    return {"p_arm": [(ArmParams.NAMES, arm.as_vector())],
+            "p_inertia": [(tuple(q.name for q in contract.ARM_INERTIA), arm.inertia_vector())]}
+
+
+def _preset(model: str, name: str, size: int) -> tuple[tuple[str, ...], np.ndarray] | None:
+    return next((c for c in _presets(model).get(name, []) if c[1].size == size), None)
+
+
+def _inputs(f: ca.Function, model: str, rng: np.random.Generator) -> list[np.ndarray]:
     args = []
     for i in range(f.n_in()):
         name, shape = f.name_in(i), (f.size1_in(i), f.size2_in(i))
-        if name == "p":
-            v = params_class(model).paper().as_vector()
+        preset = _preset(model, name, shape[0] * shape[1])
+        if preset is not None:
+            v = preset[1]
         elif name == "p_ctrl":
-            cands = [params_class(m) for m in ("paper", "rigid_body")] + [controller_params_class(model)]
-            v = next((c.paper().as_vector() for c in cands if len(c.NAMES) == shape[0]), rng.uniform(0.5, 1.5, shape[0]))
+            v = rng.uniform(0.5, 1.5, shape[0])
         elif name == "h":
             v = np.array([1e-3])
         else:
@@ -101,16 +126,15 @@ def _inputs(f: ca.Function, model: str, rng: np.random.Generator) -> list[np.nda
 
 def _names(f: ca.Function, model: str) -> dict:
     """SX element names (``p_8``, ``q_2``) -> the contract's names (``I_w``, ``phi_R``) where known."""
-    from a4wd1_codegen.params import params_class
-
     state4 = ["x_G", "y_G", "phi_R", "phi_L"]
     state5 = ["x_G", "y_G", "theta", "phi_R", "phi_L"]
     out = {}
     for i in range(f.n_in()):
         nm, n = f.name_in(i), f.nnz_in(i)
         labels = None
-        if nm == "p":
-            labels = list(params_class(model).NAMES)
+        preset = _preset(model, nm, n)
+        if preset is not None:
+            labels = list(preset[0])
         elif nm in ("q", "qdot", "x", "xi", "delta"):
             base = state4 if n in (4, 6, 8) else state5
             full = base + ["d" + b for b in base]

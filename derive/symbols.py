@@ -10,15 +10,21 @@ from __future__ import annotations
 
 import sympy as sp
 
-# --- parameters (contract order) ------------------------------------------------------------
-r, L, d = sp.symbols("r L d", positive=True)
-f_G = sp.Symbol("f_G", real=True)  # F may sit behind G (f_G < 0); f_G = 0 is singular
-m_c, m_w, m_m = sp.symbols("m_c m_w m_m", positive=True)
-I_c, I_w = sp.symbols("I_c I_w", positive=True)
-PARAMS: tuple[sp.Symbol, ...] = (r, L, f_G, d, m_c, m_w, m_m, I_c, I_w)
-# extra parameters of the rigid-body model: half wheelbase, wheel yaw inertia about a diameter
-a, I_wz = sp.symbols("a I_wz", positive=True)
-PARAMS_RIGID: tuple[sp.Symbol, ...] = PARAMS + (a, I_wz)
+from a4wd1_codegen import contract
+
+# --- parameters: the contract's names, in its order (a4wd1_codegen/contract.py) ------------------
+#: the parameters taken as any real number: F may sit behind G (f_G < 0; f_G = 0 is singular).
+#: Every other parameter is a positive symbol.
+REAL_PARAMS = frozenset({"f_G"})
+_SYM: dict[str, sp.Symbol] = {
+    q.name: sp.Symbol(q.name, real=True) if q.name in REAL_PARAMS else sp.Symbol(q.name, positive=True)
+    for q in contract.SKID_STEER
+}
+PARAMS: tuple[sp.Symbol, ...] = tuple(_SYM[n] for n in contract.PARAM_NAMES)
+r, L, f_G, d, m_c, m_w, m_m, I_c, I_w = (_SYM[n] for n in ("r", "L", "f_G", "d", "m_c", "m_w", "m_m", "I_c", "I_w"))
+#: the rigid-body model's: the paper's, then the half wheelbase and the wheels' yaw inertia about a diameter
+PARAMS_RIGID: tuple[sp.Symbol, ...] = tuple(_SYM[n] for n in contract.RIGID_PARAM_NAMES)
+a, I_wz = _SYM["a"], _SYM["I_wz"]
 
 l = L / 2  # half track, l = L/2
 c = r / L  # c = r/(2l), eq. (33)
@@ -87,12 +93,14 @@ def ddt(expr: sp.Expr | sp.Matrix) -> sp.Expr | sp.Matrix:
 
 # --- the skid-steer model: theta an independent coordinate, no slip constraints -----------------
 #: friction coefficient (wheel-ground) and the slip-speed scale of the regularized Coulomb law
-mu, v_s = sp.symbols("mu v_s", positive=True)
-PARAMS_SKID: tuple[sp.Symbol, ...] = PARAMS_RIGID + (mu, v_s)
+mu, v_s = _SYM["mu"], _SYM["v_s"]
+#: the skid-steer model's: the rigid-body model's, then mu and v_s
+PARAMS_SKID: tuple[sp.Symbol, ...] = tuple(_SYM[n] for n in contract.SKID_PARAM_NAMES)
 #: standard gravity, a constant of the model (not a parameter): a symbol here, so that the units
 #: pass sees an acceleration, bound to :data:`G0_VALUE` when the code is generated
 g0 = sp.Symbol("g_0", positive=True)
-from a4wd1_codegen.params import G0 as G0_VALUE  # noqa: E402  (m/s^2, one definition for both sides)
+#: standard gravity [m/s^2]: the contract's, one definition for the derivation and the runtime
+G0_VALUE = contract.G
 ddtheta = sp.Symbol("ddtheta", real=True)
 #: q = [x_G, y_G, theta, phi_R, phi_L] and its rates (theta independent)
 q_free = sp.Matrix([x_G, y_G, theta, phi_R, phi_L])

@@ -15,18 +15,17 @@ split the paper's m_m = 0.595 kg. Measure your arm and pass your own :class:`Arm
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from typing import ClassVar
 
 import numpy as np
 
+from . import contract
+from .contract import ARM_NAMES, JOINTS  # noqa: F401 - re-exported: p_arm's order, the joints
 from .errors import InputError
 from .params import Params
+from .paramset import ParamSet, parameters
 
 IN = 0.0254  # m
-#: the kinematic parameter vector ``p_arm`` of the generated functions, in order
-ARM_NAMES = ("h_0", "L_1", "L_2", "L_3", "psi_min", "psi_max", "alpha_min", "alpha_max",
-             "beta_min", "beta_max", "gamma_min", "gamma_max")
-JOINTS = ("psi", "alpha", "beta", "gamma")
 
 
 def urdf_inertial(m: float, xyz: str, ixx: float, iyy: float, izz: float) -> str:
@@ -45,15 +44,23 @@ def urdf_joint(name: str, parent: str, child: str, xyz: str, axis: str, lo: floa
             f'<origin xyz="{xyz}" rpy="0 0 0"/><axis xyz="{axis}"/>{limit}</joint>')
 
 
-@dataclass(frozen=True)
-class ArmParams:
+@parameters
+class ArmParams(ParamSet):
     """The AL5A's geometry (SI), joint limits (rad) and link masses (kg).
 
     ``h_0``: shoulder axis above the floor; ``L_1`` shoulder to elbow, ``L_2`` elbow to wrist,
     ``L_3`` wrist to the tool point; ``m_0`` the base (yaw servo and turntable, on the yaw axis),
     ``m_1``, ``m_2`` the upper arm and forearm, ``m_3`` wrist and gripper. For the inertias each
     link is a uniform bar of square section ``w_link`` with its mass centre half-way along it,
-    the turntable a disc of radius ``r_base`` (assumptions)."""
+    the turntable a disc of radius ``r_base`` (assumptions).
+
+    :meth:`as_vector` is ``p_arm`` of the generated functions (:data:`ARM_NAMES`: the geometry and
+    the joint limits); ``from_vector(p_arm, m_0=..., m_1=..., m_2=..., m_3=...)`` takes the masses
+    by name."""
+
+    QUANTITIES: ClassVar[tuple[contract.Quantity, ...]] = contract.ARM
+    NAMES: ClassVar[tuple[str, ...]] = ARM_NAMES
+    WHAT: ClassVar[str] = "arm parameter"
 
     h_0: float
     L_1: float
@@ -74,17 +81,7 @@ class ArmParams:
     w_link: float = 0.03
     r_base: float = 0.035
 
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise InputError(f"arm parameter {f.name} = {v!r}: must be a finite number")
-        for name in ("h_0", "L_1", "L_2", "L_3", "w_link", "r_base"):
-            if getattr(self, name) <= 0:
-                raise InputError(f"arm parameter {name} = {getattr(self, name)}: a length must be > 0")
-        for name in ("m_0", "m_1", "m_2", "m_3"):
-            if getattr(self, name) < 0:
-                raise InputError(f"arm parameter {name} = {getattr(self, name)}: a mass must be >= 0")
+    def _check(self) -> None:
         for j in JOINTS:
             lo, hi = getattr(self, f"{j}_min"), getattr(self, f"{j}_max")
             if not lo < hi:
@@ -99,10 +96,6 @@ class ArmParams:
     def reach(self) -> float:
         """The farthest the wrist axis gets from the shoulder axis: L_1 + L_2."""
         return self.L_1 + self.L_2
-
-    def as_vector(self) -> np.ndarray:
-        """``p_arm`` of the generated functions (:data:`ARM_NAMES`)."""
-        return np.array([getattr(self, n) for n in ARM_NAMES], dtype=float)
 
     def inertia_vector(self) -> np.ndarray:
         """``p_inertia`` of ``arm_mass_matrix`` and ``arm_gravity``: [m_0, m_1, m_2, m_3, w_link, r_base]."""
@@ -136,12 +129,6 @@ class ArmParams:
     def limits(self) -> np.ndarray:
         """(4, 2) the joints' [min, max]."""
         return self.as_vector()[4:].reshape(4, 2)
-
-    def replace(self, **changes: float) -> "ArmParams":
-        unknown = set(changes) - {f.name for f in fields(self)}
-        if unknown:
-            raise InputError(f"unknown arm parameter(s) {', '.join(sorted(unknown))}")
-        return ArmParams(**{**asdict(self), **changes})
 
     @classmethod
     def preset(cls, platform: Params | None = None) -> "ArmParams":

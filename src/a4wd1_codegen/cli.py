@@ -11,6 +11,7 @@ import math
 import sys
 from pathlib import Path
 
+from .contract import MU_ESTIMATE
 from .errors import InputError, SimulationError, StaleArtifactError
 
 
@@ -254,7 +255,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--plant", help="plant model: paper (lumped K of eq. 39), rigid_body or skid_steer (default: the scenario's)")
     s.add_argument("--controller-model", help="the model the controller's torque law uses: paper or rigid_body "
                    "(default: the scenario's)")
-    s.add_argument("--mu", type=float, help="floor friction coefficient of a skid_steer plant (default 0.6)")
+    s.add_argument("--mu", type=float, help=f"floor friction coefficient of a skid_steer plant (default {MU_ESTIMATE:g})")
     s.add_argument("--csv", help="write the samples to this CSV file")
     s.add_argument("--plot", help="write the figure to this PNG file")
     s.add_argument("--progress", action="store_true", help="show a progress bar")
@@ -312,7 +313,7 @@ def build_parser() -> argparse.ArgumentParser:
     mm.add_argument("--out", default="out/manipulator")
     mm.add_argument("--duration", default=20.0, type=float, help="each run [s]")
     mm.add_argument("--no-mujoco", action="store_true", help="only the generated model's runs")
-    mm.add_argument("--mu", type=float, help="the floor's friction coefficient (default 0.6; the controller's estimate stays 0.6)")
+    mm.add_argument("--mu", type=float, help=f"the floor's friction coefficient (default {MU_ESTIMATE:g}; the controller's estimate stays {MU_ESTIMATE:g})")
     from .manipulator import GripperTask
 
     g0 = GripperTask()  # the flags' defaults are the task's

@@ -15,25 +15,23 @@ platform.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
-from typing import Any, ClassVar
+from dataclasses import dataclass, replace
+from typing import Any, ClassVar, Mapping
 
 import numpy as np
 
+from . import contract
 from .arm import ArmParams
 from .artifacts import load
+from .contract import ARM_CONTROL, ARM_IN_P, JOINTS  # noqa: F401 - re-exported
 from .errors import InputError
 from .gains import Gains
 from .params import SkidControllerParams, SkidSteerParams
+from .paramset import ParamSet, parameters
 from .scenarios import PAPER_ELLIPSE, SKID_GAINS
 from .signals import Trajectory
 
 MODEL = "mobile_manipulator"
-#: the arm's entries of the whole-body parameter vector, after the skid-steer model's 13
-ARM_IN_P = ("h_0", "L_1", "L_2", "L_3", "m_1", "m_2", "m_3", "w_link", "r_base")
-#: the arm controller's parameters (``derive/whole_body.py``: ARM_CONTROL)
-ARM_CONTROL = ("k_task", "k_p_arm", "k_d_arm", "tau_arm_max", "lambda_dls", "compensate")
-JOINTS = ("psi", "alpha", "beta", "gamma")
 STATE = ("x_G", "y_G", "theta", "phi_R", "phi_L", *JOINTS,
          "dx_G", "dy_G", "dtheta", "dphi_R", "dphi_L", *(f"d{j}" for j in JOINTS))
 #: the platform's NPID gains: the skid-steer controller's (the paper's Test 2)
@@ -41,30 +39,25 @@ DEFAULT_GAINS = SKID_GAINS
 REF_SIZE = 13
 
 
-@dataclass(frozen=True)
-class ManipulatorParams:
+@parameters
+class ManipulatorParams(ParamSet):
     """The whole robot: the skid-steer platform and the arm. The arm's masses must add up to the
     platform's m_m (the paper lumps the arm into m_m at F; the whole-body model gives the
-    turntable what the links leave of it)."""
+    turntable what the links leave of it). :meth:`replace` takes the platform's and the arm's
+    parameters by name."""
 
     platform: SkidSteerParams
     arm: ArmParams
+    PARTS: ClassVar[Mapping[str, type]] = {"platform": SkidSteerParams, "arm": ArmParams}
+    NAMES: ClassVar[tuple[str, ...]] = contract.names(contract.MOBILE_MANIPULATOR)
     MODEL: ClassVar[str] = MODEL
     CONSTRAINED: ClassVar[bool] = False
     n_state: ClassVar[int] = 18
 
-    def __post_init__(self) -> None:
-        if not isinstance(self.platform, SkidSteerParams):
-            raise InputError(f"platform = {self.platform!r}: expected SkidSteerParams")
-        if not isinstance(self.arm, ArmParams):
-            raise InputError(f"arm = {self.arm!r}: expected ArmParams")
+    def _check(self) -> None:
         if not math.isclose(self.arm.mass, self.platform.m_m, rel_tol=1e-9):
             raise InputError(f"the arm's masses add up to {self.arm.mass:.6g} kg but the platform's m_m = "
                              f"{self.platform.m_m:.6g} kg: they must be equal (ArmParams.preset(platform) splits m_m)")
-
-    def as_vector(self) -> np.ndarray:
-        """``p`` of the generated ``mobile_manipulator`` functions (22)."""
-        return np.concatenate([self.platform.as_vector(), [getattr(self.arm, n) for n in ARM_IN_P]])
 
     @property
     def f_G(self) -> float:
@@ -94,10 +87,6 @@ class ManipulatorParams:
         parts += [*self.arm.urdf_elements("platform", f"{p.f_G!r} 0 0"), "</robot>"]
         return "\n".join(parts) + "\n"
 
-    def replace(self, **changes: Any) -> "ManipulatorParams":
-        """Change platform parameters by name (``mu=0.3``); the arm stays (its masses must still add up to m_m)."""
-        return ManipulatorParams(self.platform.replace(**changes), self.arm)
-
     @classmethod
     def paper(cls) -> "ManipulatorParams":
         """The skid-steer preset and the arm's documented assumption (``ArmParams.preset``)."""
@@ -105,8 +94,8 @@ class ManipulatorParams:
         return cls(platform, ArmParams.preset(platform))
 
 
-@dataclass(frozen=True)
-class ManipulatorControllerParams:
+@parameters
+class ManipulatorControllerParams(ParamSet):
     """What the whole-body controller knows and may do.
 
     Attributes
@@ -138,31 +127,16 @@ class ManipulatorControllerParams:
     tau_arm_max: float = 0.75
     lambda_dls: float = 0.005
     compensate: bool = True
+    QUANTITIES: ClassVar[tuple[contract.Quantity, ...]] = contract.ARM_CONTROLLER
+    PARTS: ClassVar[Mapping[str, type]] = {"platform": SkidControllerParams, "arm": ArmParams}
+    NAMES: ClassVar[tuple[str, ...]] = contract.names(contract.CONTROLLERS[MODEL])
+    WHAT: ClassVar[str] = "controller parameter"
     MODEL: ClassVar[str] = MODEL
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.platform, SkidControllerParams):
-            raise InputError(f"platform = {self.platform!r}: expected SkidControllerParams")
-        if not isinstance(self.arm, ArmParams):
-            raise InputError(f"arm = {self.arm!r}: expected ArmParams")
-        for f in fields(self):
-            if f.name in ("platform", "arm", "compensate"):
-                continue
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                raise InputError(f"controller parameter {f.name} = {v!r}: must be a finite number >= 0")
-        if self.tau_arm_max <= 0:
-            raise InputError(f"controller parameter tau_arm_max = {self.tau_arm_max}: must be > 0 [N m]")
-        if not isinstance(self.compensate, bool):
-            raise InputError(f"compensate = {self.compensate!r}: must be True or False")
 
     def as_vector(self) -> np.ndarray:
         """``p_ctrl`` of the generated ``control`` (35)."""
         rest = [getattr(self, n) for n in ARM_CONTROL[:-1]] + [1.0 if self.compensate else 0.0]
         return np.concatenate([self.platform.as_vector(), [getattr(self.arm, n) for n in ARM_IN_P], rest])
-
-    def replace(self, **changes: Any) -> "ManipulatorControllerParams":
-        return replace(self, **changes)
 
     @classmethod
     def paper(cls, robot: ManipulatorParams | None = None) -> "ManipulatorControllerParams":
@@ -171,8 +145,19 @@ class ManipulatorControllerParams:
         return cls(SkidControllerParams(robot.platform), robot.arm)
 
 
-@dataclass(frozen=True)
-class GripperTask:
+#: the gripper task's fields: units and rules
+GRIPPER_TASK: tuple[contract.Quantity, ...] = (
+    contract.Quantity("reach", "m", "", "mean horizontal distance of the target ahead of F"),
+    contract.Quantity("height", "m", "", "mean height of the target above the floor"),
+    contract.Quantity("radius", "m", "", "radius of the circle in the vertical plane"),
+    contract.Quantity("sweep", "m", "", "amplitude of the sideways sweep"),
+    contract.Quantity("period", "s", "> 0", "period of the circle"),
+    contract.Quantity("pitch", "rad", "", "the tool's pitch"),
+)
+
+
+@parameters
+class GripperTask(ParamSet):
     """The gripper's path in the world, carried along the platform's desired path.
 
     At time t the target is ``F_d(t) + R(theta_d) [rho, lam]`` at height ``z``, with ``theta_d``
@@ -188,14 +173,9 @@ class GripperTask:
     sweep: float = 0.05
     period: float = 4.0
     pitch: float = 0.0
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise InputError(f"gripper task {f.name} = {v!r}: must be a finite number")
-        if self.period <= 0:
-            raise InputError(f"gripper task period = {self.period}: must be > 0 [s]")
+    QUANTITIES: ClassVar[tuple[contract.Quantity, ...]] = GRIPPER_TASK
+    NAMES: ClassVar[tuple[str, ...]] = contract.names(GRIPPER_TASK)
+    WHAT: ClassVar[str] = "gripper task"
 
     def still(self) -> "GripperTask":
         """The same task with the arm held in one pose relative to the path."""

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .contract import MU_ESTIMATE
 from .manipulator import GripperTask, ManipulatorControllerParams, ManipulatorParams, ManipulatorResult, run_sampled, study
 
 METRIC_NAMES = (("platform_rms_mm", "F: RMS ‖e‖ [mm]"), ("platform_max_mm", "F: max ‖e‖ [mm]"),
@@ -200,11 +201,11 @@ def _side_view(ax, r: ManipulatorResult, robot: ManipulatorParams, k: int) -> No
 
 
 def report_markdown(runs: dict[str, ManipulatorResult], figs: dict[str, str], duration: float,
-                    task: GripperTask | None = None, mu: float = 0.6) -> str:
+                    task: GripperTask | None = None, mu: float = MU_ESTIMATE) -> str:
     task = GripperTask() if task is None else task
     return f"""# The mobile manipulator
 
-The platform (skid-steer model, floor mu = {mu:g}, the controller's estimate 0.6) tracks the paper's
+The platform (skid-steer model, floor mu = {mu:g}, the controller's estimate {MU_ESTIMATE:g}) tracks the paper's
 ellipse (1 m x 0.6 m, 20 s) under the skid-steer controller; the gripper follows a world path
 carried along the platform's desired path: {task.describe()} (the base yaw follows the sweep). The arm: closed-loop inverse kinematics on a joint reference and computed torque on
 the whole-body model's arm rows. "Compensated": the platform's controller knows where the arm
@@ -238,5 +239,5 @@ def write_report(out: str | Path, duration: float = 20.0, mujoco: bool = True, t
             "joints": plot_joints(main, out / "manipulator_joints.png"),
             "strip": plot_strip(main, ManipulatorParams.paper(), out / "manipulator_strip.png")}  # the arm is the preset's
     figs = {k: Path(v).name for k, v in figs.items()}
-    atomic_write_text(out / "manipulator.md", report_markdown(runs, figs, duration, task, 0.6 if mu is None else mu))
+    atomic_write_text(out / "manipulator.md", report_markdown(runs, figs, duration, task, MU_ESTIMATE if mu is None else mu))
     return runs

@@ -1,53 +1,41 @@
-"""Robot parameters: the nine contract parameters, their units, validation and the paper preset.
+"""Robot parameters: the platform models' parameter classes, validation and the paper preset.
 
-The order of :data:`PARAM_NAMES` is the public contract (``DESIGN.md``): every generated
-function takes ``p`` as a 9-vector in exactly this order, in SI units.
+The names, their order and units are the contract's (:mod:`a4wd1_codegen.contract`, ``DESIGN.md``):
+every generated function takes ``p`` in exactly the order of :data:`PARAM_NAMES` (the paper's
+model), :data:`RIGID_PARAM_NAMES` or :data:`SKID_PARAM_NAMES`, in SI units.
 """
 
 from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any, ClassVar, Mapping
 
-import numpy as np
-
+from . import contract
+from .contract import (  # noqa: F401 - the contract's names, re-exported where callers find them
+    CONTROLLER_UNITS,
+    MAX_MAGNITUDE,
+    MIN_MAGNITUDE,
+    MU_ESTIMATE,
+    PARAM_NAMES,
+    PARAM_UNITS,
+    RIGID_PARAM_NAMES,
+    SKID_CONTROLLER_EXTRA,
+    SKID_PARAM_NAMES,
+)
 from .errors import InputError
+from .paramset import ParamSet, parameters
 
-#: Contract order of the parameter vector ``p``.
-PARAM_NAMES: tuple[str, ...] = ("r", "L", "f_G", "d", "m_c", "m_w", "m_m", "I_c", "I_w")
-
-#: SI unit of each parameter.
-PARAM_UNITS: dict[str, str] = {
-    "r": "m",
-    "L": "m",
-    "f_G": "m",
-    "d": "m",
-    "m_c": "kg",
-    "m_w": "kg",
-    "m_m": "kg",
-    "I_c": "kg*m^2",
-    "I_w": "kg*m^2",
-    "a": "m",
-    "I_wz": "kg*m^2",
-    "mu": "1",
-    "v_s": "m/s",
-}
-#: parameter vector of the rigid-body model: the contract's nine, then a and I_wz
-RIGID_PARAM_NAMES: tuple[str, ...] = PARAM_NAMES + ("a", "I_wz")
-
-#: every nonzero parameter's magnitude must lie in this range (SI): far outside it the model's
-#: arithmetic (squares, products of masses and lengths) overflows or loses all precision
-MIN_MAGNITUDE, MAX_MAGNITUDE = 1e-9, 1e6
+#: standard gravity [m/s^2] (the skid-steer model's normal loads)
+G0 = contract.G
 
 CM = 1e-2  # m per cm
 KG_CM2 = 1e-4  # kg*m^2 per kg*cm^2
 
 
-@dataclass(frozen=True)
-class Params:
+@parameters
+class Params(ParamSet):
     """Physical parameters of the A4WD1 platform with its arm (SI units).
 
     Attributes
@@ -74,6 +62,7 @@ class Params:
         Spin inertia of each wheel plus rotor about its axle [kg m^2].
     """
 
+    QUANTITIES: ClassVar[tuple[contract.Quantity, ...]] = contract.PAPER
     NAMES: ClassVar[tuple[str, ...]] = PARAM_NAMES
     MODEL: ClassVar[str] = "paper"
     #: number of generalized coordinates of the model (state: q and its rates)
@@ -91,35 +80,7 @@ class Params:
     I_c: float
     I_w: float
 
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-                raise InputError(
-                    f"parameter {f.name} = {value!r}: must be a real number "
-                    f"[{PARAM_UNITS[f.name]}], not {type(value).__name__}"
-                )
-            try:
-                value = float(value)
-            except OverflowError:
-                raise InputError(f"parameter {f.name} = {str(value)[:20]}...: too large for a float") from None
-            object.__setattr__(self, f.name, value)
-            if not math.isfinite(value):
-                raise InputError(f"parameter {f.name} = {value}: must be finite")
-            if value != 0.0 and not (MIN_MAGNITUDE <= abs(value) <= MAX_MAGNITUDE):
-                raise InputError(f"parameter {f.name} = {value:g}: outside the physical range "
-                                 f"{MIN_MAGNITUDE:g} <= |value| <= {MAX_MAGNITUDE:g} (SI) that the model is checked for")
-        for name in ("r", "L", "m_c", "m_w", "I_c", "I_w"):
-            if getattr(self, name) <= 0.0:
-                raise InputError(
-                    f"parameter {name} = {getattr(self, name)}: must be > 0 [{PARAM_UNITS[name]}]"
-                )
-        if self.m_m < 0.0:
-            raise InputError(f"parameter m_m = {self.m_m}: must be >= 0 [kg]")
-        if self.d < 0.0:
-            raise InputError(
-                f"parameter d = {self.d}: must be >= 0 (the mass centre lies ahead of G) [m]"
-            )
+    def _check(self) -> None:
         if self.f_G == 0.0:
             raise InputError(
                 "parameter f_G = 0.0: makes the decoupling matrix Phi singular "
@@ -172,29 +133,6 @@ class Params:
         yaw, spin, cross = self._lumped()
         return yaw + spin / (2.0 * self.c**2) - cross**2 / self.m
 
-    # --- conversions --------------------------------------------------------------------------
-    def as_vector(self) -> np.ndarray:
-        """The parameter vector ``p`` in the contract's order (SI)."""
-        return np.array([getattr(self, n) for n in self.NAMES], dtype=float)
-
-    def as_dict(self) -> dict[str, float]:
-        return asdict(self)
-
-    def replace(self, **changes: float) -> "Params":
-        unknown = sorted(set(changes) - set(self.NAMES))
-        if unknown:
-            raise InputError(
-                f"unknown parameter name(s) {', '.join(unknown)}: expected any of {', '.join(self.NAMES)}"
-            )
-        return replace(self, **changes)
-
-    @classmethod
-    def from_vector(cls, p: Any) -> "Params":
-        arr = np.asarray(p, dtype=float).reshape(-1)
-        if arr.shape != (len(cls.NAMES),):
-            raise InputError(f"parameter vector has shape {np.shape(p)}: expected ({len(cls.NAMES)},)")
-        return cls(**dict(zip(cls.NAMES, arr.tolist())))
-
     @classmethod
     def paper(cls) -> "Params":
         """The paper's Table 1, converted to SI here and nowhere else.
@@ -227,7 +165,7 @@ class Params:
         )
 
 
-@dataclass(frozen=True)
+@parameters
 class RigidBodyParams(Params):
     """Parameters of the rigid-body model: the contract's nine, plus
 
@@ -242,6 +180,7 @@ class RigidBodyParams(Params):
     centre, which must not be negative) and ``I_w`` the spin inertia of each of the four wheels.
     """
 
+    QUANTITIES: ClassVar[tuple[contract.Quantity, ...]] = contract.RIGID_BODY
     NAMES: ClassVar[tuple[str, ...]] = RIGID_PARAM_NAMES
     MODEL: ClassVar[str] = "rigid_body"
 
@@ -249,9 +188,6 @@ class RigidBodyParams(Params):
     I_wz: float
 
     def _validate_model(self) -> None:
-        for name in ("a", "I_wz"):
-            if getattr(self, name) <= 0.0:
-                raise InputError(f"parameter {name} = {getattr(self, name)}: must be > 0 [{PARAM_UNITS[name]}]")
         if self.I_c < self.m_c * self.d**2:
             raise InputError(
                 f"parameter I_c = {self.I_c:.6g}: the platform's inertia about G must be >= m_c d^2 = "
@@ -276,13 +212,7 @@ class RigidBodyParams(Params):
         return cls(**base.as_dict(), a=0.095, I_wz=base.m_w * (3 * base.r**2 + w**2) / 12)
 
 
-#: parameter vector of the skid-steer model: the rigid-body model's eleven, then mu and v_s
-SKID_PARAM_NAMES: tuple[str, ...] = RIGID_PARAM_NAMES + ("mu", "v_s")
-#: standard gravity [m/s^2] (the skid-steer model's normal loads)
-G0 = 9.80665
-
-
-@dataclass(frozen=True)
+@parameters
 class SkidSteerParams(RigidBodyParams):
     """Parameters of the skid-steer model: the rigid-body model's eleven, plus
 
@@ -297,6 +227,7 @@ class SkidSteerParams(RigidBodyParams):
         closer to dry friction and stiffer to integrate.
     """
 
+    QUANTITIES: ClassVar[tuple[contract.Quantity, ...]] = contract.SKID_STEER
     NAMES: ClassVar[tuple[str, ...]] = SKID_PARAM_NAMES
     MODEL: ClassVar[str] = "skid_steer"
     N_Q: ClassVar[int] = 5
@@ -307,9 +238,6 @@ class SkidSteerParams(RigidBodyParams):
 
     def _validate_model(self) -> None:
         super()._validate_model()
-        for name in ("mu", "v_s"):
-            if getattr(self, name) <= 0.0:
-                raise InputError(f"parameter {name} = {getattr(self, name)}: must be > 0 [{PARAM_UNITS[name]}]")
         xc = self.mass_centre_offset
         if not abs(xc) < self.a:
             raise InputError(
@@ -332,17 +260,11 @@ class SkidSteerParams(RigidBodyParams):
     def paper(cls) -> "SkidSteerParams":
         """The rigid-body preset plus mu = 0.6 (rubber on a typical indoor floor) and v_s = 0.003 m/s
         (assumptions; tests/test_skid_steer.py shows the results converge as v_s shrinks)."""
-        return cls(**RigidBodyParams.paper().as_dict(), mu=0.6, v_s=0.003)
+        return cls(**RigidBodyParams.paper().as_dict(), mu=MU_ESTIMATE, v_s=0.003)
 
 
-#: the skid-steer controller's parameters after the model's 13 (its estimate of the robot)
-SKID_CONTROLLER_EXTRA: tuple[str, ...] = ("tau_max", "dphi_max", "k_u", "k_omega", "ki_u", "ki_omega", "k_x0")
-CONTROLLER_UNITS = {"tau_max": "N*m", "dphi_max": "rad/s", "k_u": "1/s", "k_omega": "1/s", "ki_u": "1/s^2",
-                    "ki_omega": "1/s^2", "k_x0": "1/s"}
-
-
-@dataclass(frozen=True)
-class SkidControllerParams:
+@parameters
+class SkidControllerParams(ParamSet):
     """What the skid-steer controller knows and may do: its model of the robot and the limits.
 
     Attributes
@@ -363,7 +285,10 @@ class SkidControllerParams:
         Adaptation rate of the point of zero lateral velocity [1/s] (0 keeps the model's).
     """
 
-    NAMES: ClassVar[tuple[str, ...]] = SKID_PARAM_NAMES + SKID_CONTROLLER_EXTRA
+    QUANTITIES: ClassVar[tuple[contract.Quantity, ...]] = contract.SKID_CONTROLLER
+    PARTS: ClassVar[Mapping[str, type]] = {"model": SkidSteerParams}
+    NAMES: ClassVar[tuple[str, ...]] = contract.names(contract.CONTROLLERS["skid_steer"])
+    WHAT: ClassVar[str] = "controller parameter"
     MODEL: ClassVar[str] = "skid_steer"
 
     model: SkidSteerParams
@@ -375,48 +300,10 @@ class SkidControllerParams:
     ki_omega: float = 60.0
     k_x0: float = 2.0
 
-    def __post_init__(self) -> None:
-        if not isinstance(self.model, SkidSteerParams):
-            raise InputError(f"model = {type(self.model).__name__} object: expected SkidSteerParams (the controller's estimate)")
-        for name in SKID_CONTROLLER_EXTRA:
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-                raise InputError(f"controller parameter {name} = {value!r}: must be a real number [{CONTROLLER_UNITS[name]}]")
-            value = float(value)
-            object.__setattr__(self, name, value)
-            if not math.isfinite(value) or abs(value) > MAX_MAGNITUDE:
-                raise InputError(f"controller parameter {name} = {value}: must be finite and <= {MAX_MAGNITUDE:g}")
-        for name in ("tau_max", "dphi_max"):
-            if getattr(self, name) <= 0:
-                raise InputError(f"controller parameter {name} = {getattr(self, name)}: must be > 0 [{CONTROLLER_UNITS[name]}]")
-        for name in ("k_u", "k_omega", "ki_u", "ki_omega", "k_x0"):
-            if getattr(self, name) < 0:
-                raise InputError(f"controller parameter {name} = {getattr(self, name)}: must be >= 0 [{CONTROLLER_UNITS[name]}]")
+    def _check(self) -> None:
         if self.model.f_G - self.model.mass_centre_offset <= 0.02:
             raise InputError(f"f_G = {self.model.f_G} m: F must sit at least 2 cm ahead of the mass centre "
                              f"({self.model.mass_centre_offset:.4g} m), where a skid-steer robot turns about")
-
-    def as_vector(self) -> np.ndarray:
-        return np.concatenate([self.model.as_vector(), [getattr(self, n) for n in SKID_CONTROLLER_EXTRA]])
-
-    def as_dict(self) -> dict[str, float]:
-        return {**self.model.as_dict(), **{n: getattr(self, n) for n in SKID_CONTROLLER_EXTRA}}
-
-    def replace(self, **changes: float) -> "SkidControllerParams":
-        unknown = sorted(set(changes) - set(self.NAMES))
-        if unknown:
-            raise InputError(f"unknown parameter name(s) {', '.join(unknown)}: expected any of {', '.join(self.NAMES)}")
-        mine = {k: v for k, v in changes.items() if k in SKID_CONTROLLER_EXTRA}
-        theirs = {k: v for k, v in changes.items() if k not in SKID_CONTROLLER_EXTRA}
-        return replace(self, model=self.model.replace(**theirs) if theirs else self.model, **mine)
-
-    @classmethod
-    def from_vector(cls, p: Any) -> "SkidControllerParams":
-        arr = np.asarray(p, dtype=float).reshape(-1)
-        if arr.shape != (len(cls.NAMES),):
-            raise InputError(f"parameter vector has shape {np.shape(p)}: expected ({len(cls.NAMES)},)")
-        n = len(SKID_PARAM_NAMES)
-        return cls(SkidSteerParams.from_vector(arr[:n]), **dict(zip(SKID_CONTROLLER_EXTRA, arr[n:].tolist())))
 
     @classmethod
     def paper(cls) -> "SkidControllerParams":

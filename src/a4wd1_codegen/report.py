@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .contract import MU_ESTIMATE
 from .errors import InputError
 from .gains import GainAnalysis
 from .iohelpers import atomic_write_text
@@ -225,7 +226,7 @@ def skid_section(out: Path, backend: str = "c") -> list[str]:
         cx.plot(r.t, r.tau[:, 0], color=color, lw=1, label=f"{ctrl}: " + r"$\tau_R$")
         cx.plot(r.t, r.tau[:, 1], color=color, lw=1, ls=":", label=f"{ctrl}: " + r"$\tau_L$")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_title("skid-steer plant, mu = 0.6: paths of F")
+    ax.set_title(f"skid-steer plant, mu = {MU_ESTIMATE:g}: paths of F")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     bx.set_title("|e|")
@@ -239,9 +240,9 @@ def skid_section(out: Path, backend: str = "c") -> list[str]:
         a.legend(fontsize=7)
     save_figure(fig, out / "skid_steer.png")
     md = ["## The robot as it is: the skid-steer plant", "",
-          "The same ellipse (Test 2 gains) on the `skid_steer` model (wheel-ground friction, mu = 0.6) under the",
-          "paper's controller, the rigid-body law and the skid-steer controller (its friction estimate 0.6).",
-          "`a4wd1 validate` compares these with MuJoCo at mu = 0.3, 0.6 and 1.0.", "",
+          f"The same ellipse (Test 2 gains) on the `skid_steer` model (wheel-ground friction, mu = {MU_ESTIMATE:g}) under the",
+          f"paper's controller, the rigid-body law and the skid-steer controller (its friction estimate {MU_ESTIMATE:g}).",
+          f"`a4wd1 validate` compares these with MuJoCo at mu = 0.3, {MU_ESTIMATE:g} and 1.0.", "",
           "| controller | max \\|e\\| after 3 s | final \\|e\\| | peak \\|τ\\| | max slip speed |", "|---|---|---|---|---|"]
     for ctrl, r in runs.items():
         after = r.t >= 3.0

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .contract import MU_ESTIMATE
 from .errors import InputError, SimulationError
 from .gains import Gains, analyse
 from .params import SkidControllerParams, SkidSteerParams
@@ -29,7 +30,7 @@ from .scenarios import get_scenario
 from .simulate import simulate
 from .validate import energy as run_energy
 
-MUS = (0.3, 0.6, 1.0)
+MUS = (0.3, MU_ESTIMATE, 1.0)
 #: the variables, in the order of the search vector
 NAMES = ("k_p", "k_d", "k_i", "gamma", "k_u", "k_omega", "ki_u", "ki_omega")
 PENALTY = 100.0
@@ -136,7 +137,7 @@ def report_markdown(r: TuneResult, mus=MUS) -> str:
 
     L = ["# Gain tuning of the skid-steer controller", "",
          "Written by `a4wd1 tune`. Objective and method: `a4wd1_codegen/tuning.py` (robust over mu = "
-         + ", ".join(f"{m:g}" for m in mus) + ", the controller's estimate fixed at 0.6).", "",
+         + ", ".join(f"{m:g}" for m in mus) + f", the controller's estimate fixed at {MU_ESTIMATE:g}).", "",
          f"{r.evaluations} evaluations in {r.seconds:.1f} s.", "",
          "| gains | " + ", ".join(NAMES) + " | J | max \\|e\\| after 3 s [cm] per mu | energy [J] per mu | peak \\|tau\\| [N m] per mu |",
          "|---|---|---|---|---|---|",

@@ -26,12 +26,13 @@ import numpy as np
 
 from .artifacts import load
 from .control import CONTROLLERS, make_controller
+from .contract import MU_ESTIMATE
 from .errors import InputError
 from .mujoco_plant import TIMESTEP, ModelRobot, MujocoRobot
 from .params import Params, RigidBodyParams, SkidSteerParams
 from .scenarios import get_scenario
 
-MUS = (0.3, 0.6, 1.0)
+MUS = (0.3, MU_ESTIMATE, 1.0)
 CONTROL_DT = 1e-3
 STRAIGHT_TAU = 0.05  # N m per side: well below what makes the wheels spin on any of the floors
 RAMP_RATE = 0.1  # N m/s
@@ -282,7 +283,7 @@ def report_markdown(v: Validation, figures: dict[str, str]) -> str:
     L += ["", f"![yaw rate]({figures['yaw']})", "",
           "## (c) Closed loops: the Test 2 ellipse and a figure-eight", "",
           "Each controller through `make_controller`, sampled every 1 ms, from the paper's start (on the path, at rest). "
-          "The skid-steer controller's friction estimate is mu = 0.6 on every floor. Energy: the integral of "
+          f"The skid-steer controller's friction estimate is mu = {MU_ESTIMATE:g} on every floor. Energy: the integral of "
           "|tau_R dphi_R| + |tau_L dphi_L|.", "",
           "| path | mu | controller | robot | max \\|e\\| after 3 s [m] | final \\|e\\| [m] | peak \\|tau\\| [N m] | energy [J] |",
           "|---|---|---|---|---|---|---|---|"]
@@ -300,7 +301,7 @@ def report_markdown(v: Validation, figures: dict[str, str]) -> str:
     if v.manipulator:
         L += ["## (d) The mobile manipulator", "",
               "`a4wd1 manipulator`'s scenario (the platform on the ellipse, the gripper on its circles) with "
-              "`make_controller(\"mobile_manipulator\")` sampled every 1 ms, friction estimate mu = 0.6; on MuJoCo "
+              f"`make_controller(\"mobile_manipulator\")` sampled every 1 ms, friction estimate mu = {MU_ESTIMATE:g}; on MuJoCo "
               "the arm's links are bodies on motor-driven hinges and the gripper's position is MuJoCo's tool site. "
               "Errors after the first 5 s.", "",
               "| mu | robot | F: RMS ‖e‖ [mm] | F: max ‖e‖ [mm] | gripper: RMS ‖e‖ [mm] | gripper: max ‖e‖ [mm] | "

@@ -1,0 +1,94 @@
+"""The checked doors for numbers: every parameter passes through here once.
+
+A number is accepted as a Python ``int`` or ``float``, a NumPy real scalar of any integer or
+float dtype, or a 0-d array of one; it leaves as a Python ``float``. Refused, each with one line
+naming the parameter, the value and the rule: ``bool``, complex numbers, strings, ``None`` and
+other objects, NaN and infinities, values beyond a float, magnitudes outside the range the
+models are checked for, and values breaking the parameter's sign rule.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Sequence
+
+import numpy as np
+
+from .contract import MAX_MAGNITUDE, MIN_MAGNITUDE
+from .errors import InputError
+
+#: the sign rules of the contract (``Quantity.rule``) and their tests
+RULES = {"": lambda v: True, "> 0": lambda v: v > 0.0, ">= 0": lambda v: v >= 0.0}
+
+
+def _label(name: str, what: str) -> str:
+    return f"{what} {name}" if what else name
+
+
+def _suffix(unit: str) -> str:
+    return f" [{unit}]" if unit else ""
+
+
+def _show(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def real_number(value: Any, name: str, *, unit: str = "", rule: str = "", what: str = "parameter",
+                magnitude: tuple[float, float] | None = (MIN_MAGNITUDE, MAX_MAGNITUDE)) -> float:
+    """``value`` as a float, or an :class:`InputError` naming ``what name``, the value and the rule.
+
+    ``rule``: ``""`` (any real), ``"> 0"`` or ``">= 0"``; ``unit`` is shown in brackets;
+    ``magnitude``: the range a nonzero value's magnitude must lie in (``None``: any finite value).
+    """
+    label = _label(name, what)
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(f"{label} = {_show(value)}: must be a real number{_suffix(unit)}, "
+                         f"not {type(value).__name__}")
+    try:
+        x = float(value)
+    except OverflowError:
+        raise InputError(f"{label} = {str(value)[:20]}...: too large for a float{_suffix(unit)}") from None
+    if not math.isfinite(x):
+        raise InputError(f"{label} = {x}: must be finite{_suffix(unit)}")
+    if magnitude is not None and x != 0.0 and not magnitude[0] <= abs(x) <= magnitude[1]:
+        raise InputError(f"{label} = {x:g}: outside the physical range {magnitude[0]:g} <= |value| <= "
+                         f"{magnitude[1]:g} (SI) that the model is checked for{_suffix(unit)}")
+    if rule not in RULES:
+        raise ValueError(f"unknown rule {rule!r}")  # pragma: no cover - a programming error
+    if not RULES[rule](x):
+        raise InputError(f"{label} = {x}: must be {rule}{_suffix(unit)}")
+    return x
+
+
+def flag(value: Any, name: str, *, what: str = "parameter") -> bool:
+    """``value`` as a bool: ``True``/``False`` (or NumPy's), anything else an :class:`InputError`."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]
+    if not isinstance(value, (bool, np.bool_)):
+        raise InputError(f"{_label(name, what)} = {_show(value)}: must be True or False, not {type(value).__name__}")
+    return bool(value)
+
+
+def real_vector(value: Any, name: str, size: int, names: Sequence[str] | None = None) -> np.ndarray:
+    """``value`` as a float vector of ``size`` entries (any shape with one non-unit axis, such as a
+    column), every entry real and finite; otherwise an :class:`InputError` naming ``name``."""
+    try:
+        arr = np.asarray(value)
+    except (ValueError, TypeError) as exc:
+        raise InputError(f"{name} = {_show(value)}: not an array of numbers ({exc})") from None
+    if arr.size != size or sum(n != 1 for n in arr.shape) > 1:
+        raise InputError(f"{name} has shape {arr.shape}: expected ({size},)")
+    if arr.dtype.kind not in "iuf":
+        raise InputError(f"{name} = {_show(value)}: must be real numbers, not {arr.dtype} entries")
+    try:
+        arr = arr.astype(float).reshape(-1)
+    except OverflowError:  # pragma: no cover - integer dtypes fit a float
+        raise InputError(f"{name}: entries too large for a float") from None
+    bad = np.flatnonzero(~np.isfinite(arr))
+    if bad.size:
+        which = ", ".join(f"{names[i]} = {arr[i]}" if names else f"{name}[{i}] = {arr[i]}" for i in bad[:4])
+        raise InputError(f"{name} has entries that are not finite: {which}; every entry must be finite")
+    return arr

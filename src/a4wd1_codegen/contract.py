@@ -1,0 +1,150 @@
+"""The parameter contract: every model's parameter vector, in order, with units and meanings.
+
+This module is the one place where the names, their order and their SI units are written down.
+The runtime's parameter classes (:mod:`a4wd1_codegen.params`, :mod:`a4wd1_codegen.arm`,
+:mod:`a4wd1_codegen.manipulator`) and the derivation's symbols (``derive/symbols.py``) are both
+built from it, so a generated function's ``p`` and the runtime's ``as_vector()`` cannot drift.
+
+It imports nothing but the standard library: the derivation reads it at build time without the
+runtime's numerics.
+
+Each entry's ``rule`` is the sign every value must obey (``"> 0"``, ``">= 0"`` or ``""`` for any
+real number); rules that tie parameters together (``I_c >= m_c d^2``, ``f_G != 0``) belong to
+the classes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+#: standard gravity [m/s^2]: the skid-steer model's normal loads, the arm's gravity torques
+G = 9.80665
+#: the friction coefficient of the presets [-]: rubber on a sealed concrete or wooden floor. It is
+#: the skid-steer controller's estimate on every floor, and the default plant's floor.
+MU_ESTIMATE = 0.6
+
+#: every nonzero parameter's magnitude must lie in this range (SI): far outside it the models'
+#: arithmetic (squares, products of masses and lengths) overflows or loses all precision
+MIN_MAGNITUDE, MAX_MAGNITUDE = 1e-9, 1e6
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """One entry of a parameter vector: its name, SI unit, sign rule and a one-line meaning."""
+
+    name: str
+    unit: str
+    rule: str
+    meaning: str
+
+
+Q = Quantity
+
+# --- the platform models ------------------------------------------------------------------------
+#: the paper's lumped model (eq. 39): the nine contract parameters
+PAPER: tuple[Quantity, ...] = (
+    Q("r", "m", "> 0", "wheel radius"),
+    Q("L", "m", "> 0", "distance between the left and right wheels (l = L/2)"),
+    Q("f_G", "m", "", "distance from G ahead to the front point F, the arm base and controlled output"),
+    Q("d", "m", ">= 0", "offset of the platform's mass centre ahead of G"),
+    Q("m_c", "kg", "> 0", "platform mass without wheels and motor rotors"),
+    Q("m_w", "kg", "> 0", "mass of each wheel plus its motor rotor"),
+    Q("m_m", "kg", ">= 0", "manipulator mass, lumped at F"),
+    Q("I_c", "kg*m^2", "> 0", "platform yaw inertia about G"),
+    Q("I_w", "kg*m^2", "> 0", "spin inertia of each wheel plus rotor about its axle"),
+)
+#: the rigid-body model: the paper's nine, then the wheelbase and the wheels' yaw inertia
+RIGID_BODY: tuple[Quantity, ...] = PAPER + (
+    Q("a", "m", "> 0", "half wheelbase: the wheels sit at (+-a, +-L/2) from G"),
+    Q("I_wz", "kg*m^2", "> 0", "yaw inertia of each wheel about its vertical diameter"),
+)
+#: the skid-steer model: the rigid-body model's eleven, then the wheel-floor friction
+SKID_STEER: tuple[Quantity, ...] = RIGID_BODY + (
+    Q("mu", "1", "> 0", "Coulomb friction coefficient, wheel on floor"),
+    Q("v_s", "m/s", "> 0", "slip-speed scale of the regularized Coulomb law"),
+)
+
+# --- the AL5A arm --------------------------------------------------------------------------------
+#: the arm's joints, base yaw first
+JOINTS: tuple[str, ...] = ("psi", "alpha", "beta", "gamma")
+_JOINT_WHAT = {"psi": "base yaw", "alpha": "shoulder pitch", "beta": "elbow", "gamma": "wrist pitch"}
+#: ``p_arm`` of the generated arm functions: the geometry, then each joint's [min, max]
+ARM_KINEMATICS: tuple[Quantity, ...] = (
+    Q("h_0", "m", "> 0", "shoulder axis above the floor"),
+    Q("L_1", "m", "> 0", "shoulder to elbow"),
+    Q("L_2", "m", "> 0", "elbow to wrist"),
+    Q("L_3", "m", "> 0", "wrist to the tool point"),
+) + tuple(Q(f"{j}_{end}", "rad", "", f"{_JOINT_WHAT[j]} joint's {'lower' if end == 'min' else 'upper'} limit")
+          for j in JOINTS for end in ("min", "max"))
+#: ``p_inertia`` of ``arm_mass_matrix`` and ``arm_gravity``: the link masses and the bodies' sizes
+ARM_INERTIA: tuple[Quantity, ...] = (
+    Q("m_0", "kg", ">= 0", "base: yaw servo and turntable, on the yaw axis"),
+    Q("m_1", "kg", ">= 0", "upper arm"),
+    Q("m_2", "kg", ">= 0", "forearm"),
+    Q("m_3", "kg", ">= 0", "wrist and gripper"),
+    Q("w_link", "m", "> 0", "side of each link's square section"),
+    Q("r_base", "m", "> 0", "radius of the turntable's disc"),
+)
+#: every parameter of the arm (``ArmParams``' fields, in order)
+ARM: tuple[Quantity, ...] = ARM_KINEMATICS + ARM_INERTIA
+_ARM = {q.name: q for q in ARM}
+#: the arm's entries of the whole-body parameter vector, after the skid-steer model's 13
+ARM_IN_P: tuple[str, ...] = ("h_0", "L_1", "L_2", "L_3", "m_1", "m_2", "m_3", "w_link", "r_base")
+#: the whole-body model: the skid-steer model's 13, then the arm's geometry and link masses (the
+#: turntable has what the links leave of m_m)
+MOBILE_MANIPULATOR: tuple[Quantity, ...] = SKID_STEER + tuple(_ARM[n] for n in ARM_IN_P)
+
+# --- the controllers -----------------------------------------------------------------------------
+#: the skid-steer controller's parameters after the model's 13 (its estimate of the robot)
+SKID_CONTROLLER: tuple[Quantity, ...] = (
+    Q("tau_max", "N*m", "> 0", "bound on each side's torque"),
+    Q("dphi_max", "rad/s", "> 0", "bound on the wheel rates"),
+    Q("k_u", "1/s", ">= 0", "proportional gain of the forward-speed loop"),
+    Q("k_omega", "1/s", ">= 0", "proportional gain of the yaw-rate loop"),
+    Q("ki_u", "1/s^2", ">= 0", "integral gain of the forward-speed loop"),
+    Q("ki_omega", "1/s^2", ">= 0", "integral gain of the yaw-rate loop"),
+    Q("k_x0", "1/s", ">= 0", "adaptation rate of the point of zero lateral velocity"),
+)
+#: the arm controller's parameters, after the skid-steer controller's and the arm's own
+ARM_CONTROLLER: tuple[Quantity, ...] = (
+    Q("k_task", "1/s", ">= 0", "gain of the closed-loop inverse kinematics on the gripper's pose"),
+    Q("k_p_arm", "1/s^2", ">= 0", "proportional gain of the computed-torque joint loop"),
+    Q("k_d_arm", "1/s", ">= 0", "derivative gain of the computed-torque joint loop"),
+    Q("tau_arm_max", "N*m", "> 0", "bound on each servo's torque"),
+    Q("lambda_dls", "m", ">= 0", "damping of the least-squares inverse of the arm's Jacobian"),
+    Q("compensate", "1", "flag", "feed the arm's reaction forward to the platform (1) or not (0)"),
+)
+
+
+def names(quantities: tuple[Quantity, ...]) -> tuple[str, ...]:
+    """The names of ``quantities``, in order."""
+    return tuple(q.name for q in quantities)
+
+
+def units(quantities: tuple[Quantity, ...]) -> dict[str, str]:
+    """Name -> SI unit of ``quantities``, in order."""
+    return {q.name: q.unit for q in quantities}
+
+
+#: each model's parameter vector ``p``, in the contract's order (``al5a``: the arm's ``p_arm``)
+MODELS: dict[str, tuple[Quantity, ...]] = {
+    "paper": PAPER, "rigid_body": RIGID_BODY, "skid_steer": SKID_STEER,
+    "mobile_manipulator": MOBILE_MANIPULATOR, "al5a": ARM_KINEMATICS,
+}
+#: each model's controller parameter vector ``p_ctrl`` (the paper's and the rigid-body law take ``p``)
+CONTROLLERS: dict[str, tuple[Quantity, ...]] = {
+    "paper": PAPER, "rigid_body": RIGID_BODY, "skid_steer": SKID_STEER + SKID_CONTROLLER,
+    "mobile_manipulator": SKID_STEER + SKID_CONTROLLER + tuple(_ARM[n] for n in ARM_IN_P) + ARM_CONTROLLER,
+}
+
+#: contract order of the paper model's ``p``
+PARAM_NAMES = names(PAPER)
+RIGID_PARAM_NAMES = names(RIGID_BODY)
+SKID_PARAM_NAMES = names(SKID_STEER)
+ARM_NAMES = names(ARM_KINEMATICS)
+SKID_CONTROLLER_EXTRA = names(SKID_CONTROLLER)
+ARM_CONTROL = names(ARM_CONTROLLER)
+#: SI unit of each platform parameter
+PARAM_UNITS: dict[str, str] = units(SKID_STEER)
+#: SI unit of each skid-steer controller parameter
+CONTROLLER_UNITS: dict[str, str] = units(SKID_CONTROLLER)
