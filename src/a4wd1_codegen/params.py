@@ -219,8 +219,8 @@ class SkidSteerParams(RigidBodyParams):
     Attributes
     ----------
     mu : float
-        Coulomb friction coefficient, wheel on floor [-] (0.6 by default: rubber on a
-        sealed concrete or wooden floor; 0.3 a polished floor, 1.0 a rough one).
+        Coulomb friction coefficient, wheel on floor [-] (``contract.MU_ESTIMATE`` = 0.6 by default:
+        rubber on a sealed concrete or wooden floor; 0.3 a polished floor, 1.0 a rough one).
     v_s : float
         Slip-speed scale of the regularized Coulomb law F = -mu N s / sqrt(|s|^2 + v_s^2)
         [m/s]. Below breakaway the wheels creep at slip speeds of order v_s; smaller is
@@ -258,7 +258,7 @@ class SkidSteerParams(RigidBodyParams):
 
     @classmethod
     def paper(cls) -> "SkidSteerParams":
-        """The rigid-body preset plus mu = 0.6 (rubber on a typical indoor floor) and v_s = 0.003 m/s
+        """The rigid-body preset plus mu = ``contract.MU_ESTIMATE`` (rubber on a typical indoor floor) and v_s = 0.003 m/s
         (assumptions; tests/test_skid_steer.py shows the results converge as v_s shrinks)."""
         return cls(**RigidBodyParams.paper().as_dict(), mu=MU_ESTIMATE, v_s=0.003)
 
@@ -270,8 +270,8 @@ class SkidControllerParams(ParamSet):
     Attributes
     ----------
     model : SkidSteerParams
-        The controller's estimate of the robot (``mu`` is an estimate: 0.6 by default, whatever
-        the floor's is).
+        The controller's estimate of the robot (``mu`` is an estimate: ``contract.MU_ESTIMATE`` by
+        default, whatever the floor's is).
     tau_max : float
         Bound on each side's torque [N m]. Assumed for the A4WD1's two 12 V gear motors per side
         (about 0.75 N m stall torque each at the wheel, 200 rpm no-load): 0.8 N m per side, about
@@ -307,7 +307,8 @@ class SkidControllerParams(ParamSet):
 
     @classmethod
     def paper(cls) -> "SkidControllerParams":
-        """The recommended controller: the skid-steer preset as its model (mu estimate 0.6), the limits above."""
+        """The recommended controller: the skid-steer preset as its model (its mu the estimate
+        ``contract.MU_ESTIMATE``), the limits above."""
         return cls(SkidSteerParams.paper())
 
 

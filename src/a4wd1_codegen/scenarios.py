@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+from .contract import MU_ESTIMATE
 from .errors import InputError
 from .gains import Gains
 from .params import Params, controller_params_class, params_class
@@ -138,14 +139,14 @@ SCENARIOS: dict[str, Scenario] = {
                  PAPER_ELLIPSE, _TEST34_GAINS, plant_model="rigid_body", controller_model="paper"),
         Scenario("test2-rigid-matched", "Test 2 on the rigid-body plant with a rigid-body controller",
                  PAPER_ELLIPSE, Gains(k_p=6, k_i=2, k_d=3, gamma=3), plant_model="rigid_body", controller_model="rigid_body"),
-        Scenario("test2-skid", "Test 2 on the skid-steer plant (friction, mu = 0.6), the paper's controller",
+        Scenario("test2-skid", f"Test 2 on the skid-steer plant (friction, mu = {MU_ESTIMATE:g}), the paper's controller",
                  PAPER_ELLIPSE, Gains(k_p=6, k_i=2, k_d=3, gamma=3), plant_model="skid_steer", controller_model="paper"),
         Scenario("test2-skid-rigid", "Test 2 on the skid-steer plant, the rigid-body model's controller",
                  PAPER_ELLIPSE, Gains(k_p=6, k_i=2, k_d=3, gamma=3), plant_model="skid_steer", controller_model="rigid_body"),
         Scenario("figure8-skid", "figure-eight on the skid-steer plant, the paper's controller",
                  FigureEight(a=1.0, b=0.8, period=30.0), Gains(k_p=6, k_i=2, k_d=3, gamma=3), duration=30.0,
                  plant_model="skid_steer", controller_model="paper"),
-        Scenario("test2-skid-ctrl", "Test 2 on the skid-steer plant (mu = 0.6) with the skid-steer controller",
+        Scenario("test2-skid-ctrl", f"Test 2 on the skid-steer plant (mu = {MU_ESTIMATE:g}) with the skid-steer controller",
                  PAPER_ELLIPSE, SKID_GAINS, plant_model="skid_steer", controller_model="skid_steer"),
         Scenario("figure8-skid-ctrl", "figure-eight on the skid-steer plant with the skid-steer controller",
                  FigureEight(a=1.0, b=0.8, period=30.0), SKID_GAINS, duration=30.0,
