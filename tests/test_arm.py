@@ -152,9 +152,10 @@ def test_the_preset_is_the_documented_assumption():
     assert ArmParams.preset(a4.Params.paper().replace(m_m=0.8)).mass == pytest.approx(0.8)
 
 
-@pytest.mark.parametrize("change,rule", [({"L_1": -0.1}, "a length must be > 0"), ({"m_2": -1.0}, "a mass must be >= 0"),
+@pytest.mark.parametrize("change,rule", [({"L_1": -0.1}, r"L_1 = -0.1: must be > 0 \[m\]"),
+                                         ({"m_2": -1.0}, r"m_2 = -1.0: must be >= 0 \[kg\]"),
                                          ({"beta_min": 0.5, "beta_max": 0.0}, "need min < max"),
-                                         ({"h_0": float("nan")}, "must be a finite number")])
+                                         ({"h_0": float("nan")}, r"h_0 = nan: must be finite \[m\]")])
 def test_bad_arm_parameters_are_refused_with_the_rule(change, rule):
     with pytest.raises(InputError, match=rule):
         P.replace(**change)
