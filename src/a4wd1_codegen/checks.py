@@ -50,12 +50,12 @@ def real_number(value: Any, name: str, *, unit: str = "", rule: str = "", what: 
     try:
         x = float(value)
     except OverflowError:
-        raise InputError(f"{label} = {str(value)[:20]}...: too large for a float{_suffix(unit)}") from None
+        raise InputError(f"{label} = {str(value)[:20]}...: too large for a float") from None
     if not math.isfinite(x):
         raise InputError(f"{label} = {x}: must be finite{_suffix(unit)}")
     if magnitude is not None and x != 0.0 and not magnitude[0] <= abs(x) <= magnitude[1]:
         raise InputError(f"{label} = {x:g}: outside the physical range {magnitude[0]:g} <= |value| <= "
-                         f"{magnitude[1]:g} (SI) that the model is checked for{_suffix(unit)}")
+                         f"{magnitude[1]:g}{_suffix(unit) or ' (SI)'} that the model is checked for")
     if rule not in RULES:
         raise ValueError(f"unknown rule {rule!r}")  # pragma: no cover - a programming error
     if not RULES[rule](x):
