@@ -294,3 +294,19 @@ def test_any_value_of_any_field_gives_a_valid_object_or_an_input_error(cls, data
             assert value == 0.0 or contract.MIN_MAGNITUDE <= abs(value) <= contract.MAX_MAGNITUDE
     assert np.all(np.isfinite(out.as_vector()))
     assert out == obj.replace(**{n: flat[n] for n in picked})  # the same object from its own floats
+
+
+def test_the_gains_pass_the_same_door():
+    from a4wd1_codegen.gains import Gains, analyse
+
+    g = Gains(k_p=np.float32(2.0), k_d=np.array(3), k_i=[np.int64(1), 2.0], gamma=np.array([1.0, 2.0]))
+    assert g.as_vector().tolist() == [2.0, 2.0, 3.0, 3.0, 1.0, 2.0, 1.0, 2.0]
+    for bad, words in ((True, "gain k_p = True: must be a real number"), ("1", "gain k_p = '1': must be a real number"),
+                       (None, "gain k_p = None: must be a real number"), (float("nan"), "gain k_p = nan: must be finite"),
+                       ([1.0, 2.0, 3.0], "gain k_p has shape (3,): expected (2,)"), ([1.0, 1j], "must be real numbers")):
+        with pytest.raises(InputError) as exc:
+            Gains(k_p=bad)
+        assert words in str(exc.value) and "\n" not in str(exc.value)
+        if np.ndim(bad) == 0:
+            with pytest.raises(InputError, match=re.escape(words)):
+                analyse(bad, 1.0, 1.0, 1.0)

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from .checks import real_number, real_vector
 from .errors import InputError
 
 
@@ -29,13 +30,13 @@ MAX_GAIN = 1e6
 
 
 def _pair(name: str, value: Any) -> tuple[float, float]:
-    arr = np.asarray(value, dtype=float).reshape(-1)
-    if arr.size == 1:
-        arr = np.repeat(arr, 2)
-    if arr.shape != (2,):
-        raise InputError(f"gain {name} = {value!r}: expected a number or one per axis (2)")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"gain {name} = {arr.tolist()}: must be finite")
+    """One gain per axis: a real number for both, or one per axis (through the checked doors)."""
+    if np.ndim(value) == 0 and not isinstance(value, (list, tuple)):
+        x = real_number(value, name, what="gain", magnitude=None)
+        arr = np.array([x, x])
+    else:
+        arr = real_vector(value, f"gain {name}", 2) if np.size(value) != 1 else \
+            np.repeat(real_number(np.asarray(value).reshape(-1)[0], name, what="gain", magnitude=None), 2)
     if np.any(np.abs(arr) > MAX_GAIN):
         raise InputError(f"gain {name} = {arr.tolist()}: beyond |gain| <= {MAX_GAIN:g}")
     return float(arr[0]), float(arr[1])
@@ -105,14 +106,12 @@ class GainAnalysis:
 
 def analyse(k_p: float, k_d: float, k_i: float, gamma: float, tol: float = 1e-12) -> GainAnalysis:
     """Poles and Routh-Hurwitz verdict of ``s^3 + k_d s^2 + k_p s + k_i gamma``."""
+    checked = {}
     for name, val in (("k_p", k_p), ("k_d", k_d), ("k_i", k_i), ("gamma", gamma)):
-        if isinstance(val, (bool, str, bytes, complex)):
-            raise InputError(f"gain {name} = {val!r}: must be a real number")
-        if not math.isfinite(float(val)):
-            raise InputError(f"gain {name} = {val}: must be finite")
-        if abs(float(val)) > MAX_GAIN:
-            raise InputError(f"gain {name} = {val:g}: beyond |gain| <= {MAX_GAIN:g}, where the analysis overflows")
-    a2, a1, a0 = float(k_d), float(k_p), float(k_i) * float(gamma)
+        checked[name] = real_number(val, name, what="gain", magnitude=None)
+        if abs(checked[name]) > MAX_GAIN:
+            raise InputError(f"gain {name} = {checked[name]:g}: beyond |gain| <= {MAX_GAIN:g}, where the analysis overflows")
+    a2, a1, a0 = checked["k_d"], checked["k_p"], checked["k_i"] * checked["gamma"]
     poles = tuple(sorted(np.roots([1.0, a2, a1, a0]).astype(complex), key=lambda z: (z.real, z.imag)))
     # Routh array first column: 1, a2, (a2 a1 - a0)/a2, a0
     b1 = (a2 * a1 - a0) / a2 if a2 != 0 else -math.inf
