@@ -23,6 +23,7 @@ import numpy as np
 from . import contract
 from .arm import ArmParams
 from .artifacts import load
+from .checks import real_number
 from .contract import ARM_CONTROL, ARM_IN_P, JOINTS  # noqa: F401 - re-exported
 from .errors import InputError
 from .gains import Gains
@@ -282,9 +283,8 @@ def run_manipulator(task: GripperTask | None = None, trajectory: Trajectory | No
     controller = ManipulatorControllerParams.paper(robot) if controller is None else controller
     controller = controller.replace(compensate=bool(compensate))
     gains = DEFAULT_GAINS if gains is None else gains
-    for name, v in (("duration", duration), ("dt", dt)):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-            raise InputError(f"{name} = {v!r}: must be a finite number > 0 [s]")
+    duration = real_number(duration, "duration", unit="s", rule="> 0", what="", magnitude=None)
+    dt = real_number(dt, "dt", unit="s", rule="> 0", what="", magnitude=None)
     F = load(backend, model=MODEL)
     n = steps_for(duration, dt)
     chunk = F["rk4_chunk"].size2_out(0)
