@@ -171,7 +171,8 @@ def test_numpy_real_scalars_and_0d_arrays_pass_the_door_as_floats(value):
     (1 + 2j, "k = (1+2j): must be a real number"), (np.complex128(1), "not complex128"),
     ("1.0", "k = '1.0': must be a real number [m], not str"), (None, "k = None: must be a real number"),
     (float("nan"), "k = nan: must be finite [m]"), (np.float32("inf"), "k = inf: must be finite"),
-    (-1.0, "k = -1.0: must be > 0 [m]"), (10**400, "too large for a float"), (np.array([1.0]), "not ndarray"),
+    (-1.0, "k = -1.0: must be > 0 [m]"), (10**400, "too large for a float"),
+    (np.longdouble("1e400") if np.finfo(np.longdouble).maxexp > 1024 else 10**400, "too large for a float"), (np.array([1.0]), "not ndarray"),
     (1e7, "outside the physical range"), (1e-12, "outside the physical range"),
 ])
 def test_the_door_refuses_with_one_line_naming_value_and_rule(value, words):

@@ -52,6 +52,8 @@ def real_number(value: Any, name: str, *, unit: str = "", rule: str = "", what: 
     except OverflowError:
         raise InputError(f"{label} = {str(value)[:20]}...: too large for a float") from None
     if not math.isfinite(x):
+        if isinstance(value, np.floating) and np.isfinite(value):  # a long double beyond a float
+            raise InputError(f"{label} = {value}: too large for a float")
         raise InputError(f"{label} = {x}: must be finite{_suffix(unit)}")
     if magnitude is not None and x != 0.0 and not magnitude[0] <= abs(x) <= magnitude[1]:
         raise InputError(f"{label} = {x:g}: outside the physical range {magnitude[0]:g} <= |value| <= "
