@@ -231,7 +231,7 @@ def bench_montecarlo(quick: bool) -> list:
     """Each engine's study and the single-run rate in interleaved rounds (the machine's speed
     drifts over the minute this takes; each round's ratio shares it): per row the median wall
     time, throughput and ratio to workers x the same round's single-run rate."""
-    from a4wd1_codegen.montecarlo import monte_carlo
+    from a4wd1_codegen.studies.montecarlo import monte_carlo
 
     runs = 200 if quick else 1000
     cores = os.cpu_count() or 1
@@ -256,7 +256,7 @@ def bench_dask(quick: bool) -> list:
     started before the clock starts; the study's time includes connecting and sending it)."""
     from distributed import LocalCluster
 
-    from a4wd1_codegen.montecarlo import monte_carlo
+    from a4wd1_codegen.studies.montecarlo import monte_carlo
 
     runs = 200 if quick else 1000
     rows = []
@@ -275,7 +275,7 @@ def bench_skid(quick: bool) -> list[tuple[str, float, int]]:
     project's model through simulate, against MuJoCo stepping the same robot with the same
     controller object (sampled at 1 ms), and the model behind the same Python loop."""
     from a4wd1_codegen import simulate
-    from a4wd1_codegen.validate import robot, track
+    from a4wd1_codegen.studies.validate import robot, track
 
     reps = 3 if quick else 7
     rows = [("`a4wd1_codegen.simulate('test2-skid')`, RK4 at 0.2 ms, C backend (100 000 steps)",

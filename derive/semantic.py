@@ -88,7 +88,8 @@ def _presets(model: str) -> dict[str, list[tuple[tuple[str, ...], np.ndarray]]]:
     controller's ``p_ctrl`` may be a platform model's ``p``)."""
     from a4wd1_codegen.arm import ArmParams
     from a4wd1_codegen.manipulator import ManipulatorControllerParams, ManipulatorParams
-    from a4wd1_codegen.params import MODEL_PARAMS, Params, RigidBodyParams, controller_params_class
+    from a4wd1_codegen.params import Params, RigidBodyParams
+    from a4wd1_codegen.registry import MODEL_PARAMS, controller_params_class
 
     platform = [(c.NAMES, c.paper().as_vector()) for c in (Params, RigidBodyParams)]
     if model in MODEL_PARAMS:

@@ -19,7 +19,7 @@ import casadi as ca
 import numpy as np
 
 import a4wd1_codegen as a4
-from a4wd1_codegen.params import params_class
+from a4wd1_codegen.registry import params_class
 
 
 def main() -> int:

@@ -19,7 +19,7 @@ from a4wd1_codegen import StaleArtifactError, load
 from a4wd1_codegen.artifacts import (DERIVATIVE_CFLAGS, build_library, c_symbol, check_casadi_version, derivative_plan,
                                      derivative_source, generated_dir, manifest)
 from a4wd1_codegen.native import NativeFunction
-from a4wd1_codegen.params import params_class
+from a4wd1_codegen.registry import params_class
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ("paper", "rigid_body", "skid_steer")

@@ -287,7 +287,7 @@ def test_c_compiles_without_warnings_except_unused_parameters(tmp_path):
 def test_rk4_chunk_equals_repeated_rk4_step(model):
     """The chunk lifts the parameter-only work out of the loop; it must still be the same steps."""
     import a4wd1_codegen as a4
-    from a4wd1_codegen.params import params_class
+    from a4wd1_codegen.registry import params_class
 
     F = a4.load("c", model=model)
     chunk = F.rk4_chunk

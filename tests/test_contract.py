@@ -31,9 +31,8 @@ from a4wd1_codegen.params import (
     RigidBodyParams,
     SkidControllerParams,
     SkidSteerParams,
-    controller_params_class,
-    params_class,
 )
+from a4wd1_codegen.registry import controller_params_class, params_class
 
 ROOT = Path(__file__).resolve().parents[1]
 

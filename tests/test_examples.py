@@ -86,7 +86,7 @@ def test_non_editable_install_loads_both_backends_anywhere(tmp_path):
 def test_embedded_skid_steer_controller_matches_python_and_is_fast(tmp_path):
     """The skid-steer controller in C99 (no heap, no work arrays) on the skid-steer model: the same
     trajectory as make_controller driving the model from Python, and well under 1 us per step."""
-    from a4wd1_codegen.validate import robot, track
+    from a4wd1_codegen.studies.validate import robot, track
 
     build = _build_embedded(tmp_path, "skid_robot")
     assert build.returncode == 0, build.stdout + build.stderr

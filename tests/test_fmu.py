@@ -13,7 +13,7 @@ import pytest
 import a4wd1_codegen as a4
 from a4wd1_codegen.artifacts import manifest
 from a4wd1_codegen.fmu import FMUS, build_all
-from a4wd1_codegen.params import params_class
+from a4wd1_codegen.registry import params_class
 
 
 @pytest.fixture(scope="module")

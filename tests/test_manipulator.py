@@ -275,7 +275,7 @@ def test_on_mujoco_with_the_arm_as_bodies_the_gripper_and_the_platform_track():
 @pytest.mark.parametrize("mu", [0.3, 1.0])
 def test_on_other_floors_the_controller_with_its_preset_friction_estimate_still_tracks(mu):
     """``a4wd1 validate``'s section (d): the floor's mu is 0.3 or 1.0, the controller believes 0.6."""
-    from a4wd1_codegen.validate import manipulator_runs
+    from a4wd1_codegen.studies.validate import manipulator_runs
 
     (_, _, mj), (_, _, model) = manipulator_runs(mu, duration=10.0)
     assert mj["gripper_rms_mm"] < 1.0 and mj["platform_rms_mm"] < 3.0, mj

@@ -66,7 +66,7 @@ def test_every_csv_column_means_what_it_says(name, tmp_path):
 
 @pytest.mark.parametrize("name", ["test1", "test2", "test3", "test4"])
 def test_report_fields_against_the_samples(name):
-    from a4wd1_codegen.report import TOL_ELIMINATED, TOL_FINE, measure
+    from a4wd1_codegen.studies.report import TOL_ELIMINATED, TOL_FINE, measure
 
     res = simulate(name)
     row = measure(res)
@@ -205,7 +205,7 @@ def test_simulate_uses_the_controller_parameters_for_the_law_and_the_plant_for_t
 # --- 4. statistics --------------------------------------------------------------------------------
 
 def test_monte_carlo_sampling_distribution():
-    from a4wd1_codegen.montecarlo import UNCERTAIN, sample_params
+    from a4wd1_codegen.studies.montecarlo import UNCERTAIN, sample_params
 
     rng = np.random.default_rng(11)
     nominal = SkidSteerParams.paper()
@@ -227,7 +227,7 @@ def test_monte_carlo_sampling_distribution():
 
 
 def test_per_run_seeds_are_independent_reproducible_and_derived_as_documented():
-    from a4wd1_codegen.montecarlo import monte_carlo
+    from a4wd1_codegen.studies.montecarlo import monte_carlo
 
     a = monte_carlo("test4", runs=6, duration=1.0, seed=5, workers=1)
     b = monte_carlo("test4", runs=6, duration=1.0, seed=5, workers=2)
@@ -235,7 +235,7 @@ def test_per_run_seeds_are_independent_reproducible_and_derived_as_documented():
     assert len(set(a.seeds.tolist())) == 6  # different runs, different perturbations
     # derived independently: SeedSequence(seed).spawn(runs); parameters first, then the seed
     rngs = [np.random.default_rng(c) for c in np.random.SeedSequence(5).spawn(6)]
-    from a4wd1_codegen.montecarlo import sample_params
+    from a4wd1_codegen.studies.montecarlo import sample_params
 
     for i, rng in enumerate(rngs):
         p = sample_params(Params.paper(), 0.2, rng)
@@ -364,7 +364,7 @@ def test_normal_loads_property_matches_the_generated_model():
 
 def test_monte_carlo_rows_and_summary_mean_what_they_say():
     """Each row's statistics against a replay of that run, and the summary's percentiles against numpy."""
-    from a4wd1_codegen.montecarlo import monte_carlo
+    from a4wd1_codegen.studies.montecarlo import monte_carlo
 
     mc = monte_carlo("test2-skid-ctrl", runs=8, duration=6.0, mu_range=(0.3, 1.0), seed=9)
     for i in (0, 5):
@@ -385,7 +385,7 @@ def test_monte_carlo_rows_and_summary_mean_what_they_say():
 def test_validation_metrics_mean_what_they_say():
     """The breakaway ramp turns the robot in place, and a track's energy, errors and peak torque are
     what its samples give (on the model, 3 s; the MuJoCo runs are in the slow tests)."""
-    from a4wd1_codegen.validate import breakaway, robot, track
+    from a4wd1_codegen.studies.validate import breakaway, robot, track
 
     b = breakaway(robot("skid_steer", 0.6))
     assert b == pytest.approx(0.165, rel=0.05)  # MuJoCo: 0.174 N m
@@ -404,7 +404,7 @@ def test_validation_metrics_mean_what_they_say():
 def test_mujoco_robot_gets_the_torque_it_is_given():
     """1 s straight at 0.05 N m per side: MuJoCo's robot and the model agree (a fast check of the torque
     split and the state read-out; the full comparison is the slow validation test)."""
-    from a4wd1_codegen.validate import robot, straight_line
+    from a4wd1_codegen.studies.validate import robot, straight_line
 
     x_mj, x_model = straight_line(robot("MuJoCo", 0.6), duration=1.0), straight_line(robot("skid_steer", 0.6), duration=1.0)
     assert x_mj == pytest.approx(x_model, rel=0.01)
@@ -434,7 +434,7 @@ def _capture_figure(monkeypatch):
 
 
 def test_torque_and_monte_carlo_figures_draw_their_data(tmp_path, monkeypatch):
-    from a4wd1_codegen.montecarlo import monte_carlo
+    from a4wd1_codegen.studies.montecarlo import monte_carlo
     from a4wd1_codegen.plots import plot_torques
 
     res = simulate("test2", duration=2.0)

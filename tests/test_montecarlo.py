@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import a4wd1_codegen as a4
-from a4wd1_codegen.montecarlo import UNCERTAIN, monte_carlo
+from a4wd1_codegen.studies.montecarlo import UNCERTAIN, monte_carlo
 from a4wd1_codegen.params import PARAM_NAMES
 
 

@@ -13,7 +13,7 @@ import pytest
 
 import a4wd1_codegen as a4
 from a4wd1_codegen import Params, simulate
-from a4wd1_codegen.report import TOL_ELIMINATED, measure, table_markdown
+from a4wd1_codegen.studies.report import TOL_ELIMINATED, measure, table_markdown
 from a4wd1_codegen.scenarios import SCENARIOS, Scenario
 from a4wd1_codegen.signals import Ellipse, FunctionTrajectory
 from a4wd1_codegen.gains import Gains
@@ -28,8 +28,9 @@ def run2():
 
 
 def test_runtime_never_imports_sympy():
-    code = ("import sys, a4wd1_codegen as a; a.simulate('test2', duration=1.0); a.load('casadi'); "
-            "from a4wd1_codegen import cli, report, plots, montecarlo; "
+    code = ("import importlib, pkgutil, sys, a4wd1_codegen as a; a.simulate('test2', duration=1.0); a.load('casadi'); "
+            "[importlib.import_module(m.name) for m in pkgutil.walk_packages(a.__path__, 'a4wd1_codegen.') "
+            "if not m.name.endswith('__main__')]; "
             "assert 'sympy' not in sys.modules, 'sympy imported'; print('ok')")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT / "tests")
     assert res.returncode == 0 and "ok" in res.stdout, res.stderr
@@ -279,7 +280,8 @@ def test_scenario_and_state_validation():
 
 def test_native_and_casadi_external_paths_are_identical():
     """The zero-copy ctypes path runs the same compiled code as casadi.external."""
-    from a4wd1_codegen.simulate import rk4_run, step_inputs, initial_state
+    from a4wd1_codegen.engine import rk4_run, step_inputs
+    from a4wd1_codegen.simulate import initial_state
 
     scn = SCENARIOS["test4"]
     F_c = a4.load("c")

@@ -18,7 +18,7 @@ import pytest
 
 import a4wd1_codegen as a4
 from a4wd1_codegen import InputError
-from a4wd1_codegen.montecarlo import batches, monte_carlo
+from a4wd1_codegen.studies.montecarlo import batches, monte_carlo
 from a4wd1_codegen.signals import (SIGNAL_SIZE, ConstantPerturbation, Ellipse, FigureEight, FunctionPerturbation,
                                    FunctionTrajectory, Line, NoPerturbation, RandomPerturbation,
                                    SinusoidalPerturbation)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from a4wd1_codegen import InputError, load, make_controller, simulate
-from a4wd1_codegen.montecarlo import monte_carlo
+from a4wd1_codegen.studies.montecarlo import monte_carlo
 from a4wd1_codegen.params import SkidControllerParams, SkidSteerParams
 from a4wd1_codegen.scenarios import get_scenario
 
@@ -40,7 +40,7 @@ def test_figure_eight_on_the_skid_steer_model():
 @pytest.mark.slow
 @pytest.mark.parametrize("mu", [0.3, 0.6, 1.0])
 def test_done_criteria_on_mujoco(mu):
-    from a4wd1_codegen.validate import robot, track
+    from a4wd1_codegen.studies.validate import robot, track
 
     tr = track(robot("MuJoCo", mu), "skid_steer", mu, "MuJoCo")
     m = tr.metrics
@@ -144,7 +144,7 @@ def test_controller_preset_values():
 
 @pytest.mark.slow
 def test_gain_tuning_improves_the_objective_and_is_deterministic():
-    from a4wd1_codegen.tuning import evaluate, hand_picked, report_markdown, tune
+    from a4wd1_codegen.studies.tuning import evaluate, hand_picked, report_markdown, tune
 
     r = tune(evals=24)
     assert r.best.cost <= r.start.cost
@@ -157,7 +157,7 @@ def test_gain_tuning_improves_the_objective_and_is_deterministic():
 
 
 def test_tuning_objective_penalizes_what_it_says():
-    from a4wd1_codegen.tuning import PENALTY, evaluate, hand_picked
+    from a4wd1_codegen.studies.tuning import PENALTY, evaluate, hand_picked
 
     x = hand_picked()
     good = evaluate(x, mus=(0.6,), duration=4.0)

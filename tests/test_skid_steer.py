@@ -16,7 +16,8 @@ from hypothesis import strategies as st
 from a4wd1_codegen import InputError, get_scenario, load, simulate
 from a4wd1_codegen.control import make_controller
 from a4wd1_codegen.params import G0, RigidBodyParams, SkidSteerParams
-from a4wd1_codegen.simulate import SKID_CSV_COLUMNS, fastest_rate
+from a4wd1_codegen.engine import fastest_rate
+from a4wd1_codegen.simulate import SKID_CSV_COLUMNS
 from derive import symbols as s
 from derive.dynamics import derive
 from derive.simplify import canon, is_zero
@@ -312,7 +313,7 @@ def test_paper_controller_fails_on_the_skid_plant_and_rigid_law_does_better():
 def test_model_against_mujoco_straight_and_breakaway():
     """The done criteria at mu = 0.6 (the validation command covers 0.3 and 1.0): x_G(2 s) within 2 %,
     breakaway within 25 %; and both no-slip models turn far below MuJoCo's breakaway."""
-    from a4wd1_codegen.validate import breakaway, robot, straight_line
+    from a4wd1_codegen.studies.validate import breakaway, robot, straight_line
 
     mj, model = robot("MuJoCo", 0.6), robot("skid_steer", 0.6)
     x_mj, x_model = straight_line(mj), straight_line(model)
@@ -327,7 +328,7 @@ def test_model_against_mujoco_straight_and_breakaway():
 
 @pytest.mark.slow
 def test_mujoco_closed_loop_matches_the_model_for_the_rigid_law():
-    from a4wd1_codegen.validate import robot, track
+    from a4wd1_codegen.studies.validate import robot, track
 
     a = track(robot("MuJoCo", 0.3), "rigid_body", 0.3, "MuJoCo", duration=8.0)
     b = track(robot("skid_steer", 0.3), "rigid_body", 0.3, "skid_steer", duration=8.0)

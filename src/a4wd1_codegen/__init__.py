@@ -9,10 +9,17 @@ simulates and controls the robot, and draws the paper's figures. Never imports S
 """
 
 from .artifacts import Functions, load
+from .control import Controller, make_controller
 from .errors import InputError, SimulationError, StaleArtifactError
 from .gains import GainAnalysis, Gains, analyse
-from .control import Controller, make_controller
-from .params import PARAM_NAMES, PARAM_UNITS, Params, RigidBodyParams, SkidSteerParams, load_params
+from .params import (
+    PARAM_NAMES,
+    PARAM_UNITS,
+    Params,
+    RigidBodyParams,
+    SkidSteerParams,
+    load_params,
+)
 from .scenarios import SCENARIOS, Scenario, get_scenario
 from .signals import (
     Circle,

@@ -12,12 +12,31 @@ import sys
 from pathlib import Path
 
 from .contract import MU_ESTIMATE
+from .engine import PROGRESS_OPEN
 from .errors import InputError, SimulationError, StaleArtifactError
+from .fmu import FMUS, build_all
+from .gains import analyse
+from .iohelpers import (
+    FIGURE_FORMATS,
+    OVERWRITE,
+    atomic_write_text,
+    check_output,
+    prepare_folder,
+)
+from .manipulator import GripperTask
+from .params import load_params
+from .plots import plot_run
+from .registry import params_class
+from .scenarios import SCENARIOS, get_scenario
+from .simulate import simulate
+from .studies.manipulator_report import METRIC_NAMES, write_report
+from .studies.montecarlo import monte_carlo
+from .studies.report import run_report, table_markdown
+from .studies.tuning import report_markdown, tune
+from .studies.validate import BREAKAWAY_TOL, STRAIGHT_TOL, write_validation
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
-    from .scenarios import SCENARIOS
-
     width = max(len(n) for n in SCENARIOS)
     for name, scn in SCENARIOS.items():
         print(f"{name:<{width}}  {scn.description}")
@@ -26,8 +45,6 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 def _params(path: str | None, model: str, base=None):
     """The parameters a ``--params`` file gives, over ``base`` (the scenario's), or None."""
-    from .params import load_params, params_class
-
     return load_params(path, base if base is not None else params_class(model).paper()) if path else None
 
 
@@ -47,7 +64,6 @@ def override_models(scn, plant_model: str | None, controller_model: str | None):
     """The scenario with the plant's and the controller's model replaced where named, and
     nothing else changed. A scenario's own parameters for a model that an override replaces
     cannot be kept: that combination is refused rather than silently dropped."""
-    from .params import params_class
 
     for label, new, old, own in (("--plant", plant_model, scn.plant_model, scn.plant),
                                  ("--controller-model", controller_model, scn.controller_model, scn.controller)):
@@ -64,8 +80,6 @@ def override_models(scn, plant_model: str | None, controller_model: str | None):
 
 def _check_outputs(args: argparse.Namespace) -> None:
     """Refuse unwritable output paths before any work (CSV: any name; figures: .png, .pdf, .svg)."""
-    from .iohelpers import FIGURE_FORMATS, check_output
-
     if getattr(args, "csv", None):
         check_output(args.csv)
     if getattr(args, "plot", None):
@@ -73,10 +87,6 @@ def _check_outputs(args: argparse.Namespace) -> None:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from .plots import plot_run
-    from .scenarios import get_scenario
-    from .simulate import simulate
-
     _check_outputs(args)
 
     scn = override_models(get_scenario(args.scenario), args.plant, args.controller_model)
@@ -98,8 +108,6 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from .report import run_report, table_markdown
-
     rows = run_report(args.out, backend=args.backend, progress=args.progress)
     print(table_markdown(rows))
     print(f"report written to {Path(args.out) / 'report.md'}")
@@ -107,8 +115,6 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 
 def _cmd_gains(args: argparse.Namespace) -> int:
-    from .gains import analyse
-
     a = analyse(args.kp, args.kd, args.ki, args.gamma)
     print(f"s^3 + {a.coefficients[1]:g} s^2 + {a.coefficients[2]:g} s + {a.coefficients[3]:g}")
     print("poles: " + ", ".join(f"{z.real:.4f}{z.imag:+.4f}j" for z in a.poles))
@@ -124,8 +130,6 @@ def _cmd_gains(args: argparse.Namespace) -> int:
 
 
 def _cmd_montecarlo(args: argparse.Namespace) -> int:
-    from .montecarlo import monte_carlo
-
     _check_outputs(args)
 
     mu_range = None
@@ -159,8 +163,6 @@ def _mu_list(text: str) -> tuple[float, ...]:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from .validate import STRAIGHT_TOL, BREAKAWAY_TOL, write_validation
-
     mus = _mu_list(args.mu)
     duration = None if args.duration is None else float(args.duration)
     if duration is not None and not (math.isfinite(duration) and 3.0 < duration <= 600.0):
@@ -191,9 +193,6 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from .iohelpers import atomic_write_text, prepare_folder
-    from .tuning import report_markdown, tune
-
     out = prepare_folder(args.out)
     r = tune(args.evals)
     md = report_markdown(r)
@@ -203,12 +202,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 
 def _cmd_manipulator(args: argparse.Namespace) -> int:
-    from .manipulator_report import METRIC_NAMES, write_report
-
     duration = float(args.duration)
     if not (math.isfinite(duration) and 6.0 <= duration <= 600.0):
         raise InputError(f"--duration {args.duration}: must be in [6, 600] s")
-    from .manipulator import GripperTask
 
     task = GripperTask(**{k: getattr(args, k) for k in ("reach", "height", "radius", "sweep", "period", "pitch")})
     mu = None
@@ -225,8 +221,6 @@ def _cmd_manipulator(args: argparse.Namespace) -> int:
 
 
 def _cmd_fmu(args: argparse.Namespace) -> int:
-    from .fmu import FMUS, build_all
-
     names = None
     if args.only:
         names = [n.strip() for n in args.only.split(",") if n.strip()]
@@ -314,7 +308,6 @@ def build_parser() -> argparse.ArgumentParser:
     mm.add_argument("--duration", default=20.0, type=float, help="each run [s]")
     mm.add_argument("--no-mujoco", action="store_true", help="only the generated model's runs")
     mm.add_argument("--mu", type=float, help=f"the floor's friction coefficient (default {MU_ESTIMATE:g}; the controller's estimate stays {MU_ESTIMATE:g})")
-    from .manipulator import GripperTask
 
     g0 = GripperTask()  # the flags' defaults are the task's
     mm.add_argument("--reach", type=float, default=g0.reach, help="the circle's centre ahead of F [m]")
@@ -349,7 +342,6 @@ def _terminate(signum, frame):
 def main(argv: list[str] | None = None) -> int:
     import signal
 
-    from .iohelpers import OVERWRITE
 
     args = build_parser().parse_args(argv)
     previous = None
@@ -362,8 +354,6 @@ def main(argv: list[str] | None = None) -> int:
         try:
             return int(args.func(args))
         finally:
-            from .simulate import PROGRESS_OPEN
-
             if PROGRESS_OPEN[0]:  # end the progress bar's line before any message
                 sys.stderr.write("\n")
                 PROGRESS_OPEN[0] = False

@@ -25,7 +25,9 @@ import numpy as np
 from .artifacts import load
 from .errors import InputError
 from .gains import Gains
-from .params import Params, controller_params_class
+from .native import native_function
+from .params import Params
+from .registry import controller_params_class
 
 #: controllers by name: the model whose torque law they use ("skid_steer": the controller built
 #: for the skid-steer robot, derive/skid_control.py)
@@ -87,8 +89,6 @@ class Controller:
         self.z: np.ndarray | None = None
         self._native = None
         if backend == "c":
-            from .native import native_function
-
             self._native = native_function(fn_name, model)
             self._tau = np.zeros(self._fn.size1_out(0))
             self._zdot = np.zeros(self.n_state)

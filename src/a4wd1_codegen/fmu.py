@@ -28,10 +28,16 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from . import manipulator
 from .artifacts import load, manifest, model_entry
 from .errors import InputError, StaleArtifactError
 from .iohelpers import atomic_write, check_output, prepare_folder
-from .params import PARAM_UNITS, params_class
+from .manipulator import ARM_IN_P, GripperTask, ManipulatorParams
+from .params import PARAM_UNITS
+from .registry import params_class
+from .scenarios import PAPER_ELLIPSE, get_scenario
+from .signals import Ellipse, NoPerturbation
+from .simulate import initial_state
 
 #: FMI unit names of the quantities used, with their SI base-unit exponents.
 UNITS: dict[str, dict[str, int]] = {
@@ -121,10 +127,6 @@ def open_loop(dae: ca.DaeBuilder, model: str) -> None:
 def closed_loop(dae: ca.DaeBuilder, scenario: str = "test2") -> None:
     """The paper's closed loop (plant = controller = paper model) tracking the built-in ellipse;
     start values from ``scenario`` (an ellipse scenario of the paper model without perturbation)."""
-    from .scenarios import get_scenario
-    from .signals import Ellipse, NoPerturbation
-    from .simulate import initial_state
-
     scn = get_scenario(scenario)
     if not isinstance(scn.trajectory, Ellipse) or not isinstance(scn.perturbation, NoPerturbation) \
             or scn.plant_model != "paper" or scn.controller_model != "paper":
@@ -244,14 +246,11 @@ def open_loop_manipulator(dae: ca.DaeBuilder) -> None:
     """The whole-body model's forward dynamics: 18 states starting where ``a4wd1 manipulator``
     starts (the arm on its first target), the side and servo torques in, the 22 parameters; F and
     the gripper out."""
-    from .manipulator import ARM_IN_P, GripperTask, ManipulatorParams, initial_state
-    from .scenarios import PAPER_ELLIPSE
-
     model = "mobile_manipulator"
     F = load("casadi", model=model)
     names = model_entry(model)["state"]
     robot = ManipulatorParams.paper()
-    x = _states(dae, names, initial_state(GripperTask(), PAPER_ELLIPSE, robot))
+    x = _states(dae, names, manipulator.initial_state(GripperTask(), PAPER_ELLIPSE, robot))
     tau = ca.vertcat(_add(dae, "tau_R", "input", "N.m", "total torque on the right wheels"),
                      _add(dae, "tau_L", "input", "N.m", "total torque on the left wheels"),
                      *(_add(dae, f"tau_{j}", "input", "N.m", f"servo torque on joint {j}")

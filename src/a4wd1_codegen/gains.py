@@ -24,7 +24,6 @@ import numpy as np
 from .checks import real_number, real_vector
 from .errors import InputError
 
-
 #: the largest gain magnitude accepted: far beyond any useful NPID, short of overflowing its analysis
 MAX_GAIN = 1e6
 

@@ -16,134 +16,29 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Any, ClassVar, Mapping
+from typing import Any, ClassVar
 
 import numpy as np
 
 from . import contract
-from .arm import ArmParams
 from .artifacts import load
 from .checks import real_number
 from .contract import ARM_CONTROL, ARM_IN_P, JOINTS  # noqa: F401 - re-exported
+from .control import make_controller
+from .engine import half_step_times, pad_rows, run_chunks, stage_rows, steps_for
 from .errors import InputError
 from .gains import Gains
-from .params import SkidControllerParams, SkidSteerParams
+from .mujoco_plant import ModelRobot, MujocoRobot
 from .paramset import ParamSet, parameters
 from .scenarios import PAPER_ELLIPSE, SKID_GAINS
 from .signals import Trajectory
+from .whole_body import MODEL, ManipulatorControllerParams, ManipulatorParams  # noqa: F401 - re-exported
 
-MODEL = "mobile_manipulator"
 STATE = ("x_G", "y_G", "theta", "phi_R", "phi_L", *JOINTS,
          "dx_G", "dy_G", "dtheta", "dphi_R", "dphi_L", *(f"d{j}" for j in JOINTS))
 #: the platform's NPID gains: the skid-steer controller's (the paper's Test 2)
 DEFAULT_GAINS = SKID_GAINS
 REF_SIZE = 13
-
-
-@parameters
-class ManipulatorParams(ParamSet):
-    """The whole robot: the skid-steer platform and the arm. The arm's masses must add up to the
-    platform's m_m (the paper lumps the arm into m_m at F; the whole-body model gives the
-    turntable what the links leave of it). :meth:`replace` takes the platform's and the arm's
-    parameters by name."""
-
-    platform: SkidSteerParams
-    arm: ArmParams
-    PARTS: ClassVar[Mapping[str, type]] = {"platform": SkidSteerParams, "arm": ArmParams}
-    NAMES: ClassVar[tuple[str, ...]] = contract.names(contract.MOBILE_MANIPULATOR)
-    MODEL: ClassVar[str] = MODEL
-    CONSTRAINED: ClassVar[bool] = False
-    n_state: ClassVar[int] = 18
-
-    def _check(self) -> None:
-        if not math.isclose(self.arm.mass, self.platform.m_m, rel_tol=1e-9):
-            raise InputError(f"the arm's masses add up to {self.arm.mass:.6g} kg but the platform's m_m = "
-                             f"{self.platform.m_m:.6g} kg: they must be equal (ArmParams.preset(platform) splits m_m)")
-
-    @property
-    def f_G(self) -> float:
-        return self.platform.f_G
-
-    def urdf(self) -> str:
-        """The whole robot as a URDF from these parameters, on a planar base (prismatic x, y and
-        revolute z joints at G): the platform's mass m_c at d with yaw inertia I_c - m_c d^2, the
-        four wheels spinning about their axles at (+-a, +-L/2), the arm at F. The wheels of a side
-        are two joints here (the model's one coordinate per side turns both). What an independent
-        rigid-body library loads to check the whole-body dynamics."""
-        from .arm import urdf_inertial, urdf_joint
-
-        p = self.platform
-        izz = p.I_c - p.m_c * p.d**2
-        parts = ['<?xml version="1.0"?>', '<robot name="a4wd1_al5a">', '<link name="floor"/>',
-                 '<link name="slide_x"/>', '<link name="slide_y"/>',
-                 f'<link name="platform">{urdf_inertial(p.m_c, f"{p.d!r} 0 0", izz, izz, izz)}</link>',
-                 urdf_joint("x_G", "floor", "slide_x", "0 0 0", "1 0 0", kind="prismatic"),
-                 urdf_joint("y_G", "slide_x", "slide_y", "0 0 0", "0 1 0", kind="prismatic"),
-                 urdf_joint("theta", "slide_y", "platform", "0 0 0", "0 0 1", kind="continuous")]
-        for side, y in (("R", -p.L / 2), ("L", p.L / 2)):
-            for end, x in (("front", p.a), ("rear", -p.a)):
-                name = f"wheel_{side}{end}"
-                parts.append(f'<link name="{name}">{urdf_inertial(p.m_w, "0 0 0", p.I_wz, p.I_w, p.I_wz)}</link>')
-                parts.append(urdf_joint(name, "platform", name, f"{x!r} {y!r} 0", "0 1 0", kind="continuous"))
-        parts += [*self.arm.urdf_elements("platform", f"{p.f_G!r} 0 0"), "</robot>"]
-        return "\n".join(parts) + "\n"
-
-    @classmethod
-    def paper(cls) -> "ManipulatorParams":
-        """The skid-steer preset and the arm's documented assumption (``ArmParams.preset``)."""
-        platform = SkidSteerParams.paper()
-        return cls(platform, ArmParams.preset(platform))
-
-
-@parameters
-class ManipulatorControllerParams(ParamSet):
-    """What the whole-body controller knows and may do.
-
-    Attributes
-    ----------
-    platform : SkidControllerParams
-        The skid-steer controller's model of the platform (with the arm lumped at F) and its limits.
-    arm : ArmParams
-        The controller's model of the arm.
-    k_task : float
-        Gain of the closed-loop inverse kinematics on the gripper's position and pitch [1/s].
-    k_p_arm, k_d_arm : float
-        Joint loop of the computed torque [1/s^2], [1/s]: 400 and 40, a critically damped 20 rad/s,
-        about what a hobby servo's position loop achieves.
-    tau_arm_max : float
-        Bound on each servo's torque [N m]: 0.75 N m, about the stall torque of a standard
-        7.5 kg cm servo at 6 V (an assumption; the AL5A's servos vary by kit).
-    lambda_dls : float
-        Damping of the least-squares inverse of the arm's Jacobian [m] (near a singularity).
-    compensate : bool
-        Feed the arm's reaction forward to the platform, and give the platform's model the mass
-        centre and yaw inertia of the robot with the arm where it is.
-    """
-
-    platform: SkidControllerParams
-    arm: ArmParams
-    k_task: float = 10.0
-    k_p_arm: float = 400.0
-    k_d_arm: float = 40.0
-    tau_arm_max: float = 0.75
-    lambda_dls: float = 0.005
-    compensate: bool = True
-    QUANTITIES: ClassVar[tuple[contract.Quantity, ...]] = contract.ARM_CONTROLLER
-    PARTS: ClassVar[Mapping[str, type]] = {"platform": SkidControllerParams, "arm": ArmParams}
-    NAMES: ClassVar[tuple[str, ...]] = contract.names(contract.CONTROLLERS[MODEL])
-    WHAT: ClassVar[str] = "controller parameter"
-    MODEL: ClassVar[str] = MODEL
-
-    def as_vector(self) -> np.ndarray:
-        """``p_ctrl`` of the generated ``control`` (35)."""
-        rest = [getattr(self, n) for n in ARM_CONTROL[:-1]] + [1.0 if self.compensate else 0.0]
-        return np.concatenate([self.platform.as_vector(), [getattr(self.arm, n) for n in ARM_IN_P], rest])
-
-    @classmethod
-    def paper(cls, robot: ManipulatorParams | None = None) -> "ManipulatorControllerParams":
-        """The recommended controller, its model the robot's preset (or ``robot``)."""
-        robot = ManipulatorParams.paper() if robot is None else robot
-        return cls(SkidControllerParams(robot.platform), robot.arm)
 
 
 #: the gripper task's fields: units and rules
@@ -275,7 +170,6 @@ def run_manipulator(task: GripperTask | None = None, trajectory: Trajectory | No
                     backend: str = "c", label: str = "") -> ManipulatorResult:
     """The whole-body closed loop on the generated model: RK4 at ``dt`` in the generated loop
     (``rk4_chunk``), the references tabulated at each step's t, t + h/2, t + h."""
-    from .simulate import half_step_times, pad_rows, run_chunks, stage_rows, steps_for
 
     task = GripperTask() if task is None else task
     trajectory = PAPER_ELLIPSE if trajectory is None else trajectory
@@ -329,18 +223,13 @@ def run_sampled(plant: str = "mujoco", task: GripperTask | None = None, trajecto
     trajectory = PAPER_ELLIPSE if trajectory is None else trajectory
     robot = ManipulatorParams.paper() if robot is None else robot
     controller = ManipulatorControllerParams.paper(robot) if controller is None else controller
-    from .control import make_controller
 
     ctrl = make_controller(MODEL, controller.replace(compensate=bool(compensate)), dt=dt)
     x0 = initial_state(task, trajectory, robot)
     if plant == "mujoco":
-        from .mujoco_plant import MujocoRobot
-
         bot: Any = MujocoRobot(robot.platform, arm=robot.arm)
         bot.reset(x0[[0, 1, 2]], x0[5:9])
     elif plant == "model":
-        from .mujoco_plant import ModelRobot
-
         bot = ModelRobot(robot, backend="c")
         bot.set_state(x0)
     else:

@@ -29,11 +29,14 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
 from .arm import JOINTS as ARM_JOINTS
+from .artifacts import load
 from .errors import InputError
-from .params import SkidSteerParams
+from .params import Params, SkidSteerParams
+from .whole_body import ManipulatorParams
 
 #: MuJoCo time step [s] (the validation also runs at half of it)
 TIMESTEP = 2.5e-4
@@ -245,13 +248,6 @@ class ModelRobot:
     """
 
     def __init__(self, params, substep: float = 2e-4, backend: str = "casadi"):
-        import casadi as ca
-
-        from .artifacts import load
-        from .params import Params
-
-        from .manipulator import ManipulatorParams
-
         if not isinstance(params, (Params, ManipulatorParams)):
             raise InputError(f"params = {params!r}: expected a Params object")
         self.params, self.substep = params, float(substep)

@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .artifacts import compile_library
+from .artifacts import c_symbol, compile_library, library_ok
+from .errors import StaleArtifactError
 
 _INT = ctypes.c_longlong  # casadi_int in the generated code
 _DP = ctypes.POINTER(ctypes.c_double)
@@ -114,9 +115,6 @@ class NativeFunction:
 
 @lru_cache(maxsize=None)
 def native_library(model: str = "paper") -> ctypes.CDLL:
-    from .artifacts import library_ok
-    from .errors import StaleArtifactError
-
     path: Path = compile_library(model)
     if not library_ok(path):  # checked again right before loading: never load a damaged file
         raise StaleArtifactError(f"the compiled library {path} does not match its recorded hash; delete it")
@@ -128,8 +126,6 @@ def native_library(model: str = "paper") -> ctypes.CDLL:
 
 @lru_cache(maxsize=None)
 def native_function(name: str, model: str = "paper") -> NativeFunction:
-    from .artifacts import c_symbol
-
     return NativeFunction(native_library(model), name, c_symbol(model, name))
 
 

@@ -312,32 +312,6 @@ class SkidControllerParams(ParamSet):
         return cls(SkidSteerParams.paper())
 
 
-#: the parameter class of each model
-MODEL_PARAMS: dict[str, type[Params]] = {"paper": Params, "rigid_body": RigidBodyParams,
-                                         "skid_steer": SkidSteerParams}
-
-
-def controller_params_class(model: str) -> type:
-    """The parameter class of the controller designed on ``model``: its ``Params``, or for the
-    skid-steer model :class:`SkidControllerParams` (model estimate plus limits and inner gains),
-    for the mobile manipulator ``manipulator.ManipulatorControllerParams``."""
-    if model == "mobile_manipulator":
-        from .manipulator import ManipulatorControllerParams
-
-        return ManipulatorControllerParams
-    return SkidControllerParams if model == "skid_steer" else params_class(model)
-
-
-def params_class(model: str) -> type[Params]:
-    if model == "mobile_manipulator":
-        raise InputError("the mobile_manipulator model has the arm's state and inputs: run it with `a4wd1 manipulator` "
-                         "or a4wd1_codegen.manipulator (ManipulatorParams, run_manipulator), not as a platform model")
-    try:
-        return MODEL_PARAMS[model]
-    except KeyError:
-        raise InputError(f"unknown model {model!r}: expected one of {', '.join(MODEL_PARAMS)}") from None
-
-
 def params_from_mapping(table: Mapping[str, Any], base: Params | None = None, where: str = "[robot]") -> Params:
     """Override ``base`` (default: the paper preset) with the entries of ``table``."""
     base = Params.paper() if base is None else base

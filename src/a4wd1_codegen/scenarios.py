@@ -19,7 +19,8 @@ from typing import Any
 from .contract import MU_ESTIMATE
 from .errors import InputError
 from .gains import Gains
-from .params import Params, controller_params_class, params_class
+from .params import Params
+from .registry import controller_params_class, params_class
 from .signals import (
     Circle,
     ConstantPerturbation,

@@ -1,6 +1,6 @@
 """Monte-Carlo studies on a Dask cluster (``a4wd1 montecarlo ... --dask ADDRESS|local``).
 
-The study (:class:`~a4wd1_codegen.montecarlo.Study`: the scenario, the sampled plants, the seeds)
+The study (:class:`~a4wd1_codegen.studies.montecarlo.Study`: the scenario, the sampled plants, the seeds)
 is sent once to every worker; each task is a batch of runs through the generated C and returns
 the batch's rows. A run depends on its index only, so the rows are the same as on threads or
 processes of one machine, whatever the cluster.
@@ -21,10 +21,17 @@ from typing import Callable
 
 import numpy as np
 
-from .errors import InputError, StaleArtifactError
+from ..errors import InputError, StaleArtifactError
 
 #: how long to wait for a scheduler to answer, and for its first worker [s]
 CONNECT_TIMEOUT = 20.0
+
+
+def batches(runs: int, workers: int) -> list[range]:
+    """Contiguous batches of runs: about 32 per worker, so that the last ones leave no core idle
+    for long and the progress moves; each at least one run."""
+    size = max(1, -(-runs // (32 * workers)))
+    return [range(a, min(a + size, runs)) for a in range(0, runs, size)]
 
 
 def _run_batch(study, start: int, stop: int) -> dict[str, np.ndarray]:
@@ -56,7 +63,6 @@ def run_on_dask(study, address: str, workers: int, collect: Callable[[range, dic
     Returns the number of worker threads and where the study ran."""
     from distributed import as_completed
 
-    from .montecarlo import batches
 
     client, cluster = _client(address, workers)
     try:

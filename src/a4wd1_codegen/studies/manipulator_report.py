@@ -19,8 +19,18 @@ from pathlib import Path
 
 import numpy as np
 
-from .contract import MU_ESTIMATE
-from .manipulator import GripperTask, ManipulatorControllerParams, ManipulatorParams, ManipulatorResult, run_sampled, study
+from ..artifacts import load
+from ..contract import MU_ESTIMATE
+from ..iohelpers import atomic_write_text, prepare_folder
+from ..manipulator import (
+    GripperTask,
+    ManipulatorControllerParams,
+    ManipulatorParams,
+    ManipulatorResult,
+    run_sampled,
+    study,
+)
+from ..plots import new_figure, save_figure
 
 METRIC_NAMES = (("platform_rms_mm", "F: RMS ‖e‖ [mm]"), ("platform_max_mm", "F: max ‖e‖ [mm]"),
                 ("gripper_rms_mm", "gripper: RMS ‖e‖ [mm]"), ("gripper_max_mm", "gripper: max ‖e‖ [mm]"),
@@ -49,8 +59,6 @@ def table(runs: dict[str, ManipulatorResult], after: float = 5.0) -> str:
 
 
 def plot_gripper(runs: dict[str, ManipulatorResult], path: Path) -> str:
-    from .plots import new_figure, save_figure
-
     main = runs["moving, compensated"]
     fig, axes = new_figure(1, 3, figsize=(16, 4.8))
     ax = axes[0]
@@ -82,8 +90,6 @@ def plot_gripper(runs: dict[str, ManipulatorResult], path: Path) -> str:
 
 
 def plot_platform(runs: dict[str, ManipulatorResult], path: Path) -> str:
-    from .plots import new_figure, save_figure
-
     fig, axes = new_figure(1, 2, figsize=(13, 4.4))
     for name, r in runs.items():
         e = np.linalg.norm(r.e_platform, axis=1)
@@ -100,8 +106,6 @@ def plot_platform(runs: dict[str, ManipulatorResult], path: Path) -> str:
 
 
 def plot_joints(r: ManipulatorResult, path: Path) -> str:
-    from .plots import new_figure, save_figure
-
     fig, axes = new_figure(1, 4, figsize=(16, 3.6))
     for j, (ax, name) in enumerate(zip(axes, ("psi (base yaw)", "alpha (shoulder)", "beta (elbow)", "gamma (wrist)"))):
         lo, hi = np.degrees(r.limits[j])
@@ -143,9 +147,6 @@ def plot_strip(r: ManipulatorResult, robot: ManipulatorParams, path: Path, frame
     """Top-down frames of the robot, evenly spaced over the first ``period`` of the gripper's circle
     and beyond: the chassis, the wheels, the arm's links projected on the floor, the gripper's
     target and the gripper."""
-    from .artifacts import load
-    from .plots import new_figure, save_figure
-
     pose = load("casadi", model="mobile_manipulator")["gripper_pose"]
     idx = np.linspace(0, min(len(r.t) - 1, int(np.searchsorted(r.t, 6.0))), frames).astype(int)
     fig, grid = new_figure(2, frames, figsize=(3.0 * frames, 5.6), squeeze=False)
@@ -229,8 +230,6 @@ is (mass centre, yaw inertia) and feeds its reaction forward. Errors after the f
 
 def write_report(out: str | Path, duration: float = 20.0, mujoco: bool = True, task: GripperTask | None = None,
                  mu: float | None = None) -> dict[str, ManipulatorResult]:
-    from .iohelpers import atomic_write_text, prepare_folder
-
     out = prepare_folder(out)
     runs = run_all(duration, mujoco, task, mu)
     main = runs["moving, compensated"]

@@ -11,13 +11,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .contract import MU_ESTIMATE
-from .errors import InputError
-from .gains import GainAnalysis
-from .iohelpers import atomic_write_text
-from .plots import plot_run, plot_torques
-from .scenarios import PAPER_TESTS, get_scenario
-from .simulate import SimResult, simulate
+from ..artifacts import load
+from ..contract import MU_ESTIMATE
+from ..errors import InputError
+from ..gains import GainAnalysis
+from ..iohelpers import atomic_write, atomic_write_text, figure_format, prepare_folder
+from ..params import Params, RigidBodyParams
+from ..plots import _figure, new_figure, plot_run, plot_torques, save_figure
+from ..scenarios import PAPER_TESTS, get_scenario
+from ..simulate import SimResult, simulate
 
 #: "error eliminated": |e| stays below this [m] (1 % of the ellipse's smaller diameter ~ 1.2 m)
 TOL_ELIMINATED = 0.01
@@ -97,8 +99,6 @@ def table_markdown(rows: list[TestRow]) -> str:
 
 def run_report(out: str | Path, backend: str = "c", progress: bool = False) -> list[TestRow]:
     """Simulate Tests 1-4, write ``testN.png``, ``testN_torques.png``, ``testN.csv`` and ``report.md`` into ``out``."""
-    from .iohelpers import prepare_folder
-
     out = prepare_folder(out)
     rows = []
     runs: dict[str, SimResult] = {}
@@ -141,9 +141,6 @@ def models_section(out: Path, backend: str = "c", done: dict[str, SimResult] | N
     """The paper's lumped model (39) against the rigid-body model: inertia, bias, torques, tracking.
 
     ``done`` holds runs already simulated (by name), which are not simulated again."""
-    from .artifacts import load
-    from .params import Params, RigidBodyParams
-
     Fp, Fr = load(backend, "paper"), load(backend, "rigid_body")
     pp, pr = Params.paper(), RigidBodyParams.paper()
     Sp = np.asarray(Fp["reduced_inertia"](np.zeros(4), pp.as_vector()))
@@ -179,8 +176,6 @@ def models_section(out: Path, backend: str = "c", done: dict[str, SimResult] | N
 
 
 def plot_models(runs: dict[str, SimResult], path: Path) -> None:
-    from .plots import _figure
-
     plt = _figure()
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.5), constrained_layout=True)
     for name, style in (("test2", "tab:blue"), ("test2-rigid", "tab:red"), ("test3", "tab:green"), ("test3-rigid", "tab:orange")):
@@ -201,7 +196,6 @@ def plot_models(runs: dict[str, SimResult], path: Path) -> None:
     bx.grid(alpha=0.3)
     bx.legend(fontsize=8)
     bx.set_title("torques for the same motion (Test 2 gains, matched controller)")
-    from .iohelpers import atomic_write, figure_format
 
     atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format=figure_format(path)))
     plt.close(fig)
@@ -213,8 +207,6 @@ SKID_RUNS = (("test2-skid", "paper"), ("test2-skid-rigid", "rigid_body"), ("test
 
 def skid_section(out: Path, backend: str = "c") -> list[str]:
     """The robot as it is: the skid-steer plant (mu = 0.6) under each controller on Test 2."""
-    from .plots import new_figure, save_figure
-
     runs = {ctrl: simulate(name, backend=backend) for name, ctrl in SKID_RUNS}
     fig, axes = new_figure(1, 3, figsize=(16, 4.6))
     ax, bx, cx = axes

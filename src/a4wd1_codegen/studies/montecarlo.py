@@ -11,7 +11,7 @@ a seeded study is reproducible with any number of workers, and every run can be 
 The runs execute in batches (:class:`Study`), on worker processes by default (each core runs
 its own Python, so nothing serializes them), on threads of this process (the compiled loop
 releases the GIL, the Python around it does not), or on a Dask cluster
-(:mod:`a4wd1_codegen.cluster`).
+(:mod:`a4wd1_codegen.studies.cluster`).
 """
 
 from __future__ import annotations
@@ -21,22 +21,37 @@ import math
 import os
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 import uuid
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .artifacts import load, manifest
-from .native import evaluate
-from .errors import InputError, SimulationError, StaleArtifactError
-from .iohelpers import atomic_write_text
-from .params import Params
-from .scenarios import Scenario, get_scenario
-from .signals import NoPerturbation, RandomPerturbation
-from .simulate import (MAX_STEPS, XI_BYTES_PER_STEP, check_budget, check_rk4_step, closed_loop_start, default_step,
-                       fastest_rate, half_step_times, pad_rows, rk4_run, runs_own_controller, stage_rows, step_inputs,
-                       steps_for, time_grid)
+from ..artifacts import load, manifest
+from ..engine import (
+    MAX_STEPS,
+    XI_BYTES_PER_STEP,
+    check_budget,
+    check_rk4_step,
+    default_step,
+    fastest_rate,
+    half_step_times,
+    pad_rows,
+    rk4_run,
+    stage_rows,
+    step_inputs,
+    steps_for,
+    time_grid,
+)
+from ..errors import InputError, SimulationError, StaleArtifactError
+from ..iohelpers import atomic_write_text
+from ..native import evaluate
+from ..params import Params
+from ..plots import plot_montecarlo
+from ..scenarios import Scenario, get_scenario
+from ..signals import NoPerturbation, RandomPerturbation
+from ..simulate import closed_loop_start, runs_own_controller
+from .cluster import batches, run_on_dask
 
 #: the most threads a study starts (the C releases the GIL; more than the cores gains nothing)
 MAX_WORKERS = 256
@@ -97,8 +112,6 @@ class MonteCarloResult:
         atomic_write_text(path, buf.getvalue())
 
     def plot(self, path: str) -> None:
-        from .plots import plot_montecarlo
-
         plot_montecarlo(self.t, self.error, self.final_error, path,
                         f"{self.scenario.name}: {self.runs} runs, plant ±{100 * self.uncertainty:g} %, "
                         f"|eta| <= {self.eta_bound:g} m/s^2")
@@ -250,13 +263,6 @@ def _picklable(obj) -> bool:
     return True
 
 
-def batches(runs: int, workers: int) -> list[range]:
-    """Contiguous batches of runs: about 32 per worker, so that the last ones leave no core idle
-    for long and the progress moves; each at least one run."""
-    size = max(1, -(-runs // (32 * workers)))
-    return [range(a, min(a + size, runs)) for a in range(0, runs, size)]
-
-
 #: the ways a study runs: threads of this process, processes of this machine, a Dask cluster
 ENGINES = ("threads", "processes", "dask")
 
@@ -303,14 +309,12 @@ def execute(study: Study, engine: str, workers: int, dask: str | None = None, pr
             sys.stderr.flush()
 
     if engine == "dask":
-        from .cluster import run_on_dask
 
         n_workers, where = run_on_dask(study, dask or "local", workers, collect)
     else:
         parts = batches(study.runs, workers)
         if engine == "processes" and workers > 1:
             from concurrent.futures import ProcessPoolExecutor, as_completed
-
             from concurrent.futures.process import BrokenProcessPool
 
             try:
@@ -358,7 +362,7 @@ def monte_carlo(
     """Run ``runs`` seeded closed-loop simulations of ``scenario`` in parallel (see module doc).
 
     ``dt`` defaults to the scenario's step (smaller on a skid-steer plant, see
-    :func:`~a4wd1_codegen.simulate.default_step`); ``mu_range = (lo, hi)`` samples a skid-steer
+    :func:`~a4wd1_codegen.engine.default_step`); ``mu_range = (lo, hi)`` samples a skid-steer
     plant's friction coefficient uniformly.
 
     ``engine``: ``"threads"`` (this process), ``"processes"`` (``workers`` processes of this

@@ -24,13 +24,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .artifacts import load
-from .control import CONTROLLERS, make_controller
-from .contract import MU_ESTIMATE
-from .errors import InputError
-from .mujoco_plant import TIMESTEP, ModelRobot, MujocoRobot
-from .params import Params, RigidBodyParams, SkidSteerParams
-from .scenarios import get_scenario
+from ..artifacts import load
+from ..contract import MU_ESTIMATE
+from ..control import CONTROLLERS, make_controller
+from ..errors import InputError
+from ..iohelpers import atomic_write_text, prepare_folder
+from ..manipulator import ManipulatorControllerParams, ManipulatorParams, run_sampled
+from ..mujoco_plant import TIMESTEP, ModelRobot, MujocoRobot
+from ..params import Params, RigidBodyParams, SkidControllerParams, SkidSteerParams
+from ..plots import new_figure, save_figure
+from ..scenarios import get_scenario
+from ..simulate import initial_state
 
 MUS = (0.3, MU_ESTIMATE, 1.0)
 CONTROL_DT = 1e-3
@@ -118,7 +122,6 @@ def track(bot, controller: str, mu: float, robot_name: str, duration: float | No
           scenario: str = "test2") -> Track:
     """The closed loop of ``controller`` (sampled every 1 ms) on ``bot`` along the scenario's path,
     for ``duration`` s (default: the scenario's)."""
-    from .simulate import initial_state
 
     scn = get_scenario(scenario)
     duration = scn.duration if duration is None else duration
@@ -189,7 +192,6 @@ class Validation:
     def controller_criteria(self) -> list[tuple[str, float, dict, bool]]:
         """The skid-steer controller's done criteria on each robot, at each mu, on the first path:
         max |e| after 3 s <= 3 cm, final |e| <= 1 cm, |tau| <= tau_max throughout."""
-        from .params import SkidControllerParams
 
         tau_max = SkidControllerParams.paper().tau_max
         out = []
@@ -246,7 +248,6 @@ def manipulator_runs(mu: float, duration: float | None = None) -> list[tuple[flo
     """The mobile manipulator's scenario (``a4wd1 manipulator``) on a floor of friction ``mu``, on
     MuJoCo with the arm's links as bodies and on the generated whole-body model, the controller
     sampled at 1 ms with its preset's friction estimate (mu = 0.6) whatever the floor's."""
-    from .manipulator import ManipulatorControllerParams, ManipulatorParams, run_sampled
 
     T = 20.0 if duration is None else float(duration)
     robot = ManipulatorParams.paper().replace(mu=mu)
@@ -315,8 +316,6 @@ def report_markdown(v: Validation, figures: dict[str, str]) -> str:
 
 
 def plot_validation(v: Validation, out: Path) -> dict[str, str]:
-    from .plots import new_figure, save_figure
-
     figs = {}
     fig, axes = new_figure(1, len(v.mus), figsize=(4.2 * len(v.mus), 3.4))
     for ax, mu in zip(np.atleast_1d(axes), v.mus):
@@ -350,8 +349,6 @@ def plot_validation(v: Validation, out: Path) -> dict[str, str]:
 
 
 def _plot_paths(v: Validation, tracks: list, ctrls: list, scn: str, path: Path) -> str:
-    from .plots import new_figure, save_figure
-
     fig, axes = new_figure(len(ctrls), len(v.mus), figsize=(4.2 * len(v.mus), 3.6 * len(ctrls)), squeeze=False)
     for i, c in enumerate(ctrls):
         for j, mu in enumerate(v.mus):
@@ -370,8 +367,6 @@ def _plot_paths(v: Validation, tracks: list, ctrls: list, scn: str, path: Path) 
 
 def write_validation(out: str | Path, mus=MUS, duration: float | None = None, progress: bool = False) -> Validation:
     """Run the validation and write ``validate.md`` with its figures into ``out``."""
-    from .iohelpers import atomic_write_text, prepare_folder
-
     out = prepare_folder(out)
     v = run_validation(mus, duration, progress=progress)
     figs = plot_validation(v, out)

@@ -22,12 +22,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .contract import MU_ESTIMATE
-from .errors import InputError, SimulationError
-from .gains import Gains, analyse
-from .params import SkidControllerParams, SkidSteerParams
-from .scenarios import get_scenario
-from .simulate import simulate
+from ..contract import MU_ESTIMATE
+from ..errors import InputError, SimulationError
+from ..gains import Gains, analyse
+from ..params import SkidControllerParams, SkidSteerParams
+from ..scenarios import get_scenario
+from ..simulate import simulate
 from .validate import energy as run_energy
 
 MUS = (0.3, MU_ESTIMATE, 1.0)
