@@ -15,7 +15,7 @@ PACKAGE = Path(a4wd1_codegen.__file__).resolve().parent
 LAYERS: dict[str, tuple[str, ...]] = {
     "base": ("errors", "contract", "checks", "paramset", "iohelpers", "c_code", "loops", "artifacts", "native"),
     "models": ("params", "arm", "whole_body", "gains", "registry", "signals", "scenarios"),
-    "engine": ("engine",),
+    "engine": ("engine", "plan"),
     "simulation": ("simulate", "control", "manipulator", "mujoco_plant", "plots", "fmu"),
     "studies": ("studies.montecarlo", "studies.cluster", "studies.tuning", "studies.validate", "studies.report",
                 "studies.manipulator_report"),
@@ -97,3 +97,13 @@ def test_no_import_of_the_package_inside_a_function():
     hidden = [f"{mod} imports {dst} inside a function (line {line})"
               for mod, deps in _graph().items() for dst, at_top, line in deps if not at_top]
     assert not hidden, "\n".join(hidden)
+
+
+def test_every_subpackage_is_packaged():
+    """The wheel holds every subpackage: pyproject.toml lists them by hand."""
+    import tomllib
+
+    listed = set(tomllib.loads((PACKAGE.parents[1] / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(PACKAGE.parent).parts) for p in PACKAGE.rglob("__init__.py")
+             if "_generated" not in p.parts}
+    assert found <= listed, sorted(found - listed)

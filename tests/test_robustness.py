@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 # --- bad input --------------------------------------------------------------------------------
 @pytest.mark.parametrize("kwargs, words", [
-    ({"duration": "abc"}, "duration = 'abc': must be a number"),
+    ({"duration": "abc"}, "duration = 'abc': must be a real number"),
     ({"duration": -1.0}, "duration = -1.0"),
     ({"dt": float("nan")}, "dt = nan"),
     ({"duration": 1.0, "dt": 2.0}, "longer than the duration"),
@@ -324,9 +324,9 @@ def test_inputs_are_never_evaluated_past_the_run():
 
 
 @pytest.mark.parametrize("kwargs, words", [
-    ({"duration": True}, "duration = True: must be a number"),
-    ({"dt": 1j}, "dt = 1j: must be a number"),
-    ({"duration": "2"}, "duration = '2': must be a number"),
+    ({"duration": True}, "duration = True: must be a real number"),
+    ({"dt": 1j}, "dt = 1j: must be a real number"),
+    ({"duration": "2"}, "duration = '2': must be a real number"),
     ({"x0": [1j] * 6}, "initial state"),
     ({"x0": "abcdef"}, "initial state"),
     ({"x0": np.zeros(7)}, "initial state has shape (7,)"),

@@ -94,3 +94,46 @@ def real_vector(value: Any, name: str, size: int, names: Sequence[str] | None = 
         which = ", ".join(f"{names[i]} = {arr[i]}" if names else f"{name}[{i}] = {arr[i]}" for i in bad[:4])
         raise InputError(f"{name} has entries that are not finite: {which}; every entry must be finite")
     return arr
+
+
+def in_range(value: Any, name: str, lo: float, hi: float, *, unit: str = "", lo_open: bool = True,
+             hi_open: bool = False) -> float:
+    """``value`` as a float within ``lo .. hi`` (open or closed at each end, as stated), or an
+    :class:`InputError` naming ``name``, the value and the interval."""
+    x = real_number(value, name, unit=unit, what="", magnitude=None)
+    low_ok = x > lo if lo_open else x >= lo
+    high_ok = x < hi if hi_open else x <= hi
+    if not (low_ok and high_ok):
+        interval = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+        said = f"{name} {x:g}" if name.startswith("--") else f"{name} = {x:g}"  # a flag as it was typed
+        raise InputError(f"{said}: must be in {interval}{_suffix(unit)}")
+    return x
+
+
+#: the friction coefficients a run takes: above 10 no rubber-on-floor pair is meant
+MU_RANGE = (0.0, 10.0)
+
+
+def friction(value: Any, name: str = "mu") -> float:
+    """A floor's friction coefficient, in (0, 10]: the one rule of every command and function."""
+    return in_range(value, name, *MU_RANGE)
+
+
+def frictions(text: str, name: str = "--mu") -> tuple[float, ...]:
+    """Comma-separated friction coefficients (``"0.3,0.6,1.0"``), each by :func:`friction`."""
+    pieces = [v.strip() for v in str(text).split(",")]
+    if not pieces or any(not v for v in pieces):
+        raise InputError(f"{name} {text!r}: expected comma-separated numbers, e.g. 0.3,0.6,1.0")
+    out = []
+    for v in pieces:
+        try:
+            number = float(v)
+        except ValueError:
+            raise InputError(f"{name} {text!r}: {v!r} is not a number") from None
+        out.append(friction(number, f"{name} entry"))
+    return tuple(out)
+
+
+def positive(value: Any, name: str, *, unit: str = "s") -> float:
+    """A finite number > 0 (a duration, a step, a bound), or an :class:`InputError` naming it."""
+    return real_number(value, name, unit=unit, rule="> 0", what="", magnitude=None)

@@ -11,6 +11,7 @@ import math
 import sys
 from pathlib import Path
 
+from .checks import friction, frictions, in_range
 from .contract import MU_ESTIMATE
 from .engine import PROGRESS_OPEN
 from .errors import InputError, SimulationError, StaleArtifactError
@@ -24,10 +25,9 @@ from .iohelpers import (
     prepare_folder,
 )
 from .manipulator import GripperTask
-from .params import load_params
+from .plan import plan_run
 from .plots import plot_run
-from .registry import params_class
-from .scenarios import SCENARIOS, get_scenario
+from .scenarios import SCENARIOS
 from .simulate import simulate
 from .studies.manipulator_report import METRIC_NAMES, write_report
 from .studies.montecarlo import monte_carlo
@@ -43,39 +43,9 @@ def _cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
-def _params(path: str | None, model: str, base=None):
-    """The parameters a ``--params`` file gives, over ``base`` (the scenario's), or None."""
-    return load_params(path, base if base is not None else params_class(model).paper()) if path else None
-
-
 def when(t: float) -> str:
     """``at 2.31 s``, or ``never`` for a run that does not settle."""
     return "never" if math.isinf(t) else f"at {t:.2f} s"
-
-
-def with_mu(plant, mu: float):
-    """``plant`` with the floor's friction coefficient ``mu`` (skid-steer plants only)."""
-    if "mu" not in plant.NAMES:
-        raise InputError(f"--mu {mu}: the {plant.MODEL} plant has no friction; use --plant skid_steer")
-    return plant.replace(mu=mu)
-
-
-def override_models(scn, plant_model: str | None, controller_model: str | None):
-    """The scenario with the plant's and the controller's model replaced where named, and
-    nothing else changed. A scenario's own parameters for a model that an override replaces
-    cannot be kept: that combination is refused rather than silently dropped."""
-
-    for label, new, old, own in (("--plant", plant_model, scn.plant_model, scn.plant),
-                                 ("--controller-model", controller_model, scn.controller_model, scn.controller)):
-        if new is None or new == old:
-            continue
-        params_class(new)  # an unknown model is refused here
-        if own is not None:
-            raise InputError(f"{label} {new}: scenario {scn.name!r} has its own {old} parameters, which the "
-                             f"{new} model cannot take; pass --params/--controller-params for the {new} model "
-                             "with a scenario without its own parameters")
-    return scn.with_(plant_model=plant_model or scn.plant_model,
-                     controller_model=controller_model or scn.controller_model)
 
 
 def _check_outputs(args: argparse.Namespace) -> None:
@@ -89,13 +59,10 @@ def _check_outputs(args: argparse.Namespace) -> None:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     _check_outputs(args)
 
-    scn = override_models(get_scenario(args.scenario), args.plant, args.controller_model)
-    plant = _params(args.params, scn.plant_model, scn.plant_params())
-    if args.mu is not None:
-        plant = with_mu(plant or scn.plant_params(), args.mu)
-    ctrl = _params(args.controller_params, scn.controller_model, scn.controller_params())
-    res = simulate(scn, duration=args.duration, dt=args.dt, method=args.method, backend=args.backend,
-                   params=plant, controller_params=ctrl, progress=args.progress or (args.duration or 0) > 60)
+    plan = plan_run(args.scenario, duration=args.duration, dt=args.dt, method=args.method, backend=args.backend,
+                    params_file=args.params, controller_params_file=args.controller_params, plant_model=args.plant,
+                    controller_model=args.controller_model, mu=args.mu)
+    res = simulate(plan, progress=args.progress or plan.duration > 60)
     if args.csv:
         res.to_csv(args.csv)
     if args.plot:
@@ -134,7 +101,7 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
 
     mu_range = None
     if args.mu_range:
-        vals = _mu_list(args.mu_range)
+        vals = frictions(args.mu_range, "--mu-range")
         if len(vals) != 2:
             raise InputError(f"--mu-range {args.mu_range!r}: expected two numbers lo,hi")
         mu_range = vals
@@ -151,22 +118,9 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     return 0
 
 
-def _mu_list(text: str) -> tuple[float, ...]:
-    try:
-        vals = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise InputError(f"--mu {text!r}: expected comma-separated numbers, e.g. 0.3,0.6,1.0") from None
-    for v in vals:
-        if not (math.isfinite(v) and 0 < v <= 10):
-            raise InputError(f"--mu {text!r}: each mu must be in (0, 10]")
-    return vals
-
-
 def _cmd_validate(args: argparse.Namespace) -> int:
-    mus = _mu_list(args.mu)
-    duration = None if args.duration is None else float(args.duration)
-    if duration is not None and not (math.isfinite(duration) and 3.0 < duration <= 600.0):
-        raise InputError(f"--duration {args.duration}: must be in (3, 600] s")
+    mus = frictions(args.mu)
+    duration = None if args.duration is None else in_range(args.duration, "--duration", 3.0, 600.0, unit="s")
     v = write_validation(args.out, mus, duration, progress=not args.quiet)  # checks the folder before any run
     for mu, ex, eb in v.model_errors():
         print(f"mu = {mu:g}: skid_steer vs MuJoCo: x_G(2 s) {100 * ex:.2f} % (limit {STRAIGHT_TOL:.0%}), "
@@ -202,16 +156,10 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 
 def _cmd_manipulator(args: argparse.Namespace) -> int:
-    duration = float(args.duration)
-    if not (math.isfinite(duration) and 6.0 <= duration <= 600.0):
-        raise InputError(f"--duration {args.duration}: must be in [6, 600] s")
+    duration = in_range(args.duration, "--duration", 6.0, 600.0, unit="s", lo_open=False)
 
     task = GripperTask(**{k: getattr(args, k) for k in ("reach", "height", "radius", "sweep", "period", "pitch")})
-    mu = None
-    if args.mu is not None:
-        mu = float(args.mu)
-        if not (math.isfinite(mu) and 0 < mu <= 10):
-            raise InputError(f"--mu {args.mu}: must be in (0, 10]")
+    mu = None if args.mu is None else friction(args.mu, "--mu")
     runs = write_report(args.out, duration, mujoco=not args.no_mujoco, task=task, mu=mu)
     for name, r in runs.items():
         m = r.metrics()

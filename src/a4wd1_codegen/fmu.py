@@ -34,10 +34,10 @@ from .errors import InputError, StaleArtifactError
 from .iohelpers import atomic_write, check_output, prepare_folder
 from .manipulator import ARM_IN_P, GripperTask, ManipulatorParams
 from .params import PARAM_UNITS
+from .plan import initial_state
 from .registry import params_class
 from .scenarios import PAPER_ELLIPSE, get_scenario
 from .signals import Ellipse, NoPerturbation
-from .simulate import initial_state
 
 #: FMI unit names of the quantities used, with their SI base-unit exponents.
 UNITS: dict[str, dict[str, int]] = {

@@ -19,37 +19,35 @@ import numpy as np
 
 from .artifacts import Functions, load
 from .engine import (
-    XI_BYTES_PER_STEP,
     Progress,
-    check_budget,
-    check_rk4_step,
-    default_step,
-    fastest_rate,
     pad_rows,
     rk4_run,
     rk4_run_signals,
     signal_chunk,
     step_inputs,
-    time_grid,
 )
 from .errors import InputError, SimulationError
 from .iohelpers import atomic_write_text
 from .native import evaluate, native_function
 from .params import Params
-from .registry import controller_params_class, params_class
-from .scenarios import Scenario, get_scenario
+from .plan import (  # noqa: F401 - re-exported
+    DET_PHI_MIN,
+    METHODS,
+    TAU_LIMIT,
+    RunPlan,
+    closed_loop_start,
+    initial_state,
+    plan_run,
+    runs_own_controller,
+)
+from .scenarios import Scenario
 
-METHODS = ("rk4", "cvodes")
 CSV_COLUMNS = ("t", "x_G", "y_G", "theta", "phi_R", "phi_L", "dphi_R", "dphi_L",
                "x_F", "y_F", "x_d", "y_d", "e1", "e2", "tau_R", "tau_L")
 #: the CSV of a skid-steer plant: its state (theta and its rate included) and each wheel's slip speed
 SKID_CSV_COLUMNS = ("t", "x_G", "y_G", "theta", "phi_R", "phi_L", "dx_G", "dy_G", "dtheta", "dphi_R", "dphi_L",
                     "x_F", "y_F", "x_d", "y_d", "e1", "e2", "tau_R", "tau_L",
                     "slip_RF", "slip_RR", "slip_LF", "slip_LR")
-#: |det Phi| below this (m^2/rad^2) is treated as singular
-DET_PHI_MIN = 1e-9
-#: default bound on |tau| (N m) beyond which a run is declared a runaway
-TAU_LIMIT = 1e3
 
 
 @dataclass(frozen=True)
@@ -151,13 +149,6 @@ def slip_speeds(X: np.ndarray, plant: Params, backend: str = "c") -> np.ndarray:
     return out[:n]
 
 
-def runs_own_controller(scn: Scenario) -> bool:
-    """The plant runs its own model's controller (the skid-steer one, whose state starts from
-    ``control_init``), not the NPID and torque law of a no-slip model."""
-    return (scn.plant_model == scn.controller_model
-            and controller_params_class(scn.controller_model) is not params_class(scn.controller_model))
-
-
 def _positive_finite(name: str, value: Any) -> float:
     if isinstance(value, (bool, str, bytes, complex)):
         raise InputError(f"{name} = {value!r}: must be a number")
@@ -170,47 +161,8 @@ def _positive_finite(name: str, value: Any) -> float:
     return v
 
 
-def initial_state(scn: Scenario, plant: Params) -> np.ndarray:
-    """xi0 = [x_G, y_G, phi_R, phi_L, 0, 0, 0, 0]: F at y_d(0) + offset, heading along the path, at rest.
-
-    On the skid-steer plant, xi0 = [x_G, y_G, theta, 0, 0, 0 (5 rates), 0, 0]."""
-    y, yd, _ = scn.trajectory(np.array([0.0]))
-    th = math.atan2(yd[0, 1], yd[0, 0]) + scn.heading_offset if np.any(yd[0]) else scn.heading_offset
-    F = y[0] + np.asarray(scn.start_offset, dtype=float)
-    G = F - plant.f_G * np.array([math.cos(th), math.sin(th)])
-    if not plant.CONSTRAINED:
-        return np.concatenate([[G[0], G[1], th], np.zeros(9)])
-    half = th / (2 * plant.c)  # theta = c (phi_R - phi_L)
-    return np.array([G[0], G[1], half, -half, 0.0, 0.0, 0.0, 0.0])
-
-
-def closed_loop_start(F: Functions, scn: Scenario, plant: Params, pc: np.ndarray, x0: np.ndarray | None = None,
-                      own_controller: bool = False) -> np.ndarray:
-    """xi0: the plant's state (given, else :func:`initial_state`) and the controller's. A plant's
-    own skid-steer controller starts from ``control_init`` at that state; the NPID integral of
-    the no-slip controllers at zero."""
-    xi = initial_state(scn, plant) if x0 is None else x0
-    if not own_controller:
-        return xi
-    x = xi[:plant.n_state]
-    s0 = np.asarray(load("casadi", model=plant.MODEL)["control_init"](x, pc)).reshape(-1)
-    return np.concatenate([x, s0])
-
-
-def _check_state(xi0: Any, n: int = 6) -> np.ndarray:
-    try:
-        arr = np.asarray(xi0, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"initial state {xi0!r}: must be an array of {n} or {n + 2} real numbers") from None
-    if arr.shape not in ((n + 2,), (n,)):
-        raise InputError(f"initial state has shape {arr.shape}: expected ({n},) [x] or ({n + 2},) [x; z]")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"initial state {arr.tolist()} is not finite")
-    return np.concatenate([arr, np.zeros(2)]) if arr.size == n else arr
-
-
 def simulate(
-    scenario: str | Scenario = "test3",
+    scenario: str | Scenario | RunPlan = "test3",
     *,
     duration: float | None = None,
     dt: float | None = None,
@@ -227,8 +179,10 @@ def simulate(
 
     Parameters
     ----------
-    scenario : str or Scenario
-        A name from :data:`a4wd1_codegen.scenarios.SCENARIOS` or a :class:`Scenario`.
+    scenario : str, Scenario or RunPlan
+        A name from :data:`a4wd1_codegen.scenarios.SCENARIOS`, a :class:`Scenario`, or a run
+        resolved by :func:`a4wd1_codegen.plan.plan_run` (then the other arguments but
+        ``progress`` are the plan's).
     duration, dt : float, optional
         Simulated time and step [s] (defaults: the scenario's). ``rk4`` takes
         ``ceil(duration/dt)`` steps of exactly ``dt``; ``cvodes`` samples every ``dt``.
@@ -252,46 +206,19 @@ def simulate(
     SimResult
         ``t, x, z, y, y_d, e, tau`` arrays, one row per sample.
     """
-    scn = get_scenario(scenario)
-    if method not in METHODS:
-        raise InputError(f"unknown method {method!r}: expected one of {', '.join(METHODS)}")
-    T = _positive_finite("duration", scn.duration if duration is None else duration)
-    tau_limit = _positive_finite("tau_limit", tau_limit)
-    plant = params or scn.plant_params()
-    if not isinstance(plant, Params):
-        raise InputError(f"params = {plant!r}: expected a Params object (e.g. params_class('{scn.plant_model}').paper())")
-    h = default_step(scn, plant) if dt is None else _positive_finite("dt", dt)
-    if h > T:
-        raise InputError(f"dt = {h} s is longer than the duration {T} s")
-    if method == "rk4":
-        check_rk4_step(h, fastest_rate(plant), f"the {plant.MODEL} plant", default_step(scn, plant))
-    same = scn.plant_model == scn.controller_model
-    own = runs_own_controller(scn)
-    ctrl = controller_params or (params if params is not None and scn.controller is None and same and not own
-                                 else scn.controller_params())
-    if not params_class(scn.controller_model).CONSTRAINED and not same:
-        raise InputError(f"controller model {scn.controller_model!r} runs on its own plant model only "
-                         f"(the plant here is {scn.plant_model!r})")
-    for label, p_, want, model in (("params", plant, params_class(scn.plant_model), scn.plant_model),
-                                   ("controller_params", ctrl, controller_params_class(scn.controller_model),
-                                    scn.controller_model)):
-        if type(p_) is not want:
-            raise InputError(f"{label} = {p_!r}: expected a {want.__name__} (the {model} model)")
-    F = functions or load(backend, model=scn.plant_model)
-    suffix = "" if same else f"_ctrl_{scn.controller_model}"
-    p, pc = plant.as_vector(), ctrl.as_vector()
-    g = scn.gains.as_vector()
-    xi0 = closed_loop_start(F, scn, plant, pc, None if x0 is None else _check_state(x0, plant.n_state),
-                            own_controller=own)
-    if not own:
-        Fc = F if same else load(F.backend, model=scn.controller_model)
-        # det Phi = -r^2 f_G / L does not depend on the state
-        det = float(np.linalg.det(evaluate(Fc, "decoupling_matrix", np.zeros(4), pc)[0].reshape(2, 2)))
-        if abs(det) < DET_PHI_MIN:
-            raise InputError(f"decoupling matrix nearly singular: |det Phi| = {abs(det):.3g} < {DET_PHI_MIN} (f_G = {ctrl.f_G} m)")
+    if isinstance(scenario, RunPlan):
+        plan = scenario
+    else:
+        plan = plan_run(scenario, duration=duration, dt=dt, method=method, backend=backend, params=params,
+                        controller_params=controller_params, x0=x0, tau_limit=tau_limit, functions=functions)
+    return run(plan, progress=progress)
 
-    n_steps, h = time_grid(T, h)
-    check_budget(n_steps, XI_BYTES_PER_STEP, f"duration / dt = {T:g} / {h:g} s")
+
+def run(plan: RunPlan, progress: bool = False) -> SimResult:
+    """Run a resolved plan (:func:`a4wd1_codegen.plan.plan_run`)."""
+    scn, plant, ctrl, F, method = plan.scenario, plan.plant, plan.controller, plan.functions, plan.method
+    p, pc, g = plant.as_vector(), ctrl.as_vector(), scn.gains.as_vector()
+    xi0, h, n_steps, suffix, tau_limit = plan.xi0, plan.dt, plan.n_steps, plan.suffix, plan.tau_limit
     t = np.arange(n_steps + 1) * h
     bar = Progress(progress, n_steps * h, f"{scn.name} {method}")
     if method == "rk4":

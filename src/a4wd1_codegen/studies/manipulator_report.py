@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..artifacts import load
+from ..checks import friction
 from ..contract import MU_ESTIMATE
 from ..iohelpers import atomic_write_text, prepare_folder
 from ..manipulator import (
@@ -40,7 +41,7 @@ METRIC_NAMES = (("platform_rms_mm", "F: RMS ‖e‖ [mm]"), ("platform_max_mm", 
 def run_all(duration: float = 20.0, mujoco: bool = True, task: GripperTask | None = None, mu: float | None = None
             ) -> dict[str, ManipulatorResult]:
     """The report's runs; ``mu``: the floor's friction (the controller keeps its preset's estimate, 0.6)."""
-    robot = ManipulatorParams.paper() if mu is None else ManipulatorParams.paper().replace(mu=mu)
+    robot = ManipulatorParams.paper() if mu is None else ManipulatorParams.paper().replace(mu=friction(mu))
     ctrl = ManipulatorControllerParams.paper()
     runs = study(duration=duration, task=task, robot=robot, controller=ctrl)
     if mujoco:

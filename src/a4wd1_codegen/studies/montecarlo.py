@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..artifacts import load, manifest
+from ..checks import friction, positive
 from ..engine import (
     MAX_STEPS,
     XI_BYTES_PER_STEP,
@@ -47,10 +48,10 @@ from ..errors import InputError, SimulationError, StaleArtifactError
 from ..iohelpers import atomic_write_text
 from ..native import evaluate
 from ..params import Params
+from ..plan import RunPlan, closed_loop_start, runs_own_controller
 from ..plots import plot_montecarlo
 from ..scenarios import Scenario, get_scenario
 from ..signals import NoPerturbation, RandomPerturbation
-from ..simulate import closed_loop_start, runs_own_controller
 from .cluster import batches, run_on_dask
 
 #: the most threads a study starts (the C releases the GIL; more than the cores gains nothing)
@@ -344,7 +345,7 @@ def _check_total(runs: int, n_steps: int) -> None:
 
 
 def monte_carlo(
-    scenario: str | Scenario = "test4",
+    scenario: str | Scenario | RunPlan = "test4",
     *,
     runs: int = 1000,
     duration: float = 20.0,
@@ -372,21 +373,28 @@ def monte_carlo(
     that forking it is safe) and the study can be sent to another process (a scenario of
     built-in signals), else threads. The rows are the same on every
     engine and for any number of workers."""
-    scn = get_scenario(scenario)
+    if isinstance(scenario, RunPlan):  # a resolved run: its plant is the nominal one, its step the default
+        plan = scenario
+        scn = plan.scenario.with_(plant=plan.plant, controller=plan.controller)
+        dt = plan.dt if dt is None else dt
+    else:
+        scn = get_scenario(scenario)
     nominal = scn.plant_params()
     if mu_range is not None:
         if "mu" not in nominal.NAMES:
             raise InputError(f"mu_range = {mu_range!r}: the {nominal.MODEL} plant has no friction; use a skid_steer scenario")
-        lo, hi = (float(v) for v in mu_range)
-        if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
-            raise InputError(f"mu_range = {mu_range!r}: needs 0 < lo <= hi, finite")
+        try:
+            lo, hi = (friction(v, "mu_range entry") for v in mu_range)
+        except (TypeError, ValueError):
+            raise InputError(f"mu_range = {mu_range!r}: expected two numbers (lo, hi)") from None
+        if lo > hi:
+            raise InputError(f"mu_range = {mu_range!r}: needs lo <= hi")
         mu_range = (lo, hi)
     dt_given = dt is not None
     if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
         raise InputError(f"runs = {runs!r}: must be an integer >= 1")
-    for name, val in (("duration", duration), ("dt", scn.dt if dt is None else dt)):
-        if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val) or val <= 0:
-            raise InputError(f"{name} = {val!r}: must be finite and > 0")
+    duration = positive(duration, "duration")
+    dt = None if dt is None else positive(dt, "dt")
     if not (0.0 <= uncertainty < 1.0):
         raise InputError(f"uncertainty = {uncertainty}: must be in [0, 1)")
     eta_bound = float(scn.perturbation.bound if eta is None else eta)

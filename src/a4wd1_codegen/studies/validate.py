@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ..artifacts import load
+from ..checks import friction
 from ..contract import MU_ESTIMATE
 from ..control import CONTROLLERS, make_controller
 from ..errors import InputError
@@ -32,9 +33,9 @@ from ..iohelpers import atomic_write_text, prepare_folder
 from ..manipulator import ManipulatorControllerParams, ManipulatorParams, run_sampled
 from ..mujoco_plant import TIMESTEP, ModelRobot, MujocoRobot
 from ..params import Params, RigidBodyParams, SkidControllerParams, SkidSteerParams
+from ..plan import initial_state
 from ..plots import new_figure, save_figure
 from ..scenarios import get_scenario
-from ..simulate import initial_state
 
 MUS = (0.3, MU_ESTIMATE, 1.0)
 CONTROL_DT = 1e-3
@@ -212,10 +213,7 @@ def run_validation(mus=MUS, duration: float | None = None, controllers=CONTROLLE
     """Run the three experiments at each mu (MuJoCo also at half its time step), and the mobile
     manipulator's scenario."""
     t0 = time.perf_counter()
-    mus = tuple(float(m) for m in mus)
-    for m in mus:
-        if not (math.isfinite(m) and m > 0):
-            raise InputError(f"mu = {m}: must be finite and > 0")
+    mus = tuple(friction(m) for m in mus)
     straight, brk, yaw, tracks, half, manip = {}, {}, {}, [], [], []
     for mu in mus:
         for name in ROBOTS:
