@@ -1,19 +1,34 @@
-"""The FMUs of ``a4wd1 fmu``: FMPy's validator finds no problem, and FMPy's simulation of each
-agrees with the runtime (the closed loop with ``simulate("test2")``, the open loops with an
-independent integration of the generated dynamics)."""
+"""The FMUs of ``a4wd1 fmu``, FMI 2 and FMI 3, each with model exchange (ME) and co-simulation
+(CS): FMPy's validator finds no problem, and FMPy's simulation of each kind agrees with the
+runtime (the closed loop with ``simulate("test2")``, the open loops with independent
+integrations of the generated dynamics: RK4 with the FMU's step, CVODES, Radau)."""
 
 from __future__ import annotations
 
+import dataclasses
+import os
+import re
+import shutil
+import stat
+import sys
+import tempfile
 import zipfile
 
+import casadi as ca
 import fmpy  # in the [dev] extra: a missing one fails the suite, it never skips it
 import numpy as np
 import pytest
 
 import a4wd1_codegen as a4
 from a4wd1_codegen.artifacts import manifest
-from a4wd1_codegen.fmu import FMUS, build_all
+from a4wd1_codegen.fmu import FMUS, VERSIONS, build_all, build_fmu
 from a4wd1_codegen.params import params_class
+
+KINDS = ("ModelExchange", "CoSimulation")
+#: the co-simulation step of each FMU: 1 ms, or the round step that keeps h |lambda| <= 2 for
+#: the friction's fastest mode (skid_steer: lambda = 9293 1/s)
+STEPS = {"a4wd1_paper": 1e-3, "a4wd1_rigid_body": 1e-3, "a4wd1_paper_closed_loop": 1e-3, "a4wd1_skid_steer": 2e-4,
+         "a4wd1_mobile_manipulator": 2e-4}
 
 
 @pytest.fixture(scope="module")
@@ -21,89 +36,226 @@ def fmus(tmp_path_factory):
     return build_all(tmp_path_factory.mktemp("fmu"))
 
 
+@pytest.mark.slow
 def test_every_fmu_validates_with_no_problem(fmus):
     from fmpy.validation import validate_fmu
 
-    assert set(fmus) == set(FMUS)
-    for name, path in fmus.items():
-        assert validate_fmu(str(path)) == [], name
+    assert set(fmus) == {(n, v) for n in FMUS for v in VERSIONS}
+    for (name, version), path in fmus.items():
+        assert path.parent.name == f"fmi{version}" and path.name == f"{name}.fmu"
+        assert validate_fmu(str(path)) == [], (name, version)
+        md = fmpy.read_model_description(str(path), validate=True)
+        assert md.fmiVersion == f"{version}.0"
+        assert md.modelExchange.modelIdentifier == md.coSimulation.modelIdentifier == name
         with zipfile.ZipFile(path) as z:  # a binary for this platform, and the sources
             names = z.namelist()
-        assert any(n.startswith("binaries/") and n.endswith((".so", ".dylib", ".dll")) for n in names), names
-        assert f"sources/{name}.c" in names
+        plat = fmpy.platform if version == 2 else fmpy.platform_tuple
+        assert f"binaries/{plat}/{name}{fmpy.sharedLibraryExtension}" in names, names
+        assert {"sources/a4wd1.c", "sources/model.h", "sources/config.h", f"sources/fmi{version}.c"} <= set(names)
+        assert ("sources/buildDescription.xml" in names) == (version == 3)
+        byname = {v.name: v for v in md.modelVariables}
+        step = byname["fixed_step"]
+        assert (step.causality, step.variability) == ("parameter", "fixed")
+        assert float(step.start) == STEPS[name]
+        assert md.defaultExperiment.stepSize == step.start
+        for v in md.modelVariables:  # every state has its derivative, of the right unit
+            if v.derivative is not None:
+                want = {"m": "m/s", "rad": "rad/s", "m/s": "m/s2", "rad/s": "rad/s2", "rad.s": "rad"}[v.derivative.unit]
+                assert v.unit == want and v.name == f"der({v.derivative.name})"
+        assert len(md.derivatives) == sum(v.derivative is not None for v in md.modelVariables)
 
 
-def test_closed_loop_fmu_starts_at_test2_and_matches_the_runtime(fmus):
-    md = fmpy.read_model_description(str(fmus["a4wd1_paper_closed_loop"]))
+@pytest.mark.slow
+def test_the_model_structure_has_the_generated_sparsity(fmus):
+    """The open loops' outputs depend on the coordinates the generated ``output`` reads, their
+    derivatives on what ``forward_dynamics``' Jacobian says; the closed loop's depend on time
+    too, so they name no dependencies (all)."""
+    for version in VERSIONS:
+        md = fmpy.read_model_description(str(fmus[("a4wd1_skid_steer", version)]))
+        F = a4.load("casadi", model="skid_steer")
+        deps = {u.variable.name: sorted(d.name for d in u.dependencies) for u in md.outputs}
+        sp = np.asarray(ca.DM(F.output.jac_sparsity(0, 0), 1)) != 0
+        names = manifest()["models"]["skid_steer"]["state"]
+        assert deps["x_F"] == sorted(n for j, n in enumerate(names[:sp.shape[1]]) if sp[0, j])
+        assert "theta" in deps["x_F"] and "tau_R" not in deps["x_F"]
+        ders = {u.variable.name: {d.name for d in u.dependencies} for u in md.derivatives}
+        assert ders["der(x_G)"] == {"dx_G"}
+        assert "tau_R" in ders["der(dphi_R)"] and "tau_L" in ders["der(dphi_L)"]
+        md = fmpy.read_model_description(str(fmus[("a4wd1_paper_closed_loop", version)]))
+        assert all(u.dependencies is None or len(u.dependencies) > 0 for u in md.outputs)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("version", VERSIONS)
+@pytest.mark.parametrize("kind", KINDS)
+def test_closed_loop_fmu_starts_at_test2_and_matches_the_runtime(fmus, version, kind):
+    path = str(fmus[("a4wd1_paper_closed_loop", version)])
+    md = fmpy.read_model_description(path)
     start = {v.name: float(v.start) for v in md.modelVariables if v.start is not None}
     scn = a4.get_scenario("test2")
-    g = scn.gains.as_vector()
-    assert [start[n] for n in manifest()["gains"]] == pytest.approx(g, abs=0)
+    assert [start[n] for n in manifest()["gains"]] == pytest.approx(scn.gains.as_vector(), abs=0)
     from a4wd1_codegen.simulate import initial_state
 
     xi0 = initial_state(scn, scn.plant_params())
-    assert [start[n] for n in manifest()["closed_loop_state"]] == pytest.approx(xi0, abs=1e-15)
+    assert [start[n] for n in manifest()["closed_loop_state"]] == pytest.approx(xi0, abs=0)
     assert {v.name for v in md.modelVariables if v.causality == "output"} == {"x_F", "y_F", "e1", "e2", "tau_R", "tau_L"}
-    res = fmpy.simulate_fmu(str(fmus["a4wd1_paper_closed_loop"]), stop_time=20.0, output_interval=0.01,
-                            relative_tolerance=1e-11, output=["x_F", "y_F", "e1", "e2", "tau_R", "tau_L"])
-    ref = a4.simulate("test2")
+    opts = {"relative_tolerance": 1e-11} if kind == "ModelExchange" else {}
+    res = fmpy.simulate_fmu(path, fmi_type=kind, stop_time=20.0, output_interval=0.01,
+                            output=["x_F", "y_F", "e1", "e2", "tau_R", "tau_L"], **opts)
+    ref = a4.simulate("test2")  # the generated RK4 loop, h = 1 ms
     idx = np.rint(res["time"] / ref.t[1]).astype(int)
     assert res["time"][-1] == pytest.approx(20.0)
-    for col, want in (("x_F", ref.y[:, 0]), ("y_F", ref.y[:, 1]), ("e1", ref.e[:, 0]), ("e2", ref.e[:, 1])):
-        assert np.abs(res[col] - want[idx]).max() < 1e-6, col  # measured: 2e-10 m
-    assert np.abs(res["tau_R"] - ref.tau[idx, 0]).max() < 1e-6
-    assert np.abs(res["tau_L"] - ref.tau[idx, 1]).max() < 1e-6
+    # ME: FMPy's CVode against RK4 (measured 1.8e-10 m); CS: the same RK4 steps (measured 7e-14 m)
+    tol = 1e-6 if kind == "ModelExchange" else 1e-9
+    for col, want in (("x_F", ref.y[:, 0]), ("y_F", ref.y[:, 1]), ("e1", ref.e[:, 0]), ("e2", ref.e[:, 1]),
+                      ("tau_R", ref.tau[:, 0]), ("tau_L", ref.tau[:, 1])):
+        assert np.abs(res[col] - want[idx]).max() < tol, col
     assert np.ptp(res["x_F"]) > 1.9 and np.abs(res["tau_R"]).max() > 1e-3  # it goes round the ellipse
 
 
-def test_closed_loop_fmu_parameters_change_the_run(fmus):
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", KINDS)
+def test_closed_loop_fmu_parameters_change_the_run(fmus, kind):
     """The gains and the ellipse are live parameters: a larger ellipse and other gains give the
     runtime's answer for that scenario."""
     from a4wd1_codegen.gains import Gains
     from a4wd1_codegen.signals import Ellipse
+    from a4wd1_codegen.simulate import initial_state
 
-    res = fmpy.simulate_fmu(str(fmus["a4wd1_paper_closed_loop"]), stop_time=5.0, output_interval=0.01,
-                            relative_tolerance=1e-11, output=["e1", "e2"],
-                            start_values={"ellipse_a": 1.5, "k_p1": 4.0, "k_p2": 4.0})
+    opts = {"relative_tolerance": 1e-11} if kind == "ModelExchange" else {}
+    res = fmpy.simulate_fmu(str(fmus[("a4wd1_paper_closed_loop", 2)]), fmi_type=kind, stop_time=5.0,
+                            output_interval=0.01, output=["e1", "e2"],
+                            start_values={"ellipse_a": 1.5, "k_p1": 4.0, "k_p2": 4.0}, **opts)
     base = a4.get_scenario("test2")
     g = base.gains
     scn = a4.Scenario(**{**base.__dict__, "name": "fmu-check", "duration": 5.0,
-                                   "trajectory": Ellipse(a=1.5, b=0.6, period=20.0),
-                                   "gains": Gains(k_p=(4.0, 4.0), k_d=g.k_d, k_i=g.k_i, gamma=g.gamma)})
+                         "trajectory": Ellipse(a=1.5, b=0.6, period=20.0),
+                         "gains": Gains(k_p=(4.0, 4.0), k_d=g.k_d, k_i=g.k_i, gamma=g.gamma)})
     # the FMU keeps Test 2's start state; the runtime starts F on the (new) ellipse: start it there
-    from a4wd1_codegen.simulate import initial_state
-
     ref = a4.simulate(scn, x0=initial_state(base, base.plant_params()))
     idx = np.rint(res["time"] / ref.t[1]).astype(int)
+    assert np.abs(ref.e[idx, 0]).max() > 0.1  # the larger ellipse is felt
     assert np.abs(res["e1"] - ref.e[idx, 0]).max() < 1e-6
     assert np.abs(res["e2"] - ref.e[idx, 1]).max() < 1e-6
 
 
-@pytest.mark.parametrize("model", ["paper", "rigid_body", "skid_steer"])
-def test_open_loop_fmu_matches_the_generated_dynamics(fmus, model):
+def _rk4(F, x0, tau, p, h, n):
+    """Classical RK4 on the generated forward dynamics, the inputs held."""
+    f = F.forward_dynamics
+    X = [np.asarray(x0, float)]
+    x = X[0]
+    for _ in range(n):
+        k1 = np.asarray(f(x, tau, p)).ravel()
+        k2 = np.asarray(f(x + h / 2 * k1, tau, p)).ravel()
+        k3 = np.asarray(f(x + h / 2 * k2, tau, p)).ravel()
+        k4 = np.asarray(f(x + h * k3, tau, p)).ravel()
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        X.append(x)
+    return np.array(X)
+
+
+def _cvodes(F, x0, tau, p, t):
+    x = ca.MX.sym("x", len(x0))
+    integ = ca.integrator("fd", "cvodes", {"x": x, "ode": F.forward_dynamics(x, tau, p)}, 0.0, t[1:].tolist(),
+                          {"abstol": 1e-12, "reltol": 1e-12, "max_num_steps": 1_000_000})
+    return np.vstack([x0, np.asarray(integ(x0=x0)["xf"]).T])
+
+
+def _outputs(F, X, p):
+    nq = F.output.size1_in(0)
+    return np.array([np.asarray(F.output(x[:nq], p)).ravel() for x in X])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("version", VERSIONS)
+def test_skid_steer_cs_takes_the_rk4_steps_of_its_fixed_step(fmus, version):
+    """The skid-steer open loop under a constant torque: CS (default step 0.2 ms, below RK4's
+    limit for its friction) gives RK4's numbers on the generated forward dynamics, and CVODES'
+    to 1e-6 m; ME (FMPy's CVode) gives CVODES'."""
+    model, tau, stop = "skid_steer", np.array([0.05, 0.03]), 1.0
+    F = a4.load("casadi", model=model)
+    p = params_class(model).paper().as_vector()
+    n = F.forward_dynamics.size1_in(0)
+    h = float(fmpy.read_model_description(str(fmus[(f"a4wd1_{model}", version)])).defaultExperiment.stepSize)
+    assert h == 2e-4
+    inp = np.array([(0.0, *tau), (stop, *tau)], dtype=[("time", float), ("tau_R", float), ("tau_L", float)])
+    X = _rk4(F, np.zeros(n), tau, p, h, round(stop / h))
+    t = np.arange(0, round(stop / 0.01) + 1) * 0.01
+    Y_rk4 = _outputs(F, X[::50], p)
+    Y_cv = _outputs(F, _cvodes(F, np.zeros(n), tau, p, t), p)
+    assert np.hypot(*Y_cv[-1]) > 0.05  # it moved
+    assert np.abs(Y_rk4 - Y_cv).max() < 1e-6
+    for kind in KINDS:
+        opts = {"relative_tolerance": 1e-10} if kind == "ModelExchange" else {}
+        res = fmpy.simulate_fmu(str(fmus[(f"a4wd1_{model}", version)]), fmi_type=kind, stop_time=stop,
+                                output_interval=0.01, input=inp, output=["x_F", "y_F"], **opts)
+        assert len(res) == len(t)
+        got = np.column_stack([res["x_F"], res["y_F"]])
+        assert np.abs(got - Y_cv).max() < 1e-6, kind
+        if kind == "CoSimulation":
+            assert np.abs(got - Y_rk4).max() < 1e-10  # the same RK4 steps
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("version", VERSIONS)
+def test_skid_steer_cs_refuses_a_step_beyond_rk4s_limit(fmus, version, capsys):
+    """RK4 is stable for h |lambda| < 2.78; the FMU finds lambda (the fastest mode at rest) for
+    its current parameters, as the runtime's ``fastest_rate``, and refuses a longer step in one
+    logged line; a larger friction coefficient lowers the limit."""
+    from a4wd1_codegen.simulate import fastest_rate
+
+    path = str(fmus[("a4wd1_skid_steer", version)])
+    P = params_class("skid_steer").paper()
+    lam = fastest_rate(P)
+    limit = 2.78 / lam
+    assert fmpy.simulate_fmu(path, fmi_type="CoSimulation", stop_time=0.01, output_interval=0.01,
+                             start_values={"fixed_step": 0.97 * limit})["time"][-1] == pytest.approx(0.01)
+    for start, lam_want in (({"fixed_step": 1e-3}, lam), ({"fixed_step": 1.03 * limit}, lam),
+                            ({"mu": 1.2}, fastest_rate(dataclasses.replace(P, mu=1.2)))):
+        capsys.readouterr()
+        with pytest.raises(Exception, match="ExitInitializationMode"):  # FMPy's logger prints the FMU's message
+            fmpy.simulate_fmu(path, fmi_type="CoSimulation", stop_time=0.01, output_interval=0.01, start_values=start)
+        (msg,) = [m.removeprefix("[ERROR] ") for m in capsys.readouterr().out.splitlines() if "too large for RK4" in m]
+        assert "\n" not in msg and msg.startswith(f"fixed_step = {start.get('fixed_step', 2e-4):g} s")
+        got = float(re.search(r"fastest mode is ([0-9.e+]+) 1/s", msg).group(1))
+        assert got == pytest.approx(lam_want, rel=1e-3), msg
+    # model exchange leaves the step to the importer's solver
+    res = fmpy.simulate_fmu(path, fmi_type="ModelExchange", stop_time=0.01, output_interval=0.01,
+                            start_values={"fixed_step": 1e-3})
+    assert res["time"][-1] == pytest.approx(0.01)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model", ["paper", "rigid_body"])
+@pytest.mark.parametrize("version", VERSIONS)
+def test_open_loop_fmu_matches_the_generated_dynamics(fmus, model, version):
     from scipy.integrate import solve_ivp
 
     tau = np.array([0.05, 0.03])
     stop = 1.0
-    inp = np.array([(0.0, *tau), (stop, *tau)], dtype=[("time", float), ("tau_R", float), ("tau_L", float)])
-    res = fmpy.simulate_fmu(str(fmus[f"a4wd1_{model}"]), stop_time=stop, output_interval=0.01, input=inp,
-                            relative_tolerance=1e-10, output=["x_F", "y_F"])
     F = a4.load("casadi", model=model)
     p = params_class(model).paper().as_vector()
     n = F.forward_dynamics.size1_in(0)
-    sol = solve_ivp(lambda t, x: np.asarray(F.forward_dynamics(x, tau, p)).ravel(), (0, stop), np.zeros(n),
-                    method="Radau", rtol=1e-11, atol=1e-13, t_eval=res["time"])
-    nq = F.output.size1_in(0)
-    y = np.array([np.asarray(F.output(x[:nq], p)).ravel() for x in sol.y.T])
-    assert np.hypot(*y[-1]) > 0.05  # it moved
-    assert np.abs(res["x_F"] - y[:, 0]).max() < 1e-7
-    assert np.abs(res["y_F"] - y[:, 1]).max() < 1e-7
+    inp = np.array([(0.0, *tau), (stop, *tau)], dtype=[("time", float), ("tau_R", float), ("tau_L", float)])
+    for kind in KINDS:
+        opts = {"relative_tolerance": 1e-10} if kind == "ModelExchange" else {}
+        res = fmpy.simulate_fmu(str(fmus[(f"a4wd1_{model}", version)]), fmi_type=kind, stop_time=stop,
+                                output_interval=0.01, input=inp, output=["x_F", "y_F"], **opts)
+        sol = solve_ivp(lambda t, x: np.asarray(F.forward_dynamics(x, tau, p)).ravel(), (0, stop), np.zeros(n),
+                        method="Radau", rtol=1e-11, atol=1e-13, t_eval=res["time"])
+        y = _outputs(F, sol.y.T, p)
+        assert np.hypot(*y[-1]) > 0.05  # it moved
+        assert np.abs(res["x_F"] - y[:, 0]).max() < 1e-7, kind
+        assert np.abs(res["y_F"] - y[:, 1]).max() < 1e-7, kind
 
 
-def test_whole_body_fmu_matches_the_generated_dynamics(fmus):
+@pytest.mark.slow
+@pytest.mark.parametrize("version", VERSIONS)
+def test_whole_body_fmu_matches_the_generated_dynamics(fmus, version):
     """The mobile manipulator's FMU from its start (the arm on its first target): the servos hold
     the arm against gravity plus a little, the sides push unequally; F and the gripper as an
-    independent integration (Radau) of the generated whole-body dynamics gives them."""
+    independent integration (Radau) of the generated whole-body dynamics gives them, in ME and
+    in CS (RK4 with the FMU's step)."""
     from scipy.integrate import solve_ivp
 
     from a4wd1_codegen.manipulator import GripperTask, ManipulatorParams, initial_state
@@ -119,34 +271,110 @@ def test_whole_body_fmu_matches_the_generated_dynamics(fmus):
     stop = 0.5
     inp = np.array([(0.0, *tau), (stop, *tau)], dtype=[("time", float)] + [(n, float) for n in names])
     out = ["x_F", "y_F", "x_gripper", "y_gripper", "z_gripper"]
-    res = fmpy.simulate_fmu(str(fmus["a4wd1_mobile_manipulator"]), stop_time=stop, output_interval=0.01, input=inp,
-                            relative_tolerance=1e-10, output=out)
+    t = np.arange(51) * 0.01
     sol = solve_ivp(lambda t, x: np.asarray(F.forward_dynamics(x, tau, p)).ravel(), (0, stop), x0,
-                    method="Radau", rtol=1e-11, atol=1e-13, t_eval=res["time"])
+                    method="Radau", rtol=1e-11, atol=1e-13, t_eval=t)
     want = np.array([np.r_[np.asarray(F.output(x[:9], p)).ravel(), np.asarray(F.gripper_pose(x[:9], p)).ravel()[:3]]
                      for x in sol.y.T])
     assert np.hypot(*(want[-1, :2] - want[0, :2])) > 0.005 and abs(want[-1, 4] - want[0, 4]) > 1e-3  # it moved
-    for k, col in enumerate(out):
-        assert np.abs(res[col] - want[:, k]).max() < 1e-7, col
+    for kind in KINDS:
+        opts = {"relative_tolerance": 1e-10} if kind == "ModelExchange" else {}
+        res = fmpy.simulate_fmu(str(fmus[("a4wd1_mobile_manipulator", version)]), fmi_type=kind, stop_time=stop,
+                                output_interval=0.01, input=inp, output=out, **opts)
+        assert len(res) == len(t)
+        for k, col in enumerate(out):
+            assert np.abs(res[col] - want[:, k]).max() < 1e-7, (kind, col)
 
 
-def test_fmu_command_refuses_unknown_names_and_bad_folders(tmp_path, capsys):
+@pytest.mark.slow
+def test_fixed_step_is_fixed_after_initialization(fmus):
+    """fixed_step has variability "fixed": setting it in step mode is refused, with one line."""
+    from fmpy.fmi2 import FMU2Slave
+
+    path = fmus[("a4wd1_paper_closed_loop", 2)]
+    md = fmpy.read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzipped = fmpy.extract(str(path))
+    try:
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
+                        instanceName="check")
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        fmu.doStep(0.0, 0.01)
+        assert fmu.getReal([vr["fixed_step"]]) == [1e-3]
+        with pytest.raises(Exception, match="fmi2SetReal"):
+            fmu.setReal([vr["fixed_step"]], [1e-4])
+        with pytest.raises(Exception, match="fmi2SetReal"):
+            fmu.setReal([vr["x_F"]], [1.0])  # an output is computed
+        assert fmu.getReal([vr["time"]]) == [pytest.approx(0.01)]
+        fmu.terminate()
+        fmu.freeInstance()
+    finally:
+        shutil.rmtree(unzipped, ignore_errors=True)
+
+
+def test_fmu_command_refuses_bad_names_versions_kinds_and_folders(tmp_path, capsys):
     from a4wd1_codegen.cli import main
 
-    assert main(["fmu", "--out", str(tmp_path), "--only", "a4wd1_nope"]) == 2
-    assert "a4wd1_nope" in capsys.readouterr().err
+    for args, word in ((["--only", "a4wd1_nope"], "a4wd1_nope"), (["--fmi", "4"], "--fmi '4'"),
+                       (["--fmi", "two"], "--fmi 'two'"), (["--kind", "se"], "--kind 'se'"), (["--fmi", ""], "--fmi")):
+        assert main(["fmu", "--out", str(tmp_path), *args]) == 2, args
+        err = capsys.readouterr().err
+        assert word in err and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
     (tmp_path / "file").write_text("x")
     assert main(["fmu", "--out", str(tmp_path / "file")]) == 2
-    assert main(["fmu", "--out", str(tmp_path / "one"), "--only", "a4wd1_paper"]) == 0
-    assert (tmp_path / "one" / "a4wd1_paper.fmu").is_file()
+    assert not list(tmp_path.rglob("*.fmu"))
 
 
-def test_fmu_build_fails_loudly_when_casadis_exporter_output_changes(tmp_path):
-    """The fixes patch known text; if a CasADi release changes it, the build must say so."""
-    from a4wd1_codegen import StaleArtifactError
-    from a4wd1_codegen.fmu import _fix_wrapper
+@pytest.mark.slow
+def test_fmu_command_honours_cc_and_a_tmpdir_with_a_space(tmp_path, monkeypatch, capsys):
+    """One FMU, one version, one kind: built by the compiler $CC names, with TMPDIR and the cache
+    under folders whose names have spaces; it holds only what was asked for."""
+    from a4wd1_codegen.cli import main
 
-    wrap = tmp_path / "m_wrap.c"
-    wrap.write_text("int fmi3GetEventIndicators(void) { return 0; }\n")
-    with pytest.raises(StaleArtifactError, match="event-indicator stub"):
-        _fix_wrapper(wrap)
+    space = tmp_path / "a folder"
+    (space / "tmp dir").mkdir(parents=True)
+    calls = space / "cc calls.txt"
+    cc = space / "my cc"
+    cc.write_text(f"#!/bin/sh\necho \"$@\" >> '{calls}'\nexec {shutil.which('cc') or shutil.which('gcc')} \"$@\"\n")
+    cc.chmod(cc.stat().st_mode | stat.S_IXUSR)
+    monkeypatch.setenv("CC", f"'{cc}'")
+    monkeypatch.setenv("TMPDIR", str(space / "tmp dir"))
+    monkeypatch.setattr(tempfile, "tempdir", None)  # gettempdir() reads TMPDIR again
+    monkeypatch.setenv("A4WD1_CACHE", str(space / "cache dir"))
+    out = space / "out dir"
+    assert main(["fmu", "--out", str(out), "--only", "a4wd1_paper", "--fmi", "2", "--kind", "cs"]) == 0, capsys.readouterr().err
+    assert "a4wd1_paper (FMI 2)" in capsys.readouterr().out
+    path = out / "fmi2" / "a4wd1_paper.fmu"
+    assert [p.name for p in out.rglob("*.fmu")] == ["a4wd1_paper.fmu"]
+    assert calls.read_text().count("a4wd1") >= 2  # the generated C and the wrapper went through $CC
+    assert list((space / "cache dir").glob("a4wd1_fmu_paper_*.o"))
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(path)) == []
+    md = fmpy.read_model_description(str(path))
+    assert md.coSimulation is not None and md.modelExchange is None
+    res = fmpy.simulate_fmu(str(path), stop_time=0.1, output_interval=0.01, output=["x_F"])
+    assert len(res) == 11
+    with pytest.raises(Exception):
+        fmpy.simulate_fmu(str(path), fmi_type="ModelExchange", stop_time=0.1)
+
+
+@pytest.mark.slow
+def test_fmu_compliance_checker_finds_no_problem(fmus, tmp_path):
+    """FMU Manipulation Toolbox's checker (``fmutool -check``), where it is installed."""
+    tool = shutil.which("fmutool") or (os.path.join(os.path.dirname(sys.executable), "fmutool"))
+    if not os.path.exists(tool):
+        pytest.skip("fmu-manipulation-toolbox is not installed (pip install fmu-manipulation-toolbox)")
+    import subprocess
+
+    for (name, version), path in fmus.items():
+        res = subprocess.run([tool, "-input", str(path), "-check"], capture_output=True, text=True, timeout=300,
+                             cwd=tmp_path)
+        text = res.stdout + res.stderr
+        assert res.returncode == 0, text  # it exits non-zero on any error it finds
+        assert f"seems to be compliant with FMI-{version}.0" in text, text
+        assert f"No semantic error against the FMI-{version} standard" in text, text
+        assert "ERROR" not in text, text

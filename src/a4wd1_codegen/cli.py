@@ -224,7 +224,7 @@ def _cmd_manipulator(args: argparse.Namespace) -> int:
 
 
 def _cmd_fmu(args: argparse.Namespace) -> int:
-    from .fmu import FMUS, build_all
+    from .fmu import FMUS, build_all, parse_kinds, parse_versions
 
     names = None
     if args.only:
@@ -232,8 +232,9 @@ def _cmd_fmu(args: argparse.Namespace) -> int:
         unknown = [n for n in names if n not in FMUS]
         if unknown or not names:
             raise InputError(f"--only {args.only!r}: expected FMU names among {', '.join(FMUS)}")
-    for name, path in build_all(args.out, names).items():
-        print(f"{name}: {path}")
+    versions, kinds = parse_versions(args.fmi), parse_kinds(args.kind)
+    for (name, version), path in build_all(args.out, names, versions, kinds).items():
+        print(f"{name} (FMI {version}): {path}")
     return 0
 
 
@@ -301,9 +302,13 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--force", action="store_true", help="replace read-only output files")
     v.set_defaults(func=_cmd_validate)
 
-    f = sub.add_parser("fmu", help="build FMI 3 model-exchange FMUs of every model and of the paper's closed loop")
-    f.add_argument("--out", default="out/fmu")
+    f = sub.add_parser("fmu", help="build FMI 2 and FMI 3 FMUs (model exchange and co-simulation) of every model "
+                       "and of the paper's closed loop")
+    f.add_argument("--out", default="out/fmu", help="folder; the FMUs go into its fmi2/ and fmi3/")
     f.add_argument("--only", help="comma-separated FMU names (default: all)")
+    f.add_argument("--fmi", default="2,3", help="comma-separated FMI versions: 2, 3 (default: both)")
+    f.add_argument("--kind", default="me,cs", help="comma-separated: me (model exchange), cs (co-simulation, "
+                   "fixed-step RK4); default both, in one FMU")
     f.add_argument("--force", action="store_true", help="replace read-only output files")
     f.set_defaults(func=_cmd_fmu)
 

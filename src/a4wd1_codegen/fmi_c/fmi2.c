@@ -18,7 +18,12 @@ typedef struct {
 } Snapshot;
 
 static void log_error(Instance* s, const char* message) {
-    if (s && s->cb.logger) s->cb.logger(s->cb.componentEnvironment, s->name, fmi2Error, "logStatusError", "%s", message);
+    /* the message is the format: importers that do not expand a format's arguments still get it */
+    if (!s || !s->cb.logger) return;
+    if (strchr(message, '%'))
+        s->cb.logger(s->cb.componentEnvironment, s->name, fmi2Error, "logStatusError", "%s", message);
+    else
+        s->cb.logger(s->cb.componentEnvironment, s->name, fmi2Error, "logStatusError", message);
 }
 
 static fmi2Status fail(Instance* s) {
@@ -47,7 +52,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     if (!fmuGUID || strcmp(fmuGUID, INSTANTIATION_TOKEN) != 0) {
         if (functions->logger)
             functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError",
-                              "GUID %s: this FMU's is %s", fmuGUID ? fmuGUID : "(none)", INSTANTIATION_TOKEN);
+                              "GUID: not this FMU's (" INSTANTIATION_TOKEN ")");
         return NULL;
     }
 #if !HAS_CS
