@@ -288,7 +288,8 @@ def test_whole_body_fmu_matches_the_generated_dynamics(fmus, version):
 
 @pytest.mark.slow
 def test_fixed_step_is_fixed_after_initialization(fmus):
-    """fixed_step has variability "fixed": setting it in step mode is refused, with one line."""
+    """fixed_step has variability "fixed": setting it in step mode is refused, as is setting an
+    output; the FMU state can be saved and restored."""
     from fmpy.fmi2 import FMU2Slave
 
     path = fmus[("a4wd1_paper_closed_loop", 2)]
@@ -309,6 +310,16 @@ def test_fixed_step_is_fixed_after_initialization(fmus):
         with pytest.raises(Exception, match="fmi2SetReal"):
             fmu.setReal([vr["x_F"]], [1.0])  # an output is computed
         assert fmu.getReal([vr["time"]]) == [pytest.approx(0.01)]
+        # the FMU state: saved, serialized and restored, the same steps give the same numbers
+        saved = fmu.getFMUstate()
+        blob = fmu.serializeFMUstate(saved)
+        fmu.doStep(0.01, 0.5)
+        first = fmu.getReal([vr["x_F"], vr["e2"]])
+        fmu.setFMUstate(fmu.deSerializeFMUstate(blob))
+        assert fmu.getReal([vr["time"]]) == [pytest.approx(0.01)]
+        fmu.doStep(0.01, 0.5)
+        assert fmu.getReal([vr["x_F"], vr["e2"]]) == first and first[1] != 0.0
+        fmu.freeFMUstate(saved)
         fmu.terminate()
         fmu.freeInstance()
     finally:

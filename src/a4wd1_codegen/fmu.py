@@ -625,9 +625,17 @@ def build_all(out: Path, names: list[str] | None = None, versions: tuple[int, ..
         if v not in VERSIONS:
             raise InputError(f"FMI version {v!r}: expected one of {', '.join(map(str, VERSIONS))}")
     kinds = _parse_kinds(kinds)
+    specs = {n: FMUS[n][1]() for n in names}
+    models = sorted({s.model for s in specs.values()})
+    # each model's generated C is compiled once (the whole-body model's takes minutes): in parallel
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=max(1, min(len(models), os.cpu_count() or 1))) as pool:
+        for _ in pool.map(generated_object, models):
+            pass
     built = {}
     for n in names:
-        spec = FMUS[n][1]()
+        spec = specs[n]
         for v in versions:
             built[(n, v)] = build_fmu(n, Path(out) / f"fmi{v}", v, kinds, spec)
     return built
