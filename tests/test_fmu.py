@@ -226,6 +226,28 @@ def test_skid_steer_cs_refuses_a_step_beyond_rk4s_limit(fmus, version, capsys):
 
 
 @pytest.mark.slow
+def test_whole_body_cs_refuses_a_step_beyond_rk4s_limit(fmus, capsys):
+    """The whole-body model's friction bounds its RK4 step too: the FMU's lambda is the spectral
+    radius of the generated dynamics' Jacobian at rest (here from numpy's eigenvalues)."""
+    from a4wd1_codegen.manipulator import ManipulatorParams
+
+    F = a4.load("casadi", model="mobile_manipulator")
+    fd = F.forward_dynamics
+    x = ca.MX.sym("x", fd.size1_in(0))
+    J = ca.Function("J", [x], [ca.jacobian(fd(x, ca.DM.zeros(fd.size1_in(1)), ManipulatorParams.paper().as_vector()), x)])
+    lam = float(np.abs(np.linalg.eigvals(np.asarray(J(np.zeros(fd.size1_in(0)))))).max())
+    assert 2.78 / lam > 2e-4  # the default step is inside the limit
+    for version in VERSIONS:
+        capsys.readouterr()
+        with pytest.raises(Exception, match="ExitInitializationMode"):
+            fmpy.simulate_fmu(str(fmus[("a4wd1_mobile_manipulator", version)]), fmi_type="CoSimulation", stop_time=0.01,
+                              output_interval=0.01, start_values={"fixed_step": 1e-3})
+        (msg,) = [m for m in capsys.readouterr().out.splitlines() if "too large for RK4 on the mobile_manipulator" in m]
+        got = float(re.search(r"fastest mode is ([0-9.e+]+) 1/s", msg).group(1))
+        assert got == pytest.approx(lam, rel=1e-3), msg
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["paper", "rigid_body"])
 @pytest.mark.parametrize("version", VERSIONS)
 def test_open_loop_fmu_matches_the_generated_dynamics(fmus, model, version):
