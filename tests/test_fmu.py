@@ -361,6 +361,17 @@ def test_fmu_command_refuses_bad_names_versions_kinds_and_folders(tmp_path, caps
     assert not list(tmp_path.rglob("*.fmu"))
 
 
+def test_fmu_command_reports_a_failing_compiler_in_one_line(tmp_path, monkeypatch, capsys):
+    from a4wd1_codegen.cli import main
+
+    monkeypatch.setenv("CC", shutil.which("false") or "false")
+    monkeypatch.setenv("A4WD1_CACHE", str(tmp_path / "cache"))
+    assert main(["fmu", "--out", str(tmp_path / "out"), "--only", "a4wd1_paper", "--fmi", "3"]) == 1
+    err = capsys.readouterr().err
+    assert "compiling" in err and "failed" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert not list(tmp_path.rglob("*.fmu")) and not list(tmp_path.rglob("*.o"))
+
+
 @pytest.mark.slow
 def test_fmu_command_honours_cc_and_a_tmpdir_with_a_space(tmp_path, monkeypatch, capsys):
     """One FMU, one version, one kind: built by the compiler $CC names, with TMPDIR and the cache

@@ -295,13 +295,6 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte seriali
     return fmi3OK;
 }
 
-#define NOT_PROVIDED(name, message, ...)                     \
-    fmi3Status name(fmi3Instance instance, __VA_ARGS__) {    \
-        INSTANCE;                                            \
-        log_error(s, message);                               \
-        return fmi3Error;                                    \
-    }
-
 #define DERIVATIVE_ARGS const fmi3ValueReference unknowns[], size_t nUnknowns, const fmi3ValueReference knowns[], \
     size_t nKnowns, const fmi3Float64 seed[], size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity
 #define DERIVATIVE_UNUSED (void)unknowns; (void)nUnknowns; (void)knowns; (void)nKnowns; (void)seed; (void)nSeed; \
@@ -333,23 +326,64 @@ fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) {
     return fmi3Error;
 }
 
-#define NO_CLOCKS(name, ...)                                \
-    fmi3Status name(fmi3Instance instance, __VA_ARGS__) {   \
-        INSTANCE;                                           \
-        log_error(s, "this FMU has no clocks");             \
-        return fmi3Error;                                   \
-    }
-NO_CLOCKS(fmi3GetIntervalDecimal, const fmi3ValueReference vr[], size_t n, fmi3Float64 intervals[], fmi3IntervalQualifier q[])
-NO_CLOCKS(fmi3GetIntervalFraction, const fmi3ValueReference vr[], size_t n, fmi3UInt64 counters[], fmi3UInt64 resolutions[],
-          fmi3IntervalQualifier q[])
-NO_CLOCKS(fmi3GetShiftDecimal, const fmi3ValueReference vr[], size_t n, fmi3Float64 shifts[])
-NO_CLOCKS(fmi3GetShiftFraction, const fmi3ValueReference vr[], size_t n, fmi3UInt64 counters[], fmi3UInt64 resolutions[])
-NO_CLOCKS(fmi3SetIntervalDecimal, const fmi3ValueReference vr[], size_t n, const fmi3Float64 intervals[])
-NO_CLOCKS(fmi3SetIntervalFraction, const fmi3ValueReference vr[], size_t n, const fmi3UInt64 counters[],
-          const fmi3UInt64 resolutions[])
-NO_CLOCKS(fmi3SetShiftDecimal, const fmi3ValueReference vr[], size_t n, const fmi3Float64 shifts[])
-NO_CLOCKS(fmi3SetShiftFraction, const fmi3ValueReference vr[], size_t n, const fmi3UInt64 counters[],
-          const fmi3UInt64 resolutions[])
+static fmi3Status no_clocks(Instance* s) {
+    log_error(s, "this FMU has no clocks");
+    return fmi3Error;
+}
+
+fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference vr[], size_t n,
+                                  fmi3Float64 intervals[], fmi3IntervalQualifier q[]) {
+    INSTANCE;
+    (void)vr; (void)n; (void)intervals; (void)q;
+    return no_clocks(s);
+}
+
+fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference vr[], size_t n,
+                                   fmi3UInt64 counters[], fmi3UInt64 resolutions[], fmi3IntervalQualifier q[]) {
+    INSTANCE;
+    (void)vr; (void)n; (void)counters; (void)resolutions; (void)q;
+    return no_clocks(s);
+}
+
+fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Float64 shifts[]) {
+    INSTANCE;
+    (void)vr; (void)n; (void)shifts;
+    return no_clocks(s);
+}
+
+fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference vr[], size_t n,
+                                fmi3UInt64 counters[], fmi3UInt64 resolutions[]) {
+    INSTANCE;
+    (void)vr; (void)n; (void)counters; (void)resolutions;
+    return no_clocks(s);
+}
+
+fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference vr[], size_t n,
+                                  const fmi3Float64 intervals[]) {
+    INSTANCE;
+    (void)vr; (void)n; (void)intervals;
+    return no_clocks(s);
+}
+
+fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReference vr[], size_t n,
+                                   const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
+    INSTANCE;
+    (void)vr; (void)n; (void)counters; (void)resolutions;
+    return no_clocks(s);
+}
+
+fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Float64 shifts[]) {
+    INSTANCE;
+    (void)vr; (void)n; (void)shifts;
+    return no_clocks(s);
+}
+
+fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference vr[], size_t n,
+                                const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
+    INSTANCE;
+    (void)vr; (void)n; (void)counters; (void)resolutions;
+    return no_clocks(s);
+}
 
 fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) { INSTANCE; return fmi3OK; }
 
