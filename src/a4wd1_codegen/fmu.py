@@ -41,10 +41,11 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .artifacts import compiler, generated_dir, load, manifest, model_entry, verify_file, cache_dir
+from .artifacts import cache_dir, compiler, generated_dir, load, manifest, model_entry, verify_file
 from .errors import InputError, StaleArtifactError
 from .iohelpers import atomic_write, prepare_folder
 from .params import PARAM_UNITS, params_class
+from .simulate import RK4_LIMIT, RK4_MARGIN, round_step
 
 #: FMI versions and kinds a build can make
 VERSIONS = (2, 3)
@@ -120,8 +121,6 @@ class Spec:
     step: float = field(init=False)
 
     def __post_init__(self) -> None:
-        from .simulate import RK4_MARGIN, round_step
-
         self.step = DEFAULT_STEP if self.lam * DEFAULT_STEP <= RK4_MARGIN else round_step(RK4_MARGIN / self.lam)
 
 
@@ -270,7 +269,7 @@ def variables(spec: Spec, cs: bool) -> list[Var]:
     k += len(spec.outputs)
     if cs:
         what = ("co-simulation: the fixed RK4 step (a communication step is cut into equal steps no longer than this)"
-                + (f"; RK4 needs fixed_step < {2.78 / spec.lam:.3g} s at the preset" if spec.lam else ""))
+                + (f"; RK4 needs fixed_step < {RK4_LIMIT / spec.lam:.3g} s at the preset" if spec.lam else ""))
         vs.append(Var("fixed_step", k, "parameter", "fixed", "s", what, spec.step, "exact"))
     return vs
 
@@ -445,7 +444,7 @@ def config_h(spec: Spec, kinds: tuple[str, ...], tok: str) -> str:
         f"#define NX {len(spec.states)}", f"#define NU {len(spec.inputs)}", f"#define NP {len(spec.params)}",
         f"#define NY {len(spec.outputs)}", f"#define NQ {spec.nq}",
         f"#define CLOSED_LOOP {int(spec.closed_loop)}", f"#define NP_ROBOT {spec.np_robot}",
-        f"#define STIFF {int(spec.lam > 0)}", "#define RK4_LIMIT 2.78",
+        f"#define STIFF {int(spec.lam > 0)}", f"#define RK4_LIMIT {_num(RK4_LIMIT)}",
         f"#define HAS_ME {int('me' in kinds)}", f"#define HAS_CS {int(cs)}",
         f"#define F_RHS {prefix}{'closed_loop' if spec.closed_loop else 'forward_dynamics'}",
         f"#define F_OUT {prefix}output",
