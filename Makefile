@@ -51,7 +51,7 @@ bench: $(INSTALLED)  ## run the benchmarks (long) and rewrite the tables of docs
 docs: $(INSTALLED)  ## build the documentation site (strict) into $(OUT)/site
 	NO_MKDOCS_2_WARNING=1 $(PYTHON) -m mkdocs build --strict --site-dir $(OUT)/site
 
-fmu: $(INSTALLED)  ## build FMI 3 model-exchange FMUs (each model; the paper's closed loop) in $(OUT)/fmu
+fmu: $(INSTALLED)  ## build FMI 2 and FMI 3 FMUs, Model Exchange and Co-Simulation (each model; the paper's closed loop) in $(OUT)/fmu
 	$(PYTHON) -m a4wd1_codegen fmu --out $(OUT)/fmu
 
 examples: $(INSTALLED)  ## build and run every example

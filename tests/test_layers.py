@@ -58,7 +58,11 @@ def _imports(path: Path) -> list[tuple[str, bool, int]]:
 
 
 def _graph() -> dict[str, list[tuple[str, bool, int]]]:
-    return {_module_name(p): _imports(p) for p in sorted(PACKAGE.rglob("*.py")) if "_generated" not in p.parts}
+    """Each module's imports of the package's modules (``from . import name`` of a name that is
+    not a module imports from the package itself)."""
+    graph = {_module_name(p): _imports(p) for p in sorted(PACKAGE.rglob("*.py")) if "_generated" not in p.parts}
+    return {m: [(d if d in graph else d.rpartition(".")[0], top, line) for d, top, line in deps]
+            for m, deps in graph.items()}
 
 
 def test_every_module_has_a_layer():

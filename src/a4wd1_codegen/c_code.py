@@ -34,7 +34,7 @@ def c_prefix(model_name: str) -> str:
 def renamed(f: ca.Function, name: str) -> ca.Function:
     """``f`` under another name. An SX function is re-evaluated on its own symbols, which gives
     the same algorithm (checked: the same number of instructions); an MX one is wrapped."""
-    ins = f.sx_in() if f.is_a("SXFunction") else f.mx_in()
+    ins: list = f.sx_in() if f.is_a("SXFunction") else f.mx_in()
     g = ca.Function(name, ins, f.call(ins), f.name_in(), f.name_out())
     if f.is_a("SXFunction") and g.n_instructions() != f.n_instructions():
         raise RuntimeError(f"renaming {f.name()} changed its algorithm")

@@ -36,7 +36,7 @@ def parameters(cls: type[T]) -> type[T]:
     """Make ``cls`` a frozen dataclass and check that its number fields are, in order, the names
     of its ``QUANTITIES`` (the contract)."""
     out = dataclass(frozen=True)(cls)
-    own = tuple(f.name for f in fields(out) if f.name not in out.PARTS)
+    own = tuple(f.name for f in fields(out) if f.name not in out.PARTS)  # type: ignore[arg-type]
     if own != names(out.QUANTITIES):
         raise TypeError(f"{cls.__name__}: fields {own} differ from the contract's {names(out.QUANTITIES)}")
     return out
@@ -46,7 +46,7 @@ class ParamSet:
     """The behaviour every parameter class shares (see the module's doc)."""
 
     QUANTITIES: ClassVar[tuple[Quantity, ...]] = ()
-    PARTS: ClassVar[Mapping[str, type]] = {}
+    PARTS: ClassVar[Mapping[str, type[ParamSet]]] = {}
     NAMES: ClassVar[tuple[str, ...]] = ()
     WHAT: ClassVar[str] = "parameter"
 
@@ -66,6 +66,11 @@ class ParamSet:
 
     def _check(self) -> None:
         """The class's rules between parameters (none by default)."""
+
+    @classmethod
+    def paper(cls: type[T]) -> T:
+        """The class's preset (each class gives its own)."""
+        raise NotImplementedError(f"{cls.__name__} has no preset")
 
     # --- names ------------------------------------------------------------------------------------
     @classmethod

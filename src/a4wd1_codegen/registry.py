@@ -4,19 +4,20 @@ from __future__ import annotations
 
 from .errors import InputError
 from .params import Params, RigidBodyParams, SkidControllerParams, SkidSteerParams
+from .paramset import ParamSet
 from .whole_body import ManipulatorControllerParams, ManipulatorParams
 
 #: the parameter class of each model of the platform
 MODEL_PARAMS: dict[str, type[Params]] = {"paper": Params, "rigid_body": RigidBodyParams,
                                          "skid_steer": SkidSteerParams}
 #: the parameter class of the controller designed on each model (default: the model's own)
-CONTROLLER_PARAMS: dict[str, type] = {"skid_steer": SkidControllerParams,
+CONTROLLER_PARAMS: dict[str, type[ParamSet]] = {"skid_steer": SkidControllerParams,
                                       "mobile_manipulator": ManipulatorControllerParams}
 #: the whole-body models: their parameters, which a platform's run cannot take
-WHOLE_BODY_PARAMS: dict[str, type] = {"mobile_manipulator": ManipulatorParams}
+WHOLE_BODY_PARAMS: dict[str, type[ParamSet]] = {"mobile_manipulator": ManipulatorParams}
 
 
-def controller_params_class(model: str) -> type:
+def controller_params_class(model: str) -> type[ParamSet]:
     """The parameter class of the controller designed on ``model``: its ``Params``, or for the
     skid-steer model :class:`SkidControllerParams` (model estimate plus limits and inner gains),
     for the mobile manipulator :class:`~a4wd1_codegen.whole_body.ManipulatorControllerParams`."""

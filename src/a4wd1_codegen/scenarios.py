@@ -20,6 +20,7 @@ from .contract import MU_ESTIMATE
 from .errors import InputError
 from .gains import Gains
 from .params import Params
+from .paramset import ParamSet
 from .registry import controller_params_class, params_class
 from .signals import (
     Circle,
@@ -75,7 +76,7 @@ class Scenario:
     def plant_params(self) -> Params:
         return self.plant or params_class(self.plant_model).paper()
 
-    def controller_params(self) -> Params:
+    def controller_params(self) -> ParamSet:
         """The controller's parameters: the scenario's, else the plant's when both use the same
         no-slip model, else the controller model's preset (for the skid-steer controller
         :meth:`SkidControllerParams.paper`, whose friction estimate is mu = 0.6 on any floor)."""

@@ -312,7 +312,7 @@ class SinusoidalPerturbation(Perturbation):
 class RandomPerturbation(Perturbation):
     """Seeded random eta: uniform knots in [-bound, bound] every ``hold`` s, linearly interpolated."""
 
-    bound: float = 2.9  # type: ignore[assignment]
+    bound: float = 2.9
     hold: float = 0.5
     seed: int = 0
     horizon: float = 600.0

@@ -113,7 +113,7 @@ class SimResult:
 
     def table(self) -> np.ndarray:
         """The CSV's columns (:attr:`columns`) as one (N, 16) array, (N, 23) on the skid-steer plant."""
-        if not self.plant.CONSTRAINED:
+        if not self.plant.CONSTRAINED and self.slip is not None:
             return np.column_stack([self.t, self.x, self.y, self.y_d, self.e, self.tau, self.slip])
         return np.column_stack([self.t, self.x[:, :2], self.theta, self.x[:, 2:], self.y, self.y_d, self.e, self.tau])
 
@@ -265,9 +265,9 @@ def _run_rk4(F: Functions, scn: Scenario, xi0: np.ndarray, g: np.ndarray, p: np.
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """States, torques, outputs and desired outputs at every sample."""
     name = signal_chunk(F, scn, p, pc, suffix)
-    if name is not None:
-        XI, TAU, Y, YD = rk4_run_signals(F, name, scn.trajectory.signal(), scn.perturbation.signal(), xi0, g, p, pc,
-                                         h, n_steps, bar)
+    refc, etac = scn.trajectory.signal(), scn.perturbation.signal()
+    if name is not None and refc is not None and etac is not None:  # signal_chunk checked they exist
+        XI, TAU, Y, YD = rk4_run_signals(F, name, refc, etac, xi0, g, p, pc, h, n_steps, bar)
         XI, TAU, Y, YD = XI[: n_steps + 1], TAU[: n_steps + 1], Y[: n_steps + 1], YD[: n_steps + 1]
         if np.isnan(TAU[-1, 0]) and np.all(np.isfinite(XI[-1])):  # the run ends with its last chunk
             _end_sample(F, scn, XI[-1], g, p, pc, suffix, n_steps * h, TAU, Y, YD)

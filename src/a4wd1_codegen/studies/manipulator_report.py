@@ -185,14 +185,14 @@ def _side_view(ax, r: ManipulatorResult, robot: ManipulatorParams, k: int) -> No
         ang += q_
         rho, z = rho + L_ * math.cos(ang), z + L_ * math.sin(ang)
         pts.append((rho, z))
-    pts = np.array(pts)
+    joints = np.array(pts)
     th = r.x[k, 2]
     F = r.F[k]
     psi = r.x[k, 5]
     u = np.array([math.cos(th + psi), math.sin(th + psi)])  # the arm's plane in the world
     target = (float((r.gripper_d[k, :2] - F) @ u), r.gripper_d[k, 2])
     ax.axhspan(-0.02, robot.platform.r * 2, xmin=0, xmax=1, color="C1", alpha=0.2)
-    ax.plot(pts[:, 0], pts[:, 1], "C0o-", lw=2, ms=3)
+    ax.plot(joints[:, 0], joints[:, 1], "C0o-", lw=2, ms=3)
     ax.plot(*target, "kx", ms=8)
     ax.set_xlim(-0.1, 0.3)
     ax.set_ylim(-0.02, 0.35)

@@ -239,6 +239,6 @@ def skid_section(out: Path, backend: str = "c") -> list[str]:
     for ctrl, r in runs.items():
         after = r.t >= 3.0
         md.append(f"| {ctrl} | {r.error_norm[after].max() * 1e3:.1f} mm | {r.error_norm[-1] * 1e3:.2f} mm | "
-                  f"{np.abs(r.tau).max():.3f} N m | {r.slip.max():.3f} m/s |")
+                  f"{np.abs(r.tau).max():.3f} N m | {np.max(r.slip) if r.slip is not None else math.nan:.3f} m/s |")
     md += ["", "![skid steer](skid_steer.png)", ""]
     return md

@@ -214,7 +214,12 @@ def run_validation(mus=MUS, duration: float | None = None, controllers=CONTROLLE
     manipulator's scenario."""
     t0 = time.perf_counter()
     mus = tuple(friction(m) for m in mus)
-    straight, brk, yaw, tracks, half, manip = {}, {}, {}, [], [], []
+    straight: dict = {}
+    brk: dict = {}
+    yaw: dict = {}
+    tracks: list = []
+    half: list = []
+    manip: list = []
     for mu in mus:
         for name in ROBOTS:
             if name in ("rigid_body", "paper") and mu != mus[0]:
