@@ -202,7 +202,7 @@ def test_skid_steer_cs_refuses_a_step_beyond_rk4s_limit(fmus, version, capsys):
     """RK4 is stable for h |lambda| < 2.78; the FMU finds lambda (the fastest mode at rest) for
     its current parameters, as the runtime's ``fastest_rate``, and refuses a longer step in one
     logged line; a larger friction coefficient lowers the limit."""
-    from a4wd1_codegen.simulate import fastest_rate
+    from a4wd1_codegen.engine import fastest_rate
 
     path = str(fmus[("a4wd1_skid_steer", version)])
     P = params_class("skid_steer").paper()
