@@ -370,4 +370,8 @@ def test_docs_controller_loop_runs_as_written():
     exec(compile(code, "docs/validation.md", "exec"), env)
     x = env["bot"].state()
     assert np.all(np.isfinite(x)) and env["bot"].time > 1.9
-    assert np.hypot(x[0] - 0.88, x[1]) > 0.05  # it moved along the path
+    x_G, y_G, th = env["a4"].start_pose(env["scn"], env["plant"])
+    F0 = np.array([x_G, y_G]) + env["plant"].f_G * np.array([np.cos(th), np.sin(th)])
+    y0 = env["scn"].trajectory([0.0])[0][0]
+    assert np.hypot(*(F0 - y0)) < 1e-12  # the run starts with F on the path, as the scenario does
+    assert np.hypot(x[0] - x_G, x[1] - y_G) > 0.05  # and moved along it

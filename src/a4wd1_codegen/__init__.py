@@ -20,6 +20,8 @@ from .params import (
     SkidSteerParams,
     load_params,
 )
+from .plan import RunPlan, plan_run, start_pose
+from .registry import controller_params_class, params_class
 from .scenarios import SCENARIOS, Scenario, get_scenario
 from .signals import (
     Circle,
@@ -39,6 +41,7 @@ __all__ = [
     "Circle", "ConstantPerturbation", "Controller", "RigidBodyParams", "SkidSteerParams", "make_controller", "Ellipse", "FigureEight", "FunctionPerturbation", "FunctionTrajectory",
     "Functions", "GainAnalysis", "Gains", "InputError", "Line", "NoPerturbation", "PARAM_NAMES", "PARAM_UNITS",
     "Params", "RandomPerturbation", "SCENARIOS", "Scenario", "SimResult", "SimulationError",
-    "SinusoidalPerturbation", "StaleArtifactError", "analyse", "get_scenario", "load", "load_params", "simulate",
+    "RunPlan", "SinusoidalPerturbation", "StaleArtifactError", "analyse", "controller_params_class", "get_scenario", "load",
+    "load_params", "params_class", "plan_run", "simulate", "start_pose",
 ]
 __version__ = "0.1.0"

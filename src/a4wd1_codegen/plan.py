@@ -52,14 +52,23 @@ def runs_own_controller(scn: Scenario) -> bool:
             and controller_params_class(scn.controller_model) is not params_class(scn.controller_model))
 
 
+def start_pose(scn: Scenario | str, plant: Params) -> tuple[float, float, float]:
+    """``(x_G, y_G, theta)`` where the scenario starts the robot: F on the path's start (plus the
+    scenario's offset), heading along the path. What a plant the project does not own (MuJoCo, a
+    real robot) is reset to, so that its run is the scenario's."""
+    scn = get_scenario(scn)
+    y, yd, _ = scn.trajectory(np.array([0.0]))
+    th = math.atan2(yd[0, 1], yd[0, 0]) + scn.heading_offset if np.any(yd[0]) else scn.heading_offset
+    F = y[0] + np.asarray(scn.start_offset, dtype=float)
+    return float(F[0] - plant.f_G * math.cos(th)), float(F[1] - plant.f_G * math.sin(th)), float(th)
+
+
 def initial_state(scn: Scenario, plant: Params) -> np.ndarray:
     """xi0 = [x_G, y_G, phi_R, phi_L, 0, 0, 0, 0]: F at y_d(0) + offset, heading along the path, at rest.
 
     On the skid-steer plant, xi0 = [x_G, y_G, theta, 0, 0, 0 (5 rates), 0, 0]."""
-    y, yd, _ = scn.trajectory(np.array([0.0]))
-    th = math.atan2(yd[0, 1], yd[0, 0]) + scn.heading_offset if np.any(yd[0]) else scn.heading_offset
-    F = y[0] + np.asarray(scn.start_offset, dtype=float)
-    G = F - plant.f_G * np.array([math.cos(th), math.sin(th)])
+    x_G, y_G, th = start_pose(scn, plant)
+    G = (x_G, y_G)
     if not plant.CONSTRAINED:
         return np.concatenate([[G[0], G[1], th], np.zeros(9)])
     half = th / (2 * plant.c)  # theta = c (phi_R - phi_L)
