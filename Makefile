@@ -42,8 +42,8 @@ manipulator: $(INSTALLED)  ## the mobile manipulator: gripper on a world path, p
 
 all: derive report manipulator  ## regenerate, then simulate and plot the paper's tests and the mobile manipulator
 
-mutation: $(INSTALLED)  ## run every mutant of tests/mutation.py against the suite (about 30 min); writes docs/mutation.md
-	$(PYTHON) tests/mutation.py --markdown docs/mutation.md
+mutation: $(INSTALLED)  ## run every mutant of tests/tools/mutation.py against the suite (about 30 min); writes docs/mutation.md
+	$(PYTHON) tests/tools/mutation.py --markdown docs/mutation.md
 
 bench: $(INSTALLED)  ## run the benchmarks (long) and rewrite the tables of docs/performance.md
 	$(PYTHON) -m benchmarks.run --update docs/performance.md

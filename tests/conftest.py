@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from a4wd1_codegen import Params, load
+
+# the suite's tools (the mutation harness, the hostile cases, the CasADi-compatibility script)
+sys.path.insert(0, str(Path(__file__).resolve().parent / "tools"))
 
 N_SAMPLES = 200
 

@@ -87,7 +87,7 @@ class Params(ParamSet):
                 "(det Phi = -r^2 f_G / L); choose f_G != 0"
             )
         self._validate_model()
-        # M(q) is positive definite iff this margin is positive (tests/test_symbolic.py
+        # M(q) is positive definite iff this margin is positive (tests/derive/test_symbolic.py
         # proves it); the parallel-axis theorem (I_c >= m_c d^2) guarantees it for a real body.
         if not math.isfinite(self.mass_matrix_margin):  # pragma: no cover - the range check prevents it
             raise InputError("parameters overflow the mass-matrix check; use SI values of a real robot")
@@ -259,7 +259,7 @@ class SkidSteerParams(RigidBodyParams):
     @classmethod
     def paper(cls) -> "SkidSteerParams":
         """The rigid-body preset plus mu = ``contract.MU_ESTIMATE`` (rubber on a typical indoor floor) and v_s = 0.003 m/s
-        (assumptions; tests/test_skid_steer.py shows the results converge as v_s shrinks)."""
+        (assumptions; tests/models/skid_steer/test_skid_steer.py shows the results converge as v_s shrinks)."""
         return cls(**RigidBodyParams.paper().as_dict(), mu=MU_ESTIMATE, v_s=0.003)
 
 

@@ -19,7 +19,7 @@ from a4wd1_codegen.signals import Ellipse, FunctionTrajectory
 from a4wd1_codegen.gains import Gains
 from a4wd1_codegen.simulate import CSV_COLUMNS
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")

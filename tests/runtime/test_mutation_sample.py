@@ -1,4 +1,4 @@
-"""A fixed sample of the mutation run (tests/mutation.py, docs/mutation.md) in every CI run: three
+"""A fixed sample of the mutation run (tests/tools/mutation.py, docs/mutation.md) in every CI run: three
 mutants of different classes, each against the test that kills it in the full run, so that the
 sample is reliable (a killing test that stops killing fails here) and takes seconds, not minutes."""
 
@@ -9,9 +9,9 @@ import pytest
 from mutation import MUTANTS, run
 
 SAMPLE = {
-    "Monte Carlo samples half the range it says": "tests/test_meaning.py::test_monte_carlo_sampling_distribution",
-    "--plant drops the scenario's controller": "tests/test_runtime.py::test_cli_plant_override_keeps_the_scenarios_controller",
-    "figure-eight: wrong acceleration": "tests/test_meaning.py",
+    "Monte Carlo samples half the range it says": "tests/runtime/test_meaning.py::test_monte_carlo_sampling_distribution",
+    "--plant drops the scenario's controller": "tests/runtime/test_runtime.py::test_cli_plant_override_keeps_the_scenarios_controller",
+    "figure-eight: wrong acceleration": "tests/runtime/test_meaning.py",
 }
 
 

@@ -362,7 +362,7 @@ def test_docs_controller_loop_runs_as_written():
     import re
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parent.parent / "docs" / "validation.md").read_text()
+    text = (Path(__file__).resolve().parents[3] / "docs" / "validation.md").read_text()
     block = re.search(r"```python\n(import a4wd1_codegen as a4\nfrom a4wd1_codegen.mujoco_plant.*?)```", text, re.S)
     assert block, "the controller example of docs/validation.md is missing"
     code = block.group(1).replace("range(20000)", "range(2000)")

@@ -20,7 +20,7 @@ from a4wd1_codegen.artifacts import _load, _read_manifest, generated_dir
 from a4wd1_codegen.scenarios import SCENARIOS
 from a4wd1_codegen.signals import Ellipse, FunctionPerturbation, FunctionTrajectory, Line
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 # --- bad input --------------------------------------------------------------------------------

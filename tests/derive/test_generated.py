@@ -12,7 +12,7 @@ import pytest
 
 from derive.check import compare
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _derive(out: Path, seed: str) -> None:

@@ -12,8 +12,8 @@ hours on a suite that simulates; these mutants are the bugs a user would hit, ea
 behaviour (the classes of issue 19: a CSV column mislabelled, a sampling range, a preset value,
 a stale cache, a dropped controller, a wrong derivative, ...).
 
-``python tests/mutation.py [--markdown docs/mutation.md] [--only N,M]``. CI runs a fixed sample
-of three mutants (``tests/test_mutation_sample.py``); the whole run takes about half an hour.
+``python tests/tools/mutation.py [--markdown docs/mutation.md] [--only N,M]``. CI runs a fixed sample
+of three mutants (``tests/runtime/test_mutation_sample.py``); the whole run takes about half an hour.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SRC = "src/a4wd1_codegen/"
 
 
@@ -47,8 +47,9 @@ MUTANTS: tuple[Mutant, ...] = (
            "return self.plant.c * (self.x[:, 3] - self.x[:, 2])", "CSV: theta of the opposite sign"),
     Mutant(SRC + "simulate.py", "return math.inf if last == self.t.size - 1 else float(self.t[last + 1])",
            "return math.inf if last == self.t.size - 1 else float(self.t[last])", "settling time one sample early"),
-    Mutant(SRC + "simulate.py", "G = F - plant.f_G * np.array([math.cos(th), math.sin(th)])",
-           "G = F + plant.f_G * np.array([math.cos(th), math.sin(th)])", "start: G ahead of F"),
+    Mutant(SRC + "plan.py", "return float(F[0] - plant.f_G * math.cos(th)), float(F[1] - plant.f_G * math.sin(th)), float(th)",
+           "return float(F[0] + plant.f_G * math.cos(th)), float(F[1] + plant.f_G * math.sin(th)), float(th)",
+           "start: G ahead of F"),
     Mutant(SRC + "simulate.py", "over = np.abs(tau).max(axis=1) > tau_limit",
            "over = np.abs(tau).max(axis=1) > 10 * tau_limit", "the torque limit ten times looser"),
     Mutant(SRC + "engine.py", "return np.concatenate([A[0:-1:2], A[1::2], A[2::2]], axis=1)",
@@ -100,7 +101,7 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(SRC + "iohelpers.py", "mode = 0o666 & ~_umask()", "mode = 0o600", "new files 0600"),
     Mutant(SRC + "iohelpers.py", "p = Path(os.path.realpath(raw)) if raw.is_symlink() else raw", "p = raw",
            "a symlink replaced instead of followed"),
-    Mutant(SRC + "cli.py", "controller_model=controller_model or scn.controller_model)",
+    Mutant(SRC + "plan.py", "controller_model=controller_model or scn.controller_model)",
            "controller_model=controller_model or plant_model or scn.controller_model)", "--plant drops the scenario's controller"),
     Mutant(SRC + "cli.py", '        raise SimulationError(f"all {res.runs} runs diverged (non-finite state or torque): no statistics")',
            "        pass", "a Monte Carlo whose every run diverged exits 0"),
@@ -142,10 +143,10 @@ def run(m: Mutant, timeout: float = 900.0, tests: list[str] | None = None) -> tu
         raise ValueError(f"{m.file}: the snippet to mutate occurs {original.count(m.old)} times: {m.old[:60]!r}")
     # the harness's own checks (every snippet occurs once) would "kill" every mutant: left out
     cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-m", "not slow", "-p", "no:cacheprovider",
-           "--ignore=tests/test_mutation_sample.py"]
+           "--ignore=tests/runtime/test_mutation_sample.py"]
     if m.derive:
         cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
-               "tests/test_generated.py::test_committed_generated_matches_the_derivation", "tests/test_codegen.py"]
+               "tests/derive/test_generated.py::test_committed_generated_matches_the_derivation", "tests/derive/test_codegen.py"]
     if tests:
         cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests]
     import os
@@ -175,7 +176,7 @@ def markdown(rows: list[tuple[int, Mutant, bool, float, str]]) -> str:
     equiv = sum(1 for r in runtime if not r[2] and r[1].equivalent)
     rate = killed / max(1, len(runtime) - equiv)
     lines = ["# Mutation testing", "",
-             "Written by `make mutation` (`python tests/mutation.py --markdown docs/mutation.md`). Each mutant is one "
+             "Written by `make mutation` (`python tests/tools/mutation.py --markdown docs/mutation.md`). Each mutant is one "
              "realistic bug, applied alone; the fast suite (`pytest -x -m \"not slow\"`, and for the derivation's "
              "mutants the drift check) either fails (killed) or passes (survived).", "",
              f"**Runtime: {killed} of {len(runtime)} killed, {equiv} equivalent: kill rate {100 * rate:.0f} % of the "
@@ -189,7 +190,7 @@ def markdown(rows: list[tuple[int, Mutant, bool, float, str]]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python tests/mutation.py")
+    ap = argparse.ArgumentParser(prog="python tests/tools/mutation.py")
     ap.add_argument("--markdown", type=Path)
     ap.add_argument("--only", help="comma-separated mutant numbers (1-based)")
     args = ap.parse_args(argv)

@@ -34,7 +34,7 @@ from a4wd1_codegen.params import (
 )
 from a4wd1_codegen.registry import controller_params_class, params_class
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 #: every parameter class and its preset
 PRESETS = {

@@ -21,7 +21,7 @@ from a4wd1_codegen.artifacts import (DERIVATIVE_CFLAGS, build_library, c_symbol,
 from a4wd1_codegen.native import NativeFunction
 from a4wd1_codegen.registry import params_class
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 MODELS = ("paper", "rigid_body", "skid_steer")
 DERIVATIVE_PREFIXES = ("fwd1_", "adj1_", "jac_adj1_", "jac_")
 
@@ -158,13 +158,13 @@ def test_casadi_older_than_the_manifest_is_refused_with_the_way_out(tmp_path, mo
 @pytest.mark.slow
 def test_under_casadi_3_7_the_c_backend_works_and_casadi_files_are_refused(tmp_path, c_with_derivatives):
     """Installs CasADi 3.7.2 (no dependencies) into a folder put first on the path, and runs
-    ``tests/casadi_compat.py`` with it; its values must equal the pinned CasADi's."""
+    ``tests/tools/casadi_compat.py`` with it; its values must equal the pinned CasADi's."""
     target = tmp_path / "casadi37"
     inst = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target),
                            "casadi==3.7.2"], capture_output=True, text=True)
     assert inst.returncode == 0, inst.stderr[-2000:]
     env = {**os.environ, "PYTHONPATH": str(target)}
-    run = subprocess.run([sys.executable, str(ROOT / "tests" / "casadi_compat.py")], capture_output=True,
+    run = subprocess.run([sys.executable, str(ROOT / "tests" / "tools" / "casadi_compat.py")], capture_output=True,
                          text=True, env=env)
     assert run.returncode == 0, run.stderr[-2000:]
     old = json.loads(run.stdout)

@@ -14,7 +14,7 @@ import pytest
 
 import a4wd1_codegen as a4
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None or shutil.which("make") is None, reason="no C compiler / make")
 
 

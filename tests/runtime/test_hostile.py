@@ -1,4 +1,4 @@
-"""The hostile session of ``tests/hostile_cases.py`` (every case), real signals, and a Hypothesis
+"""The hostile session of ``tests/tools/hostile_cases.py`` (every case), real signals, and a Hypothesis
 fuzz of the command line: exit code in {0, 1, 2}, one line on stderr, no traceback, nothing
 written outside the named outputs."""
 
@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from hostile_cases import Case, cases, run_case
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 CASES = cases()
 
 

@@ -18,7 +18,7 @@ from a4wd1_codegen.artifacts import generated_dir, manifest
 from derive import kinematics as kin
 from derive import symbols as s
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 RTOL = 1e-12
 
 X = list(s.q) + list(s.delta)

@@ -1,8 +1,8 @@
 """A hostile user's session: bad arguments, parameter files, paths and environments, each run
 through the command line in-process, with what must come out of it.
 
-Used by ``tests/test_hostile.py`` (every case is asserted) and by
-``python tests/hostile_cases.py --markdown docs/robustness.md`` (the table in the docs).
+Used by ``tests/runtime/test_hostile.py`` (every case is asserted) and by
+``python tests/tools/hostile_cases.py --markdown docs/robustness.md`` (the table in the docs).
 """
 
 from __future__ import annotations
@@ -330,11 +330,11 @@ def run_case(case: Case) -> Outcome:
 def markdown(rows: list[tuple[Case, Outcome]]) -> str:
     ok = sum(1 for _, o in rows if not o.problems)
     head = ["# A hostile session", "",
-            "Written by `python tests/hostile_cases.py --markdown docs/robustness.md`; `tests/test_hostile.py` asserts "
+            "Written by `python tests/tools/hostile_cases.py --markdown docs/robustness.md`; `tests/runtime/test_hostile.py` asserts "
             "every row. Each case runs the command line in a fresh folder and is judged on: the exit code (0 success, "
             "1 a failed run or broken artifacts, 2 bad input, 130 interrupted), one line on stderr starting with "
             "`a4wd1: `, no traceback, no temporary file left, and the case's own check (a FIFO still a FIFO, a mode "
-            "kept, a symlink followed, ...). Ctrl-C and SIGTERM are tested with real signals in `tests/test_hostile.py`.", "",
+            "kept, a symlink followed, ...). Ctrl-C and SIGTERM are tested with real signals in `tests/runtime/test_hostile.py`.", "",
             f"**{ok} of {len(rows)} cases as expected.**", "",
             "| # | class | case | exit | stderr (first line) | verdict |", "|---|---|---|---|---|---|"]
     for i, (c, o) in enumerate(rows, 1):
@@ -350,7 +350,7 @@ def markdown(rows: list[tuple[Case, Outcome]]) -> str:
 if __name__ == "__main__":
     import argparse
 
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "src"))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "src"))
     ap = argparse.ArgumentParser()
     ap.add_argument("--markdown", type=Path)
     args = ap.parse_args()

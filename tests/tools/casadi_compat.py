@@ -1,12 +1,12 @@
 """What works under a CasADi older than the pinned one: run it with that CasADi first on the path.
 
     pip install --no-deps --target /tmp/casadi37 'casadi==3.7.2'
-    PYTHONPATH=/tmp/casadi37 python tests/casadi_compat.py
+    PYTHONPATH=/tmp/casadi37 python tests/tools/casadi_compat.py
 
 The ``.casadi`` files must be refused with an error that names both versions and the way out,
 and the compiled C must load through ``casadi.external``, evaluate, give exact Jacobians and run
 a simulation (the derivatives' C is generated on first use with the pinned CasADi, which
-``tests/test_c_artifacts.py`` has done in the same cache before it runs this). Prints one JSON line of values that ``tests/test_c_artifacts.py`` compares with
+``tests/runtime/test_c_artifacts.py`` has done in the same cache before it runs this). Prints one JSON line of values that ``tests/runtime/test_c_artifacts.py`` compares with
 the pinned CasADi's; exits 1 with a message when anything is off.
 """
 
