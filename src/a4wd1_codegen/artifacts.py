@@ -204,7 +204,7 @@ def _derivative_key(model: str, folder: Path) -> str:
     h = hashlib.sha256(f"{model}\0".encode())
     h.update((folder / "manifest.json").read_bytes())
     for mod in (c_code, loops):
-        h.update(Path(mod.__file__).read_bytes())
+        h.update(Path(str(mod.__file__)).read_bytes())
     return h.hexdigest()
 
 
@@ -245,7 +245,7 @@ def derivative_source(model: str = "paper", folder: Path | None = None) -> tuple
         try:
             banner = ("/*\n * GENERATED FILE - DO NOT EDIT BY HAND.\n * The derivatives of the committed "
                       f"functions of model {model!r}, written on first use by a4wd1_codegen.c_code\n"
-                      f" * (casadi {ca.__version__}); the cache key is {key[:16]}.\n */\n")
+                      f" * (casadi {casadi_version()}); the cache key is {key[:16]}.\n */\n")
             c_code.write_c(tmp / f"{c_code.C_NAME}_derivatives", derivs, entry["c_prefix"] + "d_", banner)
             plan = {"key": key, "source": f"{c_code.C_NAME}_derivatives.c", "budget": c_code.DERIVATIVE_BUDGET,
                     "kept": kept, "omitted": omitted}
@@ -299,6 +299,11 @@ def c_symbol(model: str, name: str, folder: Path | None = None) -> str:
         raise StaleArtifactError(f"the generated manifest has no C symbol for {model}.{name}: {REGENERATE}") from None
 
 
+def casadi_version() -> str:
+    """The running CasADi's release (read at each call: the tests stand in older ones)."""
+    return str(getattr(ca, "__version__", "0"))
+
+
 def _version(text: str) -> tuple[int, ...]:
     parts = []
     for piece in text.split("."):
@@ -314,7 +319,7 @@ def check_casadi_version(folder: Path | None = None) -> None:
     3.7, 3.8.0 and 3.8.1 refuse the files 3.8.2 writes). The generated C needs no CasADi at all,
     and ``casadi.external`` loads it from 3.6 on, so the error points there."""
     want = manifest(folder).get("versions", {}).get("casadi")
-    have = ca.__version__
+    have = casadi_version()
     if want and _version(have) < _version(want):
         raise StaleArtifactError(
             f"the generated .casadi files were written by CasADi {want} and CasADi {have} cannot read them "
