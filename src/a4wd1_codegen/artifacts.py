@@ -7,9 +7,11 @@ file that does not match is refused, with the advice to run ``make derive``.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -117,25 +119,55 @@ def cache_dir() -> Path:
     return Path(base) / "a4wd1_codegen"
 
 
-def library_path(model: str, source_sha256: str, cflags: tuple[str, ...] = CFLAGS) -> Path:
+def library_path(model: str, source_sha256: str, cflags: tuple[str, ...] = CFLAGS,
+                 cc: list[str] | None = None) -> Path:
     """Where the compiled library of a C source is cached, keyed by what shapes it: the source's
-    hash and the compiler flags (a library built with other flags is another library)."""
-    key = hashlib.sha256(f"{source_sha256} {' '.join(cflags)}".encode()).hexdigest()
+    hash, the compiler flags, the compiler command (``cc``, default :func:`compiler`, with any
+    flags ``$CC`` holds) and that compiler's identity (its resolved path and ``--version``). A
+    library built another way is another library."""
+    cmd = list(cc) if cc is not None else compiler()
+    what = json.dumps([source_sha256, list(cflags), cmd, _compiler_identity(tuple(cmd))])
+    key = hashlib.sha256(what.encode()).hexdigest()
     return cache_dir() / f"a4wd1_{model}_{key[:16]}.so"
 
 
+#: what the first line of a library's stamp says (a stamp of another form is not trusted)
+STAMP_FORMAT = "a4wd1-codegen library stamp 2"
+#: a build's temporary file older than this was left by a killed process, and is removed [s]
+STALE_SECONDS = 30 * 60
+#: the longest a built library's check (loading it in a child process) may take [s]
+CHECK_TIMEOUT = 120.0
+
+
 def _stamp(out: Path) -> Path:
-    """The file that records the SHA-256 of a built library, written after the library."""
+    """The file that records how a built library was made and checked, and its SHA-256; written
+    only after the library loaded and answered in a child process."""
     return out.with_name(out.name + ".sha256")
 
 
-def library_ok(out: Path) -> bool:
-    """The cached library exists and matches the hash recorded when it was built: a truncated,
-    empty or foreign file (which could crash the process when loaded) is not."""
+def _read_stamp(out: Path) -> dict[str, Any] | None:
     try:
-        want = _stamp(out).read_text().strip()
-        return out.is_file() and out.stat().st_size > 0 and _sha256(out) == want
-    except (OSError, UnicodeDecodeError):
+        head, body = _stamp(out).read_text().split("\n", 1)
+        stamp = json.loads(body)
+    except (OSError, UnicodeDecodeError, ValueError):
+        return None
+    return stamp if head == STAMP_FORMAT and isinstance(stamp, dict) else None
+
+
+def library_ok(out: Path) -> bool:
+    """The cached library exists, matches the hash recorded when it was built and checked, and
+    was built by the compiler command in use now: a truncated, empty or foreign file (which could
+    crash the process when loaded), one without a stamp of this form, or one built by another
+    compiler is not."""
+    stamp = _read_stamp(out)
+    if stamp is None:
+        return False
+    try:
+        cmd = compiler()
+        if stamp.get("compiler") != cmd or stamp.get("identity") != _compiler_identity(tuple(cmd)):
+            return False
+        return out.is_file() and out.stat().st_size > 0 and _sha256(out) == stamp.get("sha256")
+    except (OSError, StaleArtifactError):
         return False
 
 
@@ -157,45 +189,323 @@ def compiler() -> list[str]:
     return [cc]
 
 
-def build_library(sources: Path | list[Path], out: Path, cflags: tuple[str, ...] = CFLAGS) -> Path:
-    """Compile ``sources`` into the shared library ``out`` and record its hash, atomically (a no-op
-    if a library whose hash matches is there). Concurrent builders each write their own
-    temporary file and rename it into place, so none sees half a library."""
-    if library_ok(out):
-        return out
-    sources = [sources] if isinstance(sources, Path) else list(sources)
-    src = ", ".join(str(s) for s in sources)
-    cmd = compiler()
+@lru_cache(maxsize=None)
+def _compiler_identity(cmd: tuple[str, ...]) -> str:
+    """What the compiler ``cmd`` is: the resolved path of its program (with its size and time)
+    and the first line ``cmd --version`` prints. Asked once per process and command."""
+    exe = shutil.which(cmd[0]) if cmd else None
+    where = "not found"
+    if exe:
+        real = os.path.realpath(exe)
+        try:
+            st = os.stat(real)
+            where = f"{real} {st.st_size} {st.st_mtime_ns}"
+        except OSError:
+            where = real
     try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".so.tmp")
-        os.close(fd)
+        res = _run([*cmd, "--version"], timeout=30.0)
+        lines = (res.stdout or res.stderr).strip().splitlines()
+        version = lines[0].strip() if lines else f"exit {res.returncode}"
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        version = f"no version ({exc.__class__.__name__})"
+    return f"{where}; {version}"
+
+
+class _Signalled(BaseException):
+    """A terminating signal arrived during a build that the process had left at its default."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+@contextlib.contextmanager
+def _cleanup_on_signals() -> Iterator[None]:
+    """While a build runs in the main thread, SIGTERM and SIGHUP left at their default (which
+    ends the process at once) raise instead, so that the compiler's process group is killed and
+    the temporary files are removed; the caller then ends the process by the same signal."""
+    import signal
+
+    saved = {}
+    if threading.current_thread() is threading.main_thread():
+        def raise_(signum, frame):
+            raise _Signalled(signum)
+
+        for name in ("SIGTERM", "SIGHUP"):
+            sig = getattr(signal, name, None)
+            if sig is not None and signal.getsignal(sig) == signal.SIG_DFL:
+                try:
+                    signal.signal(sig, raise_)
+                    saved[sig] = signal.SIG_DFL
+                except (ValueError, OSError):
+                    pass
+    try:
+        yield
+    finally:
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+
+
+def _die_by(signum: int) -> None:
+    """End this process by ``signum`` at its default action, as it would have without the build."""
+    import signal
+
+    signal.signal(signum, signal.SIG_DFL)
+    os.kill(os.getpid(), signum)
+    raise SystemExit(128 + signum)  # only if the signal is blocked
+
+
+def _kill_group(proc: subprocess.Popen) -> None:
+    import signal
+
+    if proc.returncode is None:  # not reaped: its process group id is still its own
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        proc.wait()
+
+
+def _run(argv: list[str], timeout: float | None = None) -> subprocess.CompletedProcess:
+    """Run ``argv`` in a process group of its own, its output captured; the whole group (a
+    compiler driver and the cc1, as and ld it starts) is killed if this returns by an exception
+    (an interrupt, a signal raised as an exception, a timeout)."""
+    proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, errors="replace", start_new_session=True)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except BaseException:
+        _kill_group(proc)
+        raise
+    return subprocess.CompletedProcess(argv, proc.returncode, out, err)
+
+
+@contextlib.contextmanager
+def _build_lock(out: Path) -> Iterator[None]:
+    """One builder at a time per library (processes and threads): a later one then finds it built."""
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: builders race, each on its own temporary file
+        yield
+        return
+    try:
+        fd = os.open(out.with_name(out.name + ".lock"), os.O_RDWR | os.O_CREAT, 0o644)
     except OSError as exc:
         raise StaleArtifactError(f"cannot use the library cache {out.parent} ({exc.strerror or exc}); "
                                  "set A4WD1_CACHE to a writable folder") from None
     try:
-        try:
-            res = subprocess.run([*cmd, *cflags, *map(str, sources), "-o", tmp, "-lm"], capture_output=True, text=True)
-        except OSError as exc:
-            raise StaleArtifactError(f"cannot run the C compiler {' '.join(cmd)!r}: {exc.strerror or exc}; "
-                                     "set CC, or use backend='casadi'") from None
-        if res.returncode != 0:
-            err = (res.stderr or res.stdout).strip().splitlines()
-            raise StaleArtifactError(f"compiling {src} with {' '.join(cmd)!r} failed: {err[0] if err else 'exit ' + str(res.returncode)}")
-        digest = _sha256(Path(tmp))
-        os.replace(tmp, out)
-        fd, tmp_stamp = tempfile.mkstemp(dir=out.parent, suffix=".sha256.tmp")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(digest + "\n")
-        os.replace(tmp_stamp, _stamp(out))
-    except OSError as exc:
-        raise StaleArtifactError(f"cannot write the compiled library {out}: {exc.strerror or exc}") from None
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
     finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    if not library_ok(out):  # another process replaced it meanwhile with a different build
-        raise StaleArtifactError(f"the compiled library {out} changed while it was built; run again")
+        os.close(fd)
+
+
+def _sweep(folder: Path, older_than: float = STALE_SECONDS) -> None:
+    """Remove what killed builds left in the cache (their temporary files and folders), once
+    older than ``older_than`` seconds; a build that is still running is younger."""
+    import time
+
+    now = time.time()
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return
+    for e in entries:
+        name = e.name
+        ours = name.endswith((".so.tmp", ".sha256.tmp")) or (name.startswith(".a4wd1_") and "_derivatives_" in name)
+        # a lock file whose library was never built (a failed build's); one in use is younger
+        ours = ours or (name.endswith(".so.lock") and not os.path.exists(os.path.join(folder, name[:-5])))
+        if not ours:
+            continue
+        try:
+            if now - e.stat(follow_symlinks=False).st_mtime < older_than:
+                continue
+            if e.is_dir(follow_symlinks=False):
+                shutil.rmtree(e.path, ignore_errors=True)
+            else:
+                os.unlink(e.path)
+        except OSError:
+            pass
+
+
+def _compiler_error(text: str, code: int) -> str:
+    """The line of a compiler's output that says what went wrong: the first ``error:`` line (not
+    the "In file included from" lines before it, nor collect2's summary), else the linker's."""
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    for ln in lines:
+        if re.search(r"\berror\b:", ln, re.IGNORECASE) and not ln.startswith("collect2"):
+            return ln
+    for ln in lines:
+        if "undefined reference" in ln or "cannot find" in ln or ln.startswith(("ld:", "/usr/bin/ld")):
+            return ln
+    for ln in lines:
+        if not ln.startswith(("In file included from", "from ")):
+            return ln
+    return f"exit status {code}" if code >= 0 else f"killed by signal {-code}"
+
+
+#: run in a child process by :func:`_check_library`: load the library, call what the spec lists
+_CHECK_SCRIPT = r"""
+import ctypes, json, sys
+path, spec = sys.argv[1], json.loads(sys.argv[2])
+def fail(msg):
+    sys.stderr.write(msg + "\n")
+    sys.exit(3)
+try:
+    lib = ctypes.CDLL(path)
+except OSError as exc:
+    fail(str(exc))
+for name, want in spec.get("sizes", {}).items():
+    f = getattr(lib, name, None)
+    if f is None:
+        fail(f"it has no symbol {name}")
+    f.restype = ctypes.c_int
+    got = f()
+    if got != want:
+        fail(f"{name}() is {got}, expected {want} (the generated C needs casadi_int long long and casadi_real double)")
+I = ctypes.c_longlong
+for sym, io in spec.get("functions", {}).items():
+    for kind in ("in", "out"):
+        shapes = io[kind]
+        n = getattr(lib, f"{sym}_n_{kind}", None)
+        sp = getattr(lib, f"{sym}_sparsity_{kind}", None)
+        if n is None or sp is None:
+            fail(f"it has no symbol {sym}_n_{kind} or {sym}_sparsity_{kind}")
+        n.restype = I
+        got = n()
+        if got != len(shapes):
+            fail(f"{sym}_n_{kind}() is {got}, expected {len(shapes)}")
+        sp.restype, sp.argtypes = ctypes.POINTER(I), [I]
+        for i, shape in enumerate(shapes):
+            pat = sp(i)
+            if not pat or [pat[0], pat[1]] != list(shape):
+                have = [pat[0], pat[1]] if pat else None
+                fail(f"{sym}_sparsity_{kind}({i}) is {have}, expected {list(shape)}")
+print("ok")
+"""
+
+
+def _check_library(path: str, spec: Mapping[str, Any] | None, cmd: list[str], src: str) -> None:
+    """Load the library at ``path`` in a child process and call the functions ``spec`` lists
+    (``{"sizes": {symbol: value}, "functions": {symbol: {"in": shapes, "out": shapes}}}``): a
+    library that cannot be loaded, crashes (a sanitizer's runtime, a wrong architecture) or
+    answers wrongly fails here, where it cannot take this process down."""
+    import sys
+
+    argv = [sys.executable or "python3", "-I", "-S", "-c", _CHECK_SCRIPT, path, json.dumps(dict(spec or {}))]
+    try:
+        res = _run(argv, timeout=CHECK_TIMEOUT)
+    except subprocess.TimeoutExpired:
+        why = f"loading it took more than {CHECK_TIMEOUT:g} s"
+    except OSError as exc:
+        raise StaleArtifactError(f"cannot start {argv[0]} to check the library built from {src}: "
+                                 f"{exc.strerror or exc}") from None
+    else:
+        if res.returncode == 0 and res.stdout.strip() == "ok":
+            return
+        lines = [re.sub(r"^==\d+==\s*", "", ln).strip() for ln in (res.stderr + res.stdout).splitlines()]
+        lines = [ln for ln in lines if ln and not ln.startswith("Traceback")]
+        if res.returncode < 0:
+            import signal
+
+            try:
+                sig = signal.Signals(-res.returncode).name
+            except ValueError:
+                sig = f"signal {-res.returncode}"
+            why = f"loading it killed the process ({sig})" + (f": {lines[0]}" if lines else "")
+        else:
+            why = lines[0] if lines else f"the check exited with status {res.returncode}"
+    why = why.replace(f"{path}: ", "")
+    raise StaleArtifactError(f"the library built by {' '.join(cmd)!r} from {src} fails when loaded (so it is not "
+                             f"cached): {why}")
+
+
+def build_library(sources: Path | list[Path], out: Path, cflags: tuple[str, ...] = CFLAGS,
+                  check: Mapping[str, Any] | None = None) -> Path:
+    """Compile ``sources`` into the shared library ``out`` and record how, atomically (a no-op if
+    a library is there whose stamp matches it and the compiler in use).
+
+    The compiler runs in a process group of its own, killed if the build is interrupted. The
+    new library is loaded in a child process and the functions ``check`` lists are called (see
+    :func:`_check_library`; without ``check`` it is only loaded) before it is stamped and
+    renamed into place: a library that fails is not cached. Builders of one library take turns
+    (a lock file beside it); each writes its own temporary file, so none sees half a library.
+    Temporary files that killed builds left are removed once :data:`STALE_SECONDS` old."""
+    sources = [sources] if isinstance(sources, Path) else list(sources)
+    _sweep(out.parent)
+    if library_ok(out):
+        return out
+    src = ", ".join(str(s) for s in sources)
+    cmd = compiler()
+    identity = _compiler_identity(tuple(cmd))
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise StaleArtifactError(f"cannot use the library cache {out.parent} ({exc.strerror or exc}); "
+                                 "set A4WD1_CACHE to a writable folder") from None
+    try:
+        with _cleanup_on_signals():
+            _build(sources, out, cflags, check, src, cmd, identity)
+    except _Signalled as sig:
+        _die_by(sig.signum)
+    if not library_ok(out):  # replaced meanwhile by a builder that takes no lock
+        raise StaleArtifactError(f"the compiled library {out} was replaced by another build while this one "
+                                 "finished; run again")
     return out
+
+
+def _build(sources: list[Path], out: Path, cflags: tuple[str, ...], check: Mapping[str, Any] | None, src: str,
+           cmd: list[str], identity: str) -> None:
+    tmp = tmp_stamp = None
+    with _build_lock(out):
+        if library_ok(out):  # built by the builder this one waited for
+            return
+        try:
+            fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.stem}.", suffix=".so.tmp")
+            os.close(fd)
+        except OSError as exc:
+            raise StaleArtifactError(f"cannot use the library cache {out.parent} ({exc.strerror or exc}); "
+                                     "set A4WD1_CACHE to a writable folder") from None
+        try:
+            try:
+                res = _run([*cmd, *cflags, *map(str, sources), "-o", tmp, "-lm"])
+            except OSError as exc:
+                raise StaleArtifactError(f"cannot run the C compiler {' '.join(cmd)!r}: {exc.strerror or exc}; "
+                                         "set CC, or use backend='casadi'") from None
+            if res.returncode != 0:
+                why = _compiler_error(res.stderr + "\n" + res.stdout, res.returncode)
+                raise StaleArtifactError(f"compiling {src} with {' '.join(cmd)!r} failed: {why}")
+            if os.path.getsize(tmp) == 0:
+                raise StaleArtifactError(f"the C compiler {' '.join(cmd)!r} exited 0 on {src} but wrote no library "
+                                         "(is CC a C compiler?)")
+            _check_library(tmp, check, cmd, src)
+            stamp = {"sha256": _sha256(Path(tmp)), "compiler": cmd, "identity": identity, "cflags": list(cflags),
+                     "sources": [_sha256(s) for s in sources], "checked": sorted((check or {}).get("functions", {}))}
+            fd, tmp_stamp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.stem}.", suffix=".sha256.tmp")
+            with os.fdopen(fd, "w") as fh:
+                fh.write(STAMP_FORMAT + "\n" + json.dumps(stamp, indent=1) + "\n")
+            os.replace(tmp, out)
+            os.replace(tmp_stamp, _stamp(out))
+        except OSError as exc:
+            raise StaleArtifactError(f"cannot write the compiled library {out}: {exc.strerror or exc}") from None
+        finally:
+            for t in (tmp, tmp_stamp):
+                if t is not None and os.path.exists(t):
+                    os.unlink(t)
+
+
+def _library_check(entry: Mapping[str, Any]) -> dict[str, Any]:
+    """What a model's built library must answer (:func:`build_library`'s ``check``): the sizes of
+    casadi_int and casadi_real, and each listed function's inputs and outputs and their shapes."""
+    prefix = entry.get("c_prefix", "")
+    funcs = {}
+    for meta in entry.get("functions", {}).values():
+        if isinstance(meta, dict) and isinstance(meta.get("c_symbol"), str) \
+                and isinstance(meta.get("inputs"), list) and isinstance(meta.get("outputs"), list):
+            funcs[meta["c_symbol"]] = {"in": [io.get("shape") for io in meta["inputs"]],
+                                       "out": [io.get("shape") for io in meta["outputs"]]}
+    sizes = {f"{prefix}_casadi_int_size": 8, f"{prefix}_casadi_real_size": 8} if prefix else {}
+    return {"sizes": sizes, "functions": funcs}
 
 
 def _derivative_key(model: str, folder: Path) -> str:
@@ -288,7 +598,7 @@ def compile_library(model: str = "paper", folder: Path | None = None, derivative
         digest = hashlib.sha256((digest + _sha256(src)).encode()).hexdigest()
     name = model + ("_derivatives" if derivatives else "")
     cflags = DERIVATIVE_CFLAGS if derivatives else CFLAGS
-    return build_library(sources, library_path(name, digest, cflags), cflags)
+    return build_library(sources, library_path(name, digest, cflags), cflags, check=_library_check(entry))
 
 
 def c_symbol(model: str, name: str, folder: Path | None = None) -> str:
