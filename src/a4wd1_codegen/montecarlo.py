@@ -286,12 +286,74 @@ def _process_context():
     return mp.get_context("spawn")
 
 
+def _parent_gone(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except OSError:
+        return False
+    return False
+
+
+def _worker_start(parent: int) -> None:
+    """The initializer of a worker process: the default SIGTERM and SIGINT (a fork inherits the
+    command line's handlers, under which a worker outlives a signal meant to end it), and an end
+    when its parent ends, however it ends (on Linux the kernel sends SIGTERM when the parent
+    dies; elsewhere a thread watches the parent)."""
+    import signal
+    import threading
+
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, signal.SIG_DFL)
+    armed = False
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            armed = libc.prctl(1, int(signal.SIGTERM), 0, 0, 0) == 0  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            armed = False
+    first = os.getppid()
+    if first != parent and _parent_gone(parent):  # the parent died before the signal was armed
+        os._exit(1)
+    if not armed:
+        def watch() -> None:
+            while os.getppid() == first and not _parent_gone(parent):
+                time.sleep(0.5)
+            os._exit(1)
+
+        threading.Thread(target=watch, name="a4wd1-parent-watch", daemon=True).start()
+
+
+def _stop_processes(pool) -> None:
+    """End a process pool's workers now (the study is abandoned: an interrupt, a failure), not
+    after the batches still queued for them."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    for p in procs:
+        p.join(5.0)
+        if p.is_alive():
+            p.kill()
+            p.join()
+    pool.shutdown(wait=True, cancel_futures=True)
+
+
 def execute(study: Study, engine: str, workers: int, dask: str | None = None, progress: bool = False
             ) -> tuple[dict[str, np.ndarray], int, str]:
-    """Run every run of ``study`` on ``engine``; the rows, the number of workers and where."""
+    """Run every run of ``study`` on ``engine``; the rows, the number of workers and where.
+
+    Worker processes end with this process, however it ends (see :func:`_worker_start`); if the
+    study is abandoned (an interrupt, SIGTERM raised as an exception, a failed batch) they are
+    ended at once and the queued batches dropped. The progress line is ended before anything
+    else is printed."""
     rows = {k: np.empty(study.runs) for k in ROW_FIELDS}
     rows["hist"] = np.empty((study.runs, study.keep.size))
     done = [0]
+    line_open = [False]
 
     def collect(batch: range, part: dict[str, np.ndarray]) -> None:
         for k in rows:
@@ -299,37 +361,52 @@ def execute(study: Study, engine: str, workers: int, dask: str | None = None, pr
         done[0] += len(batch)
         if progress:
             pct = 100 * done[0] // study.runs
+            line_open[0] = True
             sys.stderr.write(f"\rmonte carlo [{'#' * (pct // 5):<20}] {done[0]}/{study.runs} runs")
             sys.stderr.flush()
 
-    if engine == "dask":
-        from .cluster import run_on_dask
+    try:
+        if engine == "dask":
+            from .cluster import run_on_dask
 
-        n_workers, where = run_on_dask(study, dask or "local", workers, collect)
-    else:
-        parts = batches(study.runs, workers)
-        if engine == "processes" and workers > 1:
-            from concurrent.futures import ProcessPoolExecutor, as_completed
+            n_workers, where = run_on_dask(study, dask or "local", workers, collect)
+        else:
+            parts = batches(study.runs, workers)
+            if engine == "processes" and workers > 1:
+                from concurrent.futures import ProcessPoolExecutor, as_completed
+                from concurrent.futures.process import BrokenProcessPool
 
-            from concurrent.futures.process import BrokenProcessPool
-
-            try:
-                with ProcessPoolExecutor(max_workers=workers, mp_context=_process_context()) as pool:
+                pool = ProcessPoolExecutor(max_workers=workers, mp_context=_process_context(),
+                                           initializer=_worker_start, initargs=(os.getpid(),))
+                try:
                     futs = {pool.submit(study.run, b): b for b in parts}
                     for fut in as_completed(futs):
                         collect(futs[fut], fut.result())
-            except BrokenProcessPool:
-                raise SimulationError("a worker process of the Monte Carlo died (in a script, guard the main code "
-                                      "with `if __name__ == '__main__':`); or use engine='threads'") from None
-            where = f"{workers} processes"
-        else:
-            with ThreadPoolExecutor(max_workers=workers) as pool:
-                for b, part in zip(parts, pool.map(study.run, parts)):
-                    collect(b, part)
-            where = f"{workers} thread{'s' if workers > 1 else ''}"
-        n_workers = workers
-    if progress:
-        sys.stderr.write("\n")
+                except BrokenProcessPool:
+                    _stop_processes(pool)
+                    raise SimulationError("a worker process of the Monte Carlo died (in a script, guard the main "
+                                          "code with `if __name__ == '__main__':`); or use engine='threads'") from None
+                except BaseException:
+                    _stop_processes(pool)
+                    raise
+                pool.shutdown(wait=True)
+                where = f"{workers} processes"
+            else:
+                pool = ThreadPoolExecutor(max_workers=workers)
+                try:
+                    futs = [pool.submit(study.run, b) for b in parts]
+                    for b, fut in zip(parts, futs):
+                        collect(b, fut.result())
+                except BaseException:
+                    pool.shutdown(wait=True, cancel_futures=True)  # the batches running finish; no others start
+                    raise
+                pool.shutdown(wait=True)
+                where = f"{workers} thread{'s' if workers > 1 else ''}"
+            n_workers = workers
+    finally:
+        if line_open[0]:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
     return rows, n_workers, where
 
 
