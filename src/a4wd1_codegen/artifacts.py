@@ -336,7 +336,10 @@ def _compiler_error(text: str, code: int) -> str:
         if re.search(r"\berror\b:", ln, re.IGNORECASE) and not ln.startswith("collect2"):
             return ln
     for ln in lines:
-        if "undefined reference" in ln or "cannot find" in ln or ln.startswith(("ld:", "/usr/bin/ld")):
+        if "undefined reference" in ln or "cannot find" in ln:
+            return ln
+    for ln in lines:
+        if re.match(r"(\S*/)?ld(\.\w+)?: ", ln) and not ln.rstrip().endswith("':"):
             return ln
     for ln in lines:
         if not ln.startswith(("In file included from", "from ")):
