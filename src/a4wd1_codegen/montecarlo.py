@@ -299,32 +299,50 @@ def _parent_gone(pid: int) -> bool:
 def _worker_start(parent: int) -> None:
     """The initializer of a worker process: the default SIGTERM and SIGINT (a fork inherits the
     command line's handlers, under which a worker outlives a signal meant to end it), and an end
-    when its parent ends, however it ends (on Linux the kernel sends SIGTERM when the parent
-    dies; elsewhere a thread watches the parent)."""
+    when the study's process ``parent`` ends, however it ends.
+
+    A worker forked by ``parent`` itself asks the kernel (Linux: PR_SET_PDEATHSIG) for SIGTERM
+    when its parent dies. A worker of a fork server (whose parent is the server, which lives
+    as long as any worker does) or of a system without that watches ``parent`` from a thread
+    (a pidfd where there is one) and ends itself by SIGTERM when it is gone."""
     import signal
     import threading
 
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, signal.SIG_DFL)
-    armed = False
-    if sys.platform.startswith("linux"):
+    if os.getppid() == parent and sys.platform.startswith("linux"):
         import ctypes
 
         try:
-            libc = ctypes.CDLL(None, use_errno=True)
-            armed = libc.prctl(1, int(signal.SIGTERM), 0, 0, 0) == 0  # PR_SET_PDEATHSIG
+            armed = ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM), 0, 0, 0) == 0  # PR_SET_PDEATHSIG
         except (OSError, AttributeError):
             armed = False
-    first = os.getppid()
-    if first != parent and _parent_gone(parent):  # the parent died before the signal was armed
+        if armed:
+            if os.getppid() != parent:  # the parent died before the signal was armed
+                os._exit(1)
+            return
+    try:
+        pidfd = os.pidfd_open(parent)
+    except ProcessLookupError:
         os._exit(1)
-    if not armed:
-        def watch() -> None:
-            while os.getppid() == first and not _parent_gone(parent):
-                time.sleep(0.5)
-            os._exit(1)
+    except (AttributeError, OSError):
+        pidfd = None
+    if pidfd is None and _parent_gone(parent):
+        os._exit(1)
 
-        threading.Thread(target=watch, name="a4wd1-parent-watch", daemon=True).start()
+    def watch() -> None:
+        if pidfd is not None:
+            import select
+
+            select.select([pidfd], [], [])  # readable once the process has ended
+        else:
+            while not _parent_gone(parent) and os.getppid() != 1:
+                time.sleep(0.5)
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(10.0)  # a handler that cleans up (a build's) ends the process meanwhile
+        os._exit(1)
+
+    threading.Thread(target=watch, name="a4wd1-parent-watch", daemon=True).start()
 
 
 def _stop_processes(pool) -> None:
