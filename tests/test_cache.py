@@ -310,3 +310,16 @@ def test_cli_a_bad_cc_once_then_a_good_run(tmp_path, bad):
     res = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
     assert "max |e|" in res.stdout
+
+
+@pytest.mark.skipif(not GCC, reason="no gcc")
+def test_build_library_without_a_check_still_refuses_a_wrong_casadi_int(cache, tmp_path, monkeypatch):
+    """A caller's own build (no check given): the sizes CasADi's C reports are checked anyway."""
+    src = artifacts.verify_file(artifacts.generated_dir(), artifacts.model_entry(MODEL)["c_source"])
+    out = tmp_path / "lib" / "liba.so"
+    monkeypatch.setenv("CC", "gcc -Dcasadi_int=int")
+    with pytest.raises(StaleArtifactError, match=r"casadi_int_size\(\) is 4, expected 8"):
+        artifacts.build_library(src, out, ("-O0", "-std=c99", "-fPIC", "-shared"))
+    assert not out.exists() and _left(out.parent) == []
+    monkeypatch.delenv("CC")
+    assert artifacts.build_library(src, out, ("-O0", "-std=c99", "-fPIC", "-shared")) == out and artifacts.library_ok(out)

@@ -430,7 +430,8 @@ def build_library(sources: Path | list[Path], out: Path, cflags: tuple[str, ...]
 
     The compiler runs in a process group of its own, killed if the build is interrupted. The
     new library is loaded in a child process and the functions ``check`` lists are called (see
-    :func:`_check_library`; without ``check`` it is only loaded) before it is stamped and
+    :func:`_check_library`; without ``check``, the sizes of casadi_int and casadi_real that
+    CasADi's C reports, if the sources hold it, else it is only loaded) before it is stamped and
     renamed into place: a library that fails is not cached. Builders of one library take turns
     (a lock file beside it); each writes its own temporary file, so none sees half a library.
     Temporary files that killed builds left are removed once :data:`STALE_SECONDS` old."""
@@ -481,7 +482,7 @@ def _build(sources: list[Path], out: Path, cflags: tuple[str, ...], check: Mappi
             if os.path.getsize(tmp) == 0:
                 raise StaleArtifactError(f"the C compiler {' '.join(cmd)!r} exited 0 on {src} but wrote no library "
                                          "(is CC a C compiler?)")
-            _check_library(tmp, check, cmd, src)
+            _check_library(tmp, check if check is not None else _source_check(sources), cmd, src)
             stamp = {"sha256": _sha256(Path(tmp)), "compiler": cmd, "identity": identity, "cflags": list(cflags),
                      "sources": [_sha256(s) for s in sources], "checked": sorted((check or {}).get("functions", {}))}
             fd, tmp_stamp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.stem}.", suffix=".sha256.tmp")
@@ -495,6 +496,21 @@ def _build(sources: list[Path], out: Path, cflags: tuple[str, ...], check: Mappi
             for t in (tmp, tmp_stamp):
                 if t is not None and os.path.exists(t):
                     os.unlink(t)
+
+
+def _source_check(sources: list[Path]) -> dict[str, Any]:
+    """What any library built from CasADi's C must answer, read from the sources: the sizes of
+    casadi_int and casadi_real that the ``*_casadi_int_size`` / ``*_casadi_real_size``
+    functions report (what callers of the C, and casadi.external, take them to be)."""
+    sizes = {}
+    for path in sources:
+        try:
+            text = path.read_text(errors="replace")
+        except OSError:
+            continue
+        for m in re.finditer(r"\bint\s+(\w+_casadi_(?:int|real)_size)\s*\(\s*void\s*\)", text):
+            sizes[m.group(1)] = 8
+    return {"sizes": sizes}
 
 
 def _library_check(entry: Mapping[str, Any]) -> dict[str, Any]:
