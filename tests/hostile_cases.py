@@ -225,7 +225,22 @@ def cases() -> list[Case]:
         add(Case("manipulator", f"manipulator --duration {v}", ("manipulator", "--out", "m", "--duration", v), (2,)))
     for flag, v in (("--reach", "0.6"), ("--mu", "0"), ("--mu", "nan"), ("--period", "0"), ("--height", "inf")):
         add(Case("manipulator", f"manipulator {flag} {v}", ("manipulator", "--out", "m", flag, v), (2,)))
+    # --- compilers that do not build a working library (appended) -----------------------------------
+    add(Case("environment", "CC writes garbage as the library", SIM, (1,),
+             _file("fakecc.sh", "#!/bin/bash\nfor a in \"$@\"; do [ \"$p\" = -o ] && o=$a; p=$a; done; "
+                                "echo garbage > \"$o\"\n", 0o755), _nothing_cached,
+             env=(("A4WD1_CACHE", "{d}/cache"), ("CC", "{d}/fakecc.sh"))))
+    add(Case("environment", "CC = true (writes no library)", SIM, (1,), check=_nothing_cached,
+             env=(("A4WD1_CACHE", "{d}/cache"), ("CC", "true"))))
+    add(Case("environment", "CC = 'gcc -m32' (no 32-bit headers: the error line, not the include chain)", SIM, (1,),
+             check=lambda d, e: _nothing_cached(d, e) or ("printed the include chain" if "In file included" in e else None),
+             env=(("A4WD1_CACHE", "{d}/cache"), ("CC", "gcc -m32"))))
     return C
+
+
+def _nothing_cached(d: Path, err: str) -> str | None:
+    libs = sorted(p.name for p in (d / "cache").glob("*.so*") if not p.name.endswith(".lock"))
+    return f"cached after a failed build: {libs}" if libs else None
 
 
 def _cached_library(d: Path, damage: Callable[[Path], None]) -> dict:

@@ -323,3 +323,18 @@ def test_build_library_without_a_check_still_refuses_a_wrong_casadi_int(cache, t
     assert not out.exists() and _left(out.parent) == []
     monkeypatch.delenv("CC")
     assert artifacts.build_library(src, out, ("-O0", "-std=c99", "-fPIC", "-shared")) == out and artifacts.library_ok(out)
+
+
+def test_concurrent_builders_take_turns_and_the_compiler_runs_once(cache, tmp_path, monkeypatch):
+    from concurrent.futures import ThreadPoolExecutor
+
+    log = tmp_path / "log"
+    cc = tmp_path / "countcc.sh"
+    real = artifacts.compiler()[0]
+    cc.write_text(f'#!/bin/bash\n[ "$1" = --version ] || echo build >> "{log}"\nexec "{real}" "$@"\n')
+    cc.chmod(0o755)
+    monkeypatch.setenv("CC", str(cc))
+    with ThreadPoolExecutor(4) as pool:
+        libs = list(pool.map(lambda _: artifacts.compile_library(MODEL), range(4)))
+    assert len(set(libs)) == 1 and artifacts.library_ok(libs[0])
+    assert log.read_text().split() == ["build"]
