@@ -163,5 +163,24 @@ def test_a_signalled_study_ends_its_workers_and_its_progress_line(env, tmp_path,
             proc.kill()
             proc.wait()
     _wait_for(lambda: not any(_alive(p) for p in workers), "the workers to end", 30)
-    text = err.read_text()
-    assert text.endswith(f"runs\na4wd1: {word}\n"), repr(text[-200:])
+    raw = err.read_bytes()  # as written: the progress line's carriage returns kept
+    assert raw.endswith(f" runs\na4wd1: {word}\n".encode()), raw[-200:]
+
+
+def test_a_local_dask_clusters_workers_end_when_the_study_is_killed(env, tmp_path):
+    pytest.importorskip("distributed")
+    err = tmp_path / "err"
+    proc = _start([sys.executable, "-m", "a4wd1_codegen", "montecarlo", "--runs", "400", "--duration", "20",
+                   "--dask", "local", "--workers", "2"], env, err)
+    try:
+        _wait_for(lambda: "runs" in err.read_text() or proc.poll() is not None, "the first batch")
+        assert proc.poll() is None, err.read_text()
+        everyone = _descendants(proc.pid)
+        assert len(everyone) >= 2
+        proc.kill()
+        proc.wait()
+        _wait_for(lambda: not any(_alive(p) for p in everyone), "the Dask workers to end", 60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()

@@ -260,7 +260,10 @@ def _kill_group(proc: subprocess.Popen) -> None:
 
     if proc.returncode is None:  # not reaped: its process group id is still its own
         try:
-            os.killpg(proc.pid, signal.SIGKILL)
+            if hasattr(os, "killpg"):
+                os.killpg(proc.pid, signal.SIGKILL)
+            else:
+                proc.kill()
         except (ProcessLookupError, PermissionError):
             pass
         proc.wait()
