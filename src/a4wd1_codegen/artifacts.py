@@ -134,7 +134,8 @@ def library_path(model: str, source_sha256: str, cflags: tuple[str, ...] = CFLAG
 #: what the first line of a library's stamp says (a stamp of another form is not trusted)
 STAMP_FORMAT = "a4wd1-codegen library stamp 2"
 #: a build's temporary file older than this was left by a killed process, and is removed [s]
-STALE_SECONDS = 30 * 60
+#: (a build under way loses nothing by it: the linker writes its output file anew at the end)
+STALE_SECONDS = 10 * 60
 #: the longest a built library's check (loading it in a child process) may take [s]
 CHECK_TIMEOUT = 120.0
 
@@ -315,20 +316,40 @@ def _sweep(folder: Path, older_than: float = STALE_SECONDS) -> None:
         return
     for e in entries:
         name = e.name
-        ours = name.endswith((".so.tmp", ".sha256.tmp")) or (name.startswith(".a4wd1_") and "_derivatives_" in name)
-        # a lock file whose library was never built (a failed build's); one in use is younger
-        ours = ours or (name.endswith(".so.lock") and not os.path.exists(os.path.join(folder, name[:-5])))
-        if not ours:
+        lock = name.endswith(".so.lock") and not os.path.exists(os.path.join(folder, name[:-5]))
+        if not (lock or name.endswith((".so.tmp", ".sha256.tmp"))
+                or (name.startswith(".a4wd1_") and "_derivatives_" in name)):
             continue
         try:
             if now - e.stat(follow_symlinks=False).st_mtime < older_than:
                 continue
-            if e.is_dir(follow_symlinks=False):
+            if lock:
+                _unlink_free_lock(e.path)
+            elif e.is_dir(follow_symlinks=False):
                 shutil.rmtree(e.path, ignore_errors=True)
             else:
                 os.unlink(e.path)
         except OSError:
             pass
+
+
+def _unlink_free_lock(path: str) -> None:
+    """Remove the lock file of a library that was never built (a failed build's), unless a
+    builder holds it."""
+    try:
+        import fcntl
+    except ImportError:
+        return
+    fd = os.open(path, os.O_RDWR)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:  # held: a build is under way
+        os.close(fd)
+        return
+    try:
+        os.unlink(path)
+    finally:
+        os.close(fd)
 
 
 def _compiler_error(text: str, code: int) -> str:
