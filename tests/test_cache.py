@@ -338,3 +338,27 @@ def test_concurrent_builders_take_turns_and_the_compiler_runs_once(cache, tmp_pa
         libs = list(pool.map(lambda _: artifacts.compile_library(MODEL), range(4)))
     assert len(set(libs)) == 1 and artifacts.library_ok(libs[0])
     assert log.read_text().split() == ["build"]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG; reads /proc")
+def test_a_build_killed_by_sigkill_takes_its_compiler_along_and_its_file_is_swept_later(cache, tmp_path, monkeypatch):
+    cc, pids = _slow_compiler(tmp_path)
+    env = {**os.environ, "A4WD1_CACHE": str(cache), "CC": cc, "PYTHONPATH": str(ROOT / "src")}
+    proc = subprocess.Popen([sys.executable, "-c", BUILD, MODEL], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    try:
+        _wait_for(pids.exists, "the compiler to start")
+        driver, child = map(int, pids.read_text().split())
+        proc.kill()
+        proc.wait()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    _wait_for(lambda: not _alive(driver) and not _alive(child), "the compiler and its child to end", 30)
+    left = [p for p in cache.iterdir() if p.name.endswith(".so.tmp")]
+    assert len(left) == 1  # what a SIGKILL cannot clean up
+    old = time.time() - artifacts.STALE_SECONDS - 60
+    os.utime(left[0], (old, old))
+    _good_run_works(monkeypatch)
+    assert not left[0].exists()

@@ -270,10 +270,45 @@ def _kill_group(proc: subprocess.Popen) -> None:
         proc.wait()
 
 
-def _run(argv: list[str], timeout: float | None = None) -> subprocess.CompletedProcess:
+#: the leader of a compiler's process group on Linux: asks the kernel for SIGTERM when the
+#: process that started it dies (even by SIGKILL), and then kills the whole group
+_SUPERVISOR = r"""
+import ctypes, os, signal, subprocess, sys
+def end(*_):
+    os.killpg(0, signal.SIGKILL)
+signal.signal(signal.SIGTERM, end)
+try:
+    ctypes.CDLL(None).prctl(1, int(signal.SIGTERM), 0, 0, 0)  # PR_SET_PDEATHSIG
+except (OSError, AttributeError):
+    pass
+if os.getppid() != int(sys.argv[1]):
+    end()
+try:
+    code = subprocess.call(sys.argv[2:])
+except OSError as exc:
+    sys.stderr.write(f"{sys.argv[2]}: {exc.strerror or exc}\n")
+    sys.exit(127)
+if code < 0:
+    signal.signal(-code, signal.SIG_DFL)
+    os.kill(os.getpid(), -code)
+sys.exit(code)
+"""
+
+
+def _run(argv: list[str], timeout: float | None = None, supervised: bool = False) -> subprocess.CompletedProcess:
     """Run ``argv`` in a process group of its own, its output captured; the whole group (a
     compiler driver and the cc1, as and ld it starts) is killed if this returns by an exception
-    (an interrupt, a signal raised as an exception, a timeout)."""
+    (an interrupt, a signal raised as an exception, a timeout). ``supervised`` (Linux): the
+    group is also killed if this process dies without a chance to (SIGKILL)."""
+    import sys
+
+    if supervised and sys.platform.startswith("linux") and sys.executable:
+        exe = shutil.which(argv[0])
+        if exe is None:  # the error the caller reports, as running it would have raised
+            if os.sep in argv[0] and os.path.exists(argv[0]):
+                raise PermissionError(13, "Permission denied", argv[0])
+            raise FileNotFoundError(2, "No such file or directory", argv[0])
+        argv = [sys.executable, "-I", "-S", "-c", _SUPERVISOR, str(os.getpid()), exe, *argv[1:]]
     proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, errors="replace", start_new_session=True)
     try:
@@ -496,7 +531,7 @@ def _build(sources: list[Path], out: Path, cflags: tuple[str, ...], check: Mappi
                                      "set A4WD1_CACHE to a writable folder") from None
         try:
             try:
-                res = _run([*cmd, *cflags, *map(str, sources), "-o", tmp, "-lm"])
+                res = _run([*cmd, *cflags, *map(str, sources), "-o", tmp, "-lm"], supervised=True)
             except OSError as exc:
                 raise StaleArtifactError(f"cannot run the C compiler {' '.join(cmd)!r}: {exc.strerror or exc}; "
                                          "set CC, or use backend='casadi'") from None
