@@ -162,7 +162,7 @@ def test_a_library_without_a_valid_stamp_is_rebuilt_never_loaded(cache, monkeypa
     garbage = b"garbage\n"
     import hashlib
 
-    old_style = hashlib.sha256(garbage).hexdigest() + "\n"  # a stamp of the earlier form: the hash only
+    old_style = hashlib.sha256(garbage).hexdigest() + "\n"  # a stamp of another form: the hash alone
     stamp = json.loads(artifacts._stamp(lib).read_text().split("\n", 1)[1])
     forged = [
         old_style,
@@ -199,7 +199,7 @@ def test_a_library_built_by_another_compiler_command_is_rebuilt(cache, tmp_path,
 
 
 def test_a_garbage_library_planted_under_the_key_with_an_old_stamp_is_not_loaded(cache, tmp_path, monkeypatch):
-    """The earlier cache's poisoning: a bad $CC's output stamped by its hash, where a good run looks."""
+    """A bad $CC's output stamped by its hash alone, where a good run looks for its library."""
     import hashlib
 
     entry = artifacts.model_entry(MODEL)
