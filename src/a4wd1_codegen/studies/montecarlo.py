@@ -415,15 +415,15 @@ def execute(study: Study, engine: str, workers: int, dask: str | None = None, pr
                 pool.shutdown(wait=True)
                 where = f"{workers} processes"
             else:
-                pool = ThreadPoolExecutor(max_workers=workers)
+                threads = ThreadPoolExecutor(max_workers=workers)
                 try:
-                    futs = [pool.submit(study.run, b) for b in parts]
-                    for b, fut in zip(parts, futs):
+                    running = [threads.submit(study.run, b) for b in parts]
+                    for b, fut in zip(parts, running):
                         collect(b, fut.result())
                 except BaseException:
-                    pool.shutdown(wait=True, cancel_futures=True)  # the batches running finish; no others start
+                    threads.shutdown(wait=True, cancel_futures=True)  # the batches running finish; no others start
                     raise
-                pool.shutdown(wait=True)
+                threads.shutdown(wait=True)
                 where = f"{workers} thread{'s' if workers > 1 else ''}"
             n_workers = workers
     finally:
@@ -485,7 +485,6 @@ def monte_carlo(
         if lo > hi:
             raise InputError(f"mu_range = {mu_range!r}: needs lo <= hi")
         mu_range = (lo, hi)
-    dt_given = dt is not None
     if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
         raise InputError(f"runs = {runs!r}: must be an integer >= 1")
     duration = positive(duration, "duration")
@@ -517,7 +516,7 @@ def monte_carlo(
     suffix = "" if scn.plant_model == scn.controller_model else f"_ctrl_{scn.controller_model}"
     own = runs_own_controller(scn)
     # bounded work, before any per-run work: the step only shrinks below, so these are lower bounds
-    n_min = steps_for(duration, dt if dt_given else scn.dt)
+    n_min = steps_for(duration, scn.dt if dt is None else dt)
     _check_total(runs, n_min)
     check_budget(runs * ((n_min // DECIMATE + 1) * 8 + 400), 1, f"{runs} runs of {n_min} steps")
     children = np.random.SeedSequence(seed).spawn(runs)
@@ -526,7 +525,7 @@ def monte_carlo(
     seeds = np.array([int(rng.integers(0, 2**31 - 1)) for rng in rngs])
     # the step: stable for the stiffest of the sampled plants (so a replay of any run takes the same)
     lam = max(fastest_rate(type(nominal).from_vector(p_)) for p_ in params) if not nominal.CONSTRAINED else 0.0
-    if dt_given:
+    if dt is not None:
         check_rk4_step(dt, lam, f"the stiffest sampled {nominal.MODEL} plant")
     else:
         dt = default_step(scn, nominal, lam)
