@@ -17,7 +17,7 @@ import subprocess
 import tempfile
 import threading
 from collections.abc import Iterator, Mapping
-from functools import lru_cache
+from functools import cache, lru_cache
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -53,7 +53,7 @@ def _packaged_dir() -> Path:
     return Path(str(resources.files("a4wd1_codegen._generated")))
 
 
-@lru_cache(maxsize=None)
+@cache
 def _read_manifest(folder: str) -> dict[str, Any]:
     path = Path(folder) / "manifest.json"
     try:
@@ -189,7 +189,7 @@ def compiler() -> list[str]:
     return [cc]
 
 
-@lru_cache(maxsize=None)
+@cache
 def _compiler_identity(cmd: tuple[str, ...]) -> str:
     """What the compiler ``cmd`` is: the resolved path of its program (with its size and time)
     and the first line ``cmd --version`` prints. Asked once per process and command."""
@@ -789,7 +789,7 @@ def _assembler(funcs: Functions, name: str, how: Any, chunk: Any):
     raise bad()
 
 
-@lru_cache(maxsize=None)
+@cache
 def _load(backend: str, model: str, folder: str, derivatives: bool = False) -> Functions:
     root = Path(folder)
     entry = model_entry(model, root)

@@ -10,7 +10,8 @@ models are checked for, and values breaking the parameter's sign rule.
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 

@@ -61,7 +61,7 @@ class Gains:
         """``[k_p1, k_p2, k_d1, k_d2, k_i1, k_i2, gamma1, gamma2]``, the generated functions' layout."""
         return np.array([*self.k_p, *self.k_d, *self.k_i, *self.gamma], dtype=float)
 
-    def axis(self, i: int) -> "GainAnalysis":
+    def axis(self, i: int) -> GainAnalysis:
         return analyse(self.k_p[i], self.k_d[i], self.k_i[i], self.gamma[i])
 
     def describe(self) -> str:

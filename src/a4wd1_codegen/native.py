@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import ctypes
 import threading
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -113,7 +113,7 @@ class NativeFunction:
             raise RuntimeError(f"generated function {self.name} returned an error")
 
 
-@lru_cache(maxsize=None)
+@cache
 def native_library(model: str = "paper") -> ctypes.CDLL:
     path: Path = compile_library(model)
     if not library_ok(path):  # checked again right before loading: never load a damaged file
@@ -124,7 +124,7 @@ def native_library(model: str = "paper") -> ctypes.CDLL:
         raise StaleArtifactError(f"cannot load the compiled library {path}: {exc}") from None
 
 
-@lru_cache(maxsize=None)
+@cache
 def native_function(name: str, model: str = "paper") -> NativeFunction:
     return NativeFunction(native_library(model), name, c_symbol(model, name))
 

@@ -19,8 +19,9 @@ Names are flat across parts: ``SkidControllerParams.replace(mu=0.3)`` changes th
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import MISSING, dataclass, fields, replace
-from typing import Any, ClassVar, Mapping, TypeVar, dataclass_transform
+from typing import Any, ClassVar, TypeVar, dataclass_transform
 
 import numpy as np
 

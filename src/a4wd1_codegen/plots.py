@@ -26,7 +26,7 @@ def _figure():
     return plt
 
 
-def plot_run(res: "SimResult", path: str, title: str | None = None) -> None:
+def plot_run(res: SimResult, path: str, title: str | None = None) -> None:
     """Path of F and G over y_d (left) and e1, e2 over time (right), as one PNG."""
     plt = _figure()
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 5), constrained_layout=True)
@@ -56,7 +56,7 @@ def plot_run(res: "SimResult", path: str, title: str | None = None) -> None:
     plt.close(fig)
 
 
-def plot_torques(res: "SimResult", path: str) -> None:
+def plot_torques(res: SimResult, path: str) -> None:
     """Wheel torques against time."""
     plt = _figure()
     fig, ax = plt.subplots(figsize=(7, 3.5), constrained_layout=True)

@@ -87,7 +87,7 @@ class Scenario:
             return self.plant_params()
         return cls.paper()
 
-    def with_(self, **changes: Any) -> "Scenario":
+    def with_(self, **changes: Any) -> Scenario:
         return replace(self, **changes)
 
 

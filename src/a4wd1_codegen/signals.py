@@ -8,8 +8,9 @@ very same expression. A trajectory returns ``(y_d, dy_d/dt, d2y_d/dt2)``, each o
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import casadi as ca
 import numpy as np

@@ -16,8 +16,15 @@ import numpy as np
 import pytest
 
 from a4wd1_codegen import StaleArtifactError, load
-from a4wd1_codegen.artifacts import (DERIVATIVE_CFLAGS, build_library, c_symbol, check_casadi_version, derivative_plan,
-                                     derivative_source, generated_dir, manifest)
+from a4wd1_codegen.artifacts import (
+    build_library,
+    c_symbol,
+    check_casadi_version,
+    derivative_plan,
+    derivative_source,
+    generated_dir,
+    manifest,
+)
 from a4wd1_codegen.native import NativeFunction
 from a4wd1_codegen.registry import params_class
 

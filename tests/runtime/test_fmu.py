@@ -21,7 +21,7 @@ import pytest
 
 import a4wd1_codegen as a4
 from a4wd1_codegen.artifacts import manifest
-from a4wd1_codegen.fmu import FMUS, VERSIONS, build_all, build_fmu
+from a4wd1_codegen.fmu import FMUS, VERSIONS, build_all
 from a4wd1_codegen.registry import params_class
 
 KINDS = ("ModelExchange", "CoSimulation")

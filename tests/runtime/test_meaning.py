@@ -15,7 +15,7 @@ import pytest
 import a4wd1_codegen as a4
 from a4wd1_codegen import load, simulate
 from a4wd1_codegen.gains import Gains
-from a4wd1_codegen.params import (CM, KG_CM2, Params, RigidBodyParams, SkidControllerParams, SkidSteerParams)
+from a4wd1_codegen.params import CM, KG_CM2, Params, RigidBodyParams, SkidControllerParams, SkidSteerParams
 from a4wd1_codegen.scenarios import SCENARIOS, get_scenario
 
 NO_SLIP = [n for n, s in SCENARIOS.items() if s.plant_model != "skid_steer"]
@@ -434,8 +434,8 @@ def _capture_figure(monkeypatch):
 
 
 def test_torque_and_monte_carlo_figures_draw_their_data(tmp_path, monkeypatch):
-    from a4wd1_codegen.studies.montecarlo import monte_carlo
     from a4wd1_codegen.plots import plot_torques
+    from a4wd1_codegen.studies.montecarlo import monte_carlo
 
     res = simulate("test2", duration=2.0)
     cap = _capture_figure(monkeypatch)

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import a4wd1_codegen as a4
-from a4wd1_codegen.studies.montecarlo import UNCERTAIN, monte_carlo
 from a4wd1_codegen.params import PARAM_NAMES
+from a4wd1_codegen.studies.montecarlo import UNCERTAIN, monte_carlo
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,6 @@ sample is reliable (a killing test that stops killing fails here) and takes seco
 from __future__ import annotations
 
 import pytest
-
 from mutation import MUTANTS, run
 
 SAMPLE = {

@@ -13,11 +13,10 @@ import pytest
 
 import a4wd1_codegen as a4
 from a4wd1_codegen import Params, simulate
-from a4wd1_codegen.studies.report import TOL_ELIMINATED, measure, table_markdown
+from a4wd1_codegen.gains import Gains
 from a4wd1_codegen.scenarios import SCENARIOS, Scenario
 from a4wd1_codegen.signals import Ellipse, FunctionTrajectory
-from a4wd1_codegen.gains import Gains
-from a4wd1_codegen.simulate import CSV_COLUMNS
+from a4wd1_codegen.studies.report import TOL_ELIMINATED, measure, table_markdown
 
 ROOT = Path(__file__).resolve().parents[2]
 

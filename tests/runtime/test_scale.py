@@ -18,10 +18,19 @@ import pytest
 
 import a4wd1_codegen as a4
 from a4wd1_codegen import InputError
+from a4wd1_codegen.signals import (
+    SIGNAL_SIZE,
+    ConstantPerturbation,
+    Ellipse,
+    FigureEight,
+    FunctionPerturbation,
+    FunctionTrajectory,
+    Line,
+    NoPerturbation,
+    RandomPerturbation,
+    SinusoidalPerturbation,
+)
 from a4wd1_codegen.studies.montecarlo import batches, monte_carlo
-from a4wd1_codegen.signals import (SIGNAL_SIZE, ConstantPerturbation, Ellipse, FigureEight, FunctionPerturbation,
-                                   FunctionTrajectory, Line, NoPerturbation, RandomPerturbation,
-                                   SinusoidalPerturbation)
 
 S = importlib.import_module("a4wd1_codegen.simulate")
 TRAJECTORIES = [Ellipse(a=1.2, b=0.5, period=17.0, centre=(0.3, -0.2), phase=0.7), FigureEight(a=0.9, b=0.7, period=25.0),
