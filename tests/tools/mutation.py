@@ -111,7 +111,7 @@ MUTANTS: tuple[Mutant, ...] = (
            "MuJoCo yaw rate in the body frame",
            "on a flat floor the body's z axis stays vertical (roll and pitch below 1e-3 rad), so the yaw rates agree"),
     Mutant(SRC + "native.py", "            return nrow * ncol", "            return nrow", "buffer check: dense size of a column"),
-    Mutant(SRC + "artifacts.py", "return out.is_file() and out.stat().st_size > 0 and _sha256(out) == want",
+    Mutant(SRC + "artifacts.py", 'return out.is_file() and out.stat().st_size > 0 and _sha256(out) == stamp.get("sha256")',
            "return out.is_file()", "a damaged cached library is loaded"),
     Mutant(SRC + "artifacts.py", "return cache_dir() / f\"a4wd1_{model}_{key[:16]}.so\"",
            "return cache_dir() / f\"a4wd1_{model}.so\"", "a stale compiled library used after make derive"),
