@@ -209,7 +209,8 @@ def bench_rhs_and_sim(quick: bool) -> tuple[list, list, dict]:
     sims = [
         ("Python RK4 loop over `sympy.lambdify`", median_time(python_rk4, slow_reps), slow_reps),
         ("`scipy.integrate.solve_ivp` (RK45, rtol 1e-8) on `sympy.lambdify`", median_time(scipy_ivp, slow_reps), slow_reps),
-        ("`a4wd1_codegen.simulate`, CVODES (rtol 1e-10) on the CasADi VM", median_time(lambda: a4.simulate("test3", method="cvodes"), 5), 5),
+        ("`a4wd1_codegen.simulate`, CVODES (rtol 1e-10) on the CasADi VM",
+         median_time(lambda: a4.simulate("test3", method="cvodes"), 5), 5),
         ("`a4wd1_codegen.simulate`, RK4, CasADi VM backend", median_time(lambda: a4.simulate("test3", backend="casadi"), 5), 5),
         ("`a4wd1_codegen.simulate`, RK4, C backend, the reference as a table (`rk4_chunk`; user trajectories)", table_c, 21),
         ("**`a4wd1_codegen.simulate`, RK4, C backend** (`rk4_chunk_matched`: what a built-in scenario runs)", ours_c,
@@ -336,7 +337,8 @@ def machine() -> str:
 
 
 def markdown(deriv, make_s, calls, sims, info, mc, quick, skid, dask, manip) -> str:
-    lines = ["<!-- bench:start -->", "", f"Measured by `make bench` (`python -m benchmarks.run{' --quick' if quick else ''}`) on: {machine()}.",
+    command = f"python -m benchmarks.run{' --quick' if quick else ''}"
+    lines = ["<!-- bench:start -->", "", f"Measured by `make bench` (`{command}`) on: {machine()}.",
              "Medians of repeated runs (the count is given).", "",
              "**Derivation** (the same lumped model, nonholonomic constraints included):", "",
              "| path | time | runs |", "|---|---|---|"]

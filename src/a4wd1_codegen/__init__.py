@@ -38,10 +38,12 @@ from .signals import (
 from .simulate import SimResult, simulate
 
 __all__ = [
-    "Circle", "ConstantPerturbation", "Controller", "RigidBodyParams", "SkidSteerParams", "make_controller", "Ellipse", "FigureEight", "FunctionPerturbation", "FunctionTrajectory",
-    "Functions", "GainAnalysis", "Gains", "InputError", "Line", "NoPerturbation", "PARAM_NAMES", "PARAM_UNITS",
-    "Params", "RandomPerturbation", "SCENARIOS", "Scenario", "SimResult", "SimulationError",
-    "RunPlan", "SinusoidalPerturbation", "StaleArtifactError", "analyse", "controller_params_class", "get_scenario", "load",
-    "load_params", "params_class", "plan_run", "simulate", "start_pose",
+    "PARAM_NAMES", "PARAM_UNITS", "SCENARIOS",
+    "Circle", "ConstantPerturbation", "Controller", "Ellipse", "FigureEight", "FunctionPerturbation", "FunctionTrajectory",
+    "Functions", "GainAnalysis", "Gains", "InputError", "Line", "NoPerturbation", "Params", "RandomPerturbation",
+    "RigidBodyParams", "RunPlan", "Scenario", "SimResult", "SimulationError", "SinusoidalPerturbation", "SkidSteerParams",
+    "StaleArtifactError",
+    "analyse", "controller_params_class", "get_scenario", "load", "load_params", "make_controller", "params_class",
+    "plan_run", "simulate", "start_pose",
 ]
 __version__ = "0.1.0"
