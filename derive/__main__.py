@@ -9,7 +9,7 @@ import time
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
-from .writer import write_all
+from .generate import write_all
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -21,6 +21,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     if args.build:
+        # the build step only: the runtime's compiler and library cache (not read by the derivation)
         from a4wd1_codegen.artifacts import build_library, library_path
 
         # compile each model's C as soon as it is written, while the rest is generated

@@ -11,7 +11,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from .writer import write_all
+from .generate import write_all
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -41,6 +41,7 @@ def compare(committed: Path, fresh: Path) -> list[str]:
 
 def main() -> int:
     committed = ROOT / "generated"
+    # the semantic report loads both trees with CasADi: only needed when they differ
     from .semantic import semantic_report
 
     with tempfile.TemporaryDirectory() as tmp:

@@ -5,8 +5,8 @@
 1. a change of a model's parameter vector (names or order): every caller is affected;
 2. functions added or removed, and changed signatures (input and output names and shapes);
 3. for every function whose file changed, the outputs and entries whose values changed (each
-   function evaluated on both trees at the same seeded inputs, the parameters at the model's
-   preset), and for each changed entry its symbolic difference, derived - committed, simplified
+   function evaluated on both trees at the same seeded inputs, the parameters at typical values
+   of the contract's units), and for each changed entry its symbolic difference, derived - committed, simplified
    by SymPy (from the two CasADi expression graphs, for functions small enough to expand).
 """
 
@@ -82,25 +82,34 @@ def _signature(meta: dict) -> tuple:
             tuple((o["name"], tuple(o["shape"])) for o in meta.get("outputs", [])))
 
 
-def _presets(model: str) -> dict[str, list[tuple[tuple[str, ...], np.ndarray]]]:
-    """Input name (``p``, ``p_ctrl``, ``p_arm``, ``p_inertia``) -> the (names, vector) of the runtime
-    presets an input of that name of ``model``'s functions may be, told apart by their sizes (a
-    controller's ``p_ctrl`` may be a platform model's ``p``)."""
-    from a4wd1_codegen.arm import ArmParams
-    from a4wd1_codegen.manipulator import ManipulatorControllerParams, ManipulatorParams
-    from a4wd1_codegen.params import MODEL_PARAMS, Params, RigidBodyParams, controller_params_class
+#: a typical magnitude of each SI unit of the contract, for the inputs the report evaluates at
+_TYPICAL = {"m": 0.1, "kg": 1.0, "kg*m^2": 0.01, "m/s": 0.02, "rad": 1.0, "rad/s": 10.0, "N*m": 1.0, "1": 0.6,
+            "1/s": 5.0, "1/s^2": 20.0}
 
-    platform = [(c.NAMES, c.paper().as_vector()) for c in (Params, RigidBodyParams)]
-    if model in MODEL_PARAMS:
-        ctrl = controller_params_class(model)
-        return {"p": [(MODEL_PARAMS[model].NAMES, MODEL_PARAMS[model].paper().as_vector())],
-                "p_ctrl": platform + [(ctrl.NAMES, ctrl.paper().as_vector())]}
-    if model == "mobile_manipulator":
-        return {"p": [(ManipulatorParams.NAMES, ManipulatorParams.paper().as_vector())],
-                "p_ctrl": [(ManipulatorControllerParams.NAMES, ManipulatorControllerParams.paper().as_vector())]}
-    arm = ArmParams.preset()
-    return {"p_arm": [(ArmParams.NAMES, arm.as_vector())],
-            "p_inertia": [(tuple(q.name for q in contract.ARM_INERTIA), arm.inertia_vector())]}
+
+def _values(quantities: tuple) -> np.ndarray:
+    """One valid vector of the contract's ``quantities``: a typical magnitude of each unit (a
+    joint's lower limit negative, a flag on)."""
+    out = []
+    for q in quantities:
+        v = 1.0 if q.rule == "flag" else _TYPICAL.get(q.unit, 1.0)
+        out.append(-v if q.name.endswith("_min") else v)
+    return np.array(out)
+
+
+def _presets(model: str) -> dict[str, list[tuple[tuple[str, ...], np.ndarray]]]:
+    """Input name (``p``, ``p_ctrl``, ``p_arm``, ``p_inertia``) -> the (names, vector) an input of
+    that name of ``model``'s functions may be, from the parameter contract, told apart by their
+    sizes (a controller's ``p_ctrl`` may be a platform model's ``p``)."""
+    def entry(quantities):
+        return (contract.names(quantities), _values(quantities))
+
+    if model in contract.CONTROLLERS:
+        platform = [entry(contract.PAPER), entry(contract.RIGID_BODY)]
+        return {"p": [entry(contract.MODELS[model])], "p_ctrl": platform + [entry(contract.CONTROLLERS[model])]}
+    if model in contract.MODELS:
+        return {"p_arm": [entry(contract.MODELS[model])], "p_inertia": [entry(contract.ARM_INERTIA)]}
+    return {}
 
 
 def _preset(model: str, name: str, size: int) -> tuple[tuple[str, ...], np.ndarray] | None:

@@ -1,289 +1,66 @@
 """Dimensional analysis of every derived quantity and every printed equation (``make check-units``).
 
-The algebra is our own and small: a dimension is a vector of exact rational exponents over mass,
-length and time (M, L, T); angles are dimensionless (rad = 1), as in SI. It walks an expression
-once: a sum must have terms of one dimension, a product adds exponents, a power scales them, and
-``sin``, ``cos``, ``atan``, ``exp``, ... need dimensionless arguments. We chose this over
-``sympy.physics.units`` because (i) it is exact (``fractions.Fraction``) and answers *which term*
-breaks a sum, (ii) it treats the angle coordinates of this model as SI does, where
-``sympy.physics.units`` carries an ``angle`` dimension that would make ``r dphi`` differ from a
-speed, and (iii) it checks the larger derived expressions (thousands of terms) in milliseconds.
-
-Run as ``python -m derive.units``: a table of every equation, consistent or not, with the
-offending term and its dimension; exit status 1 when a derived quantity is inconsistent (the
-printed equations that are dimension errata are expected to be flagged, and are listed).
-:func:`check_model` runs in ``make derive``, so a model with an inconsistent term does not generate.
+The algebra is ``derive/core/dimensions.py``. Run as ``python -m derive.units``: a table of every
+equation, consistent or not, with the offending term and its dimension; exit status 1 when a
+derived quantity is inconsistent (the printed equations that are dimension errata are expected to
+be flagged, and are listed). :func:`assert_consistent` runs in ``make derive``, so a model with an
+inconsistent term does not generate.
 """
 
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
-from fractions import Fraction
-from functools import lru_cache
 
 import sympy as sp
 
-from . import symbols as s
-
-Dim = tuple[Fraction, Fraction, Fraction]
-ONE: Dim = (Fraction(0), Fraction(0), Fraction(0))
-
-
-def D(m: float = 0, l: float = 0, t: float = 0) -> Dim:
-    return (Fraction(m), Fraction(l), Fraction(t))
+from .codegen.banner import md_banner
+from .core.dimensions import (ACCEL, D, DIMS, ENERGY, FORCE, INERTIA, LENGTH, MASS, NAMED, ONE, RATE, RATE2,  # noqa: F401
+                              SPEED, TORQUE, Check, Dim, DimensionError, add, check_entry, check_matrix, declare, dim,
+                              dim_of_symbol, scale, show, sub)
+from .core.pipeline import derive
+from .models import COMPONENTS, MODELS
 
 
-LENGTH, MASS, INERTIA = D(l=1), D(m=1), D(m=1, l=2)
-SPEED, ACCEL, RATE, RATE2 = D(l=1, t=-1), D(l=1, t=-2), D(t=-1), D(t=-2)
-FORCE, TORQUE, ENERGY = D(m=1, l=1, t=-2), D(m=1, l=2, t=-2), D(m=1, l=2, t=-2)
+def _declare(models) -> None:
+    """Every model's and component's own symbols, before any of their expressions is checked."""
+    for m in (*COMPONENTS.values(), *models):
+        declare(m.dims)
 
 
-def add(a: Dim, b: Dim) -> Dim:
-    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+def check_model(model) -> list[Check]:
+    """Every derived quantity of one model (a :class:`~derive.core.model.Model` or a name in ``MODELS``):
+    K, M, C, h and those of its derivation's kind."""
+    model = MODELS[model] if isinstance(model, str) else model
+    _declare([model])
+    return derive(model).unit_checks(model.name)
 
 
-def scale(a: Dim, k: Fraction) -> Dim:
-    return (a[0] * k, a[1] * k, a[2] * k)
-
-
-def sub(a: Dim, b: Dim) -> Dim:
-    return add(a, scale(b, Fraction(-1)))
-
-
-def show(d: Dim) -> str:
-    """``kg m^2/s^2`` style."""
-    if d == ONE:
-        return "1"
-    parts = []
-    for e, unit in zip(d, ("kg", "m", "s")):
-        if e == 1:
-            parts.append(unit)
-        elif e != 0:
-            parts.append(f"{unit}^{e}")
-    return " ".join(parts)
-
-
-def _base_dims() -> dict[sp.Symbol, Dim]:
-    dims: dict[sp.Symbol, Dim] = {}
-    for sym in (s.r, s.L, s.f_G, s.d, s.a, s.x_G, s.y_G, s.x_P, s.y_P):
-        dims[sym] = LENGTH
-    for sym in (s.m_c, s.m_w, s.m_m):
-        dims[sym] = MASS
-    for sym in (s.I_c, s.I_w, s.I_wz):
-        dims[sym] = INERTIA
-    for sym in (s.theta, s.phi_R, s.phi_L, s.mu):
-        dims[sym] = ONE
-    for sym in (s.dx_G, s.dy_G, s.dx_P, s.dy_P, s.v_s):
-        dims[sym] = SPEED
-    for sym in (s.dtheta, s.dphi_R, s.dphi_L):
-        dims[sym] = RATE
-    for sym in (s.ddx_G, s.ddy_G, s.v1, s.v2, s.g0):
-        dims[sym] = ACCEL
-    for sym in (s.ddtheta, s.ddphi_R, s.ddphi_L):
-        dims[sym] = RATE2
-    for sym in (s.tau_R, s.tau_L):
-        dims[sym] = TORQUE
-    for sym in (s.lam1, s.lam2):
-        dims[sym] = FORCE  # A^T lambda: the constraint rows are velocities (dimensionless on x, y)
-    from . import arm
-
-    for sym in (arm.h_0, arm.L_1, arm.L_2, arm.L_3, arm.w_link, arm.r_base):
-        dims[sym] = LENGTH
-    for sym in (arm.m_0, arm.m_1, arm.m_2, arm.m_3):
-        dims[sym] = MASS
-    for sym in arm.Q_ARM:
-        dims[sym] = ONE
-    for sym in arm.dq_arm:
-        dims[sym] = RATE
-    dims[arm.g_0] = ACCEL
-    return dims
-
-
-#: the SI dimension of every symbol of the derivation (and of the printed forms, by name)
-DIMS: dict[sp.Symbol, Dim] = _base_dims()
-#: symbols of the printed forms only, by name
-NAMED: dict[str, Dim] = {
-    "V_G": SPEED, "omega": RATE, "ddtheta": RATE2,
-    "e1": LENGTH, "e2": LENGTH, "edot1": SPEED, "edot2": SPEED, "z1": D(t=1), "z2": D(t=1),
-    "yddd1": ACCEL, "yddd2": ACCEL, "ydd_d1": ACCEL, "ydd_d2": ACCEL,
-    "k_p1": RATE2, "k_p2": RATE2, "k_d1": RATE, "k_d2": RATE,
-    "k_i1": D(l=1, t=-3), "k_i2": D(l=1, t=-3), "gamma1": D(l=-1), "gamma2": D(l=-1),
-}
-
-
-class DimensionError(ValueError):
-    """An expression is not dimensionally consistent: ``term`` has ``dim`` where ``expected`` belongs."""
-
-    def __init__(self, term: sp.Expr, dim: Dim, expected: Dim, why: str):
-        self.term, self.dim, self.expected, self.why = term, dim, expected, why
-        super().__init__(f"{why}: term {sp.sstr(term)[:120]} has [{show(dim)}], expected [{show(expected)}]")
-
-
-def dim_of_symbol(sym: sp.Symbol) -> Dim:
-    if sym in DIMS:
-        return DIMS[sym]
-    if sym.name in NAMED:
-        return NAMED[sym.name]
-    raise KeyError(f"no dimension declared for symbol {sym}")
-
-
-_DIMENSIONLESS_ARG = (sp.sin, sp.cos, sp.tan, sp.atan, sp.asin, sp.acos, sp.exp, sp.log, sp.sinh, sp.cosh, sp.tanh, sp.sign)
-
-
-@lru_cache(maxsize=200_000)
-def dim(e: sp.Basic) -> Dim:
-    """The dimension of ``e``; raises :class:`DimensionError` at the first inconsistent term."""
-    if e.is_Number or e in (sp.pi, sp.E):
-        return ONE
-    if e.is_Symbol:
-        return dim_of_symbol(e)
-    if e.is_Add:
-        terms = list(e.args)
-        dims = [dim(t) for t in terms]
-        # the majority dimension is the sum's; the first term that differs is the offending one
-        best = max(set(dims), key=lambda d_: (dims.count(d_), -dims.index(d_)))
-        for t, d_ in zip(terms, dims):
-            if d_ != best:
-                raise DimensionError(t, d_, best, "a sum of terms of different dimensions")
-        return best
-    if e.is_Mul:
-        out = ONE
-        for a in e.args:
-            out = add(out, dim(a))
-        return out
-    if e.is_Pow:
-        base, ex = e.args
-        if ex.is_Rational:
-            return scale(dim(base), Fraction(int(ex.p), int(ex.q)))
-        if dim(ex) != ONE or dim(base) != ONE:
-            raise DimensionError(e, dim(base), ONE, "a symbolic power of a dimensional quantity")
-        return ONE
-    if e.func in _DIMENSIONLESS_ARG:
-        (arg,) = e.args
-        if dim(arg) != ONE:
-            raise DimensionError(arg, dim(arg), ONE, f"the argument of {e.func.__name__}")
-        return ONE
-    if e.func is sp.atan2:
-        y, x = e.args
-        if dim(y) != dim(x):
-            raise DimensionError(y, dim(y), dim(x), "atan2 of two quantities of different dimensions")
-        return ONE
-    if e.func is sp.Abs:
-        return dim(e.args[0])
-    raise TypeError(f"no dimension rule for {e.func.__name__}: {e}")
-
-
-@dataclass(frozen=True)
-class Check:
-    """One equation or quantity: consistent, or the offending term and its dimension."""
-
-    name: str
-    entry: str  # e.g. "[2, 2]" or "" for a scalar
-    ok: bool
-    dim: Dim | None
-    problem: str = ""
-
-
-def check_entry(name: str, entry: str, expr: sp.Expr, expected: Dim | None = None) -> Check:
-    expr = sp.sympify(expr)
-    if expr == 0:
-        return Check(name, entry, True, None)
-    try:
-        d = dim(expr)
-    except DimensionError as exc:
-        return Check(name, entry, False, None, str(exc))
-    if expected is not None and d != expected:
-        return Check(name, entry, False, d, f"has [{show(d)}], expected [{show(expected)}]")
-    return Check(name, entry, True, d)
-
-
-def check_matrix(name: str, mat, expected=None) -> list[Check]:
-    """Every entry of ``mat``; ``expected(i, j)`` gives the entry's dimension (None: only homogeneity)."""
-    mat = sp.Matrix(mat) if not isinstance(mat, sp.MatrixBase) else mat
-    out = []
-    for i in range(mat.rows):
-        for j in range(mat.cols):
-            want = expected(i, j) if callable(expected) else expected
-            tag = f"[{i}, {j}]" if mat.cols > 1 else f"[{i}]"
-            out.append(check_entry(name, tag, mat[i, j], want))
-    return out
-
-
-# --- the model's quantities and their expected dimensions -------------------------------------------
-
-def _coord_dims(model) -> list[Dim]:
-    return [LENGTH, LENGTH, ONE, ONE] if model.constrained else [dim_of_symbol(c) for c in model.q]
-
-
-def check_model(name: str) -> list[Check]:
-    """Every derived quantity of one model: K, M, C, (A, S, S^T M S, Phi, Phi_dot, the torque law,
-    lambda) or (M^-1, the friction's slip, loads, forces and generalized force)."""
-    from .dynamics import derive
-
-    Dv = derive(name)
-    q = _coord_dims(Dv.model)
-    gen_force = [sub(ENERGY, qi) for qi in q]  # [Q_i] = [K] / [q_i]
-    out = [check_entry(f"{name}: K", "", Dv.K, ENERGY)]
-    out += check_matrix(f"{name}: M", Dv.M, lambda i, j: sub(sub(INERTIA, q[i]), q[j]))
-    out += check_matrix(f"{name}: C", Dv.C, lambda i, j: gen_force[i])
-    out += check_matrix(f"{name}: h", Dv.h, LENGTH)
-    if Dv.model.constrained:
-        out += check_matrix(f"{name}: A", Dv.A, lambda i, j: sub(LENGTH, q[j]) if True else None)
-        out += check_matrix(f"{name}: S", Dv.S, lambda i, j: q[i])
-        out += check_matrix(f"{name}: S^T M S", Dv.SMS, INERTIA)
-        out += check_matrix(f"{name}: bias n", Dv.bias, TORQUE)
-        out += check_matrix(f"{name}: Phi", Dv.Phi, LENGTH)
-        out += check_matrix(f"{name}: Phi_dot", Dv.Phi_dot, SPEED)
-        out += check_matrix(f"{name}: lambda", Dv.lam, FORCE)
-        out += check_matrix(f"{name}: torque law", Dv.torque, TORQUE)
-    else:
-        if Dv.M_inv is not None:
-            out += check_matrix(f"{name}: M^-1", Dv.M_inv, lambda i, j: sub(add(q[i], q[j]), INERTIA))
-        if Dv.G is not None and any(g != 0 for g in Dv.G):
-            out += [check_entry(f"{name}: V", "", Dv.V, ENERGY)]
-            out += check_matrix(f"{name}: G gravity", Dv.G, lambda i, j: gen_force[i])
-        if Dv.tool is not None:
-            out += check_matrix(f"{name}: tool position", Dv.tool[:3, :], LENGTH)
-        c = Dv.contact
-        out += check_matrix(f"{name}: slip", c.slip, SPEED)
-        out += check_matrix(f"{name}: normal loads", c.N, FORCE)
-        out += check_matrix(f"{name}: friction forces", c.F, FORCE)
-        out += check_matrix(f"{name}: Q friction", c.Q, lambda i, j: gen_force[i])
-        out += [check_entry(f"{name}: friction power", "", c.power, D(m=1, l=2, t=-3))]
-        out += check_matrix(f"{name}: h_dot", Dv.h_dot, SPEED)
-    return out
-
-
-def check_printed() -> list[Check]:
+def check_printed(models=None) -> list[Check]:
     """Every printed equation, entry by entry: homogeneous, and of the derived entry's dimension."""
-    from .printed import equations
-
     out = []
-    for eq in equations():
-        P, Dm = sp.Matrix(eq.printed), sp.Matrix(eq.derived)
-        for i in range(P.rows):
-            for j in range(P.cols):
-                want = None
-                # a printed vector shorter than the derived one (a missing last entry): same rows, in order
-                if Dm.cols == P.cols and P.rows <= Dm.rows and Dm[i, j] != 0:
-                    try:
-                        want = dim(sp.sympify(Dm[i, j]))
-                    except DimensionError:
-                        want = None
-                tag = f"[{i}, {j}]" if P.cols > 1 else f"[{i}]"
-                out.append(check_entry(f"printed {eq.number}", tag, P[i, j], want))
+    for model in (MODELS.values() if models is None else models):
+        if model.printed is None:
+            continue
+        _declare([model])
+        for eq in model.printed(derive(model)):
+            P, Dm = sp.Matrix(eq.printed), sp.Matrix(eq.derived)
+            for i in range(P.rows):
+                for j in range(P.cols):
+                    want = None
+                    # a printed vector shorter than the derived one (a missing last entry): same rows, in order
+                    if Dm.cols == P.cols and P.rows <= Dm.rows and Dm[i, j] != 0:
+                        try:
+                            want = dim(sp.sympify(Dm[i, j]))
+                        except DimensionError:
+                            want = None
+                    tag = f"[{i}, {j}]" if P.cols > 1 else f"[{i}]"
+                    out.append(check_entry(f"printed {eq.number}", tag, P[i, j], want))
     return out
 
 
-#: the printed equations that are dimension errata (the rest of the errata are signs, omissions, ...)
-DIMENSION_ERRATA = ("(11)", "(35), (37)", "(38)", "(39)", "(40)-(43)", "(44) M", "(44) C")
-
-
-def models() -> list[str]:
-    from .models import MODELS
-
-    return list(MODELS)
+def dimension_errata(models=None) -> tuple[str, ...]:
+    """The printed equations that are dimension errata (the rest of the errata are signs, omissions, ...)."""
+    return tuple(n for m in (MODELS.values() if models is None else models) for n in m.dimension_errata)
 
 
 def table(checks: list[Check]) -> str:
@@ -304,22 +81,22 @@ class InconsistentModel(ValueError):
     """A model whose derived quantities are not dimensionally consistent: it must not generate."""
 
 
-def assert_consistent(name: str) -> list[Check]:
+def assert_consistent(model) -> list[Check]:
     """The model's checks; raises :class:`InconsistentModel` when one fails (``make derive`` calls this)."""
-    checks = check_model(name)
+    model = MODELS[model] if isinstance(model, str) else model
+    checks = check_model(model)
     bad = [c for c in checks if not c.ok]
     if bad:
-        raise InconsistentModel(f"model {name!r} is dimensionally inconsistent: "
+        raise InconsistentModel(f"model {model.name!r} is dimensionally inconsistent: "
                                 + "; ".join(f"{c.name}{c.entry} {c.problem}" for c in bad[:5]))
     return checks
 
 
-def units_md() -> str:
+def units_md(models=None) -> str:
     """generated/docs/units.md: the tables of :func:`main`."""
-    from .writer_banner import md_banner
-
-    derived = [c for m in models() for c in check_model(m)]
-    printed = check_printed()
+    models = list(MODELS.values()) if models is None else list(models)
+    derived = [c for m in models for c in check_model(m)]
+    printed = check_printed(models)
     return (md_banner() + "\n# Dimensional analysis\n\n"
             "Every derived quantity of every model and every printed equation of the paper, entry by entry "
             "(`python -m derive.units`, `make check-units`; the algebra: `derive/units.py`). SI dimensions over "
@@ -328,7 +105,7 @@ def units_md() -> str:
 
 
 def main() -> int:
-    derived = [c for m in models() for c in check_model(m)]
+    derived = [c for m in MODELS.values() for c in check_model(m)]
     printed = check_printed()
     print("# Dimensional analysis\n")
     print("Derived quantities of every model:\n")
@@ -337,7 +114,7 @@ def main() -> int:
     print(table(printed))
     bad_derived = [c for c in derived if not c.ok]
     flagged = sorted({c.name.removeprefix("printed ") for c in printed if not c.ok})
-    missing = [n for n in DIMENSION_ERRATA if n not in flagged]
+    missing = [n for n in dimension_errata() if n not in flagged]
     print(f"\n{len(derived)} derived entries, {len(bad_derived)} inconsistent; printed equations flagged: {', '.join(flagged)}")
     if bad_derived:
         print("FAILED: a derived quantity is dimensionally inconsistent")

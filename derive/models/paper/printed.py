@@ -10,13 +10,12 @@ written from this list.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import sympy as sp
 
-from . import kinematics as kin
-from . import symbols as s
-from .dynamics import Derivation, derive
+from ...core import symbols as s
+from ...core.constrained import Derivation
+from . import constraints as kin
 
 # symbols that appear only in printed forms
 V_G, omega = sp.symbols("V_G omega", real=True)
@@ -58,13 +57,25 @@ def _el_lhs(D: Derivation) -> sp.Matrix:
     return D.M * s.qddot + D.C - D.E * s.tau + D.A.T * s.lam
 
 
-@lru_cache(maxsize=None)
-def equations() -> tuple[Printed, ...]:
-    D = derive("paper")
+#: the printed equations that are dimension errata (the rest of the errata are signs, omissions, ...)
+DIMENSION_ERRATA = ("(11)", "(35), (37)", "(38)", "(39)", "(40)-(43)", "(44) M", "(44) C")
+
+_EQUATIONS: dict[int, tuple[Derivation, tuple]] = {}
+
+
+def equations(D: Derivation) -> tuple[Printed, ...]:
+    """Every printed equation beside its derived form, ``D`` the paper model's derivation (once per ``D``)."""
+    hit = _EQUATIONS.get(id(D))
+    if hit is None or hit[0] is not D:
+        hit = _EQUATIONS[id(D)] = (D, _equations(D))
+    return hit[1]
+
+
+def _equations(D: Derivation) -> tuple[Printed, ...]:
     W = kin.wheel_kinematics()
     G12 = kin.body_kinematics()
     F13 = kin.front_point_kinematics()
-    A5P = D.A5_P
+    A5P = kin.constraint_matrix_5_P()
     m, mc, I, Iw, c, l, r, d, fG = s.m, s.m_c, s.I, s.I_w, s.c, s.l, s.r, s.d, s.f_G
     dxP, dyP, dthP = s.dx_P, s.dy_P, s.dtheta
     out: list[Printed] = []
@@ -104,7 +115,7 @@ def equations() -> tuple[Printed, ...]:
 
     # --- constraints (14)-(27) ----------------------------------------------------------------
     add(Printed("(14)", "no lateral velocity of G: dy_G cos - dx_G sin = 0",
-                _M(s.dy_G * cos - s.dx_G * sin), (D.A5[0, :] * s.q5dot_G), "agrees",
+                _M(s.dy_G * cos - s.dx_G * sin), (kin.constraint_matrix_5()[0, :] * s.q5dot_G), "agrees",
                 "test_printed_equations_that_agree"))
     add(Printed("(15)-(16)", "P, d behind G: x_P = x_G - d cos, y_P = y_G - d sin",
                 _M(s.x_G - d * cos, s.y_G - d * sin),
@@ -278,5 +289,5 @@ def equations() -> tuple[Printed, ...]:
     return tuple(out)
 
 
-def errata() -> tuple[Printed, ...]:
-    return tuple(e for e in equations() if e.is_erratum)
+def errata(D: Derivation) -> tuple[Printed, ...]:
+    return tuple(e for e in equations(D) if e.is_erratum)

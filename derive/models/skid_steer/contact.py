@@ -33,11 +33,14 @@ The generalized friction force follows by virtual work: the slip velocity is lin
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
+import casadi as ca
 import sympy as sp
 
-from .symbols import a, d, f_G, g0, l, m, m_c, m_m, mu, q_free, qdot_free, r, theta, v_s
+from ...codegen.loops import CHUNK
+from ...codegen.spec import Spec
+from ...core.contact import Contact, by_virtual_work
+from ...core.sym2casadi import Converter
+from ...core.symbols import a, d, f_G, g0, l, m, m_c, m_m, mu, q_free, qdot_free, r, theta, v_s
 
 #: the model's assumptions, written to the manifest
 ASSUMPTIONS = (
@@ -100,18 +103,6 @@ def friction_forces(s_: sp.Matrix, N: sp.Matrix) -> sp.Matrix:
     return out
 
 
-@dataclass(frozen=True)
-class Contact:
-    """The contact model of one derivation."""
-
-    slip: sp.Matrix  # 2x4, body frame, linear in qdot
-    N: sp.Matrix  # 4, normal loads
-    F: sp.Matrix  # 2x4, friction forces, body frame
-    J: tuple[sp.Matrix, ...]  # J_i = d s_i / d qdot (2x5)
-    Q: sp.Matrix  # 5, generalized friction force, sum J_i^T F_i
-    power: sp.Expr  # sum F_i . s_i
-
-
 def contact(q_: sp.Matrix | None = None, qd: sp.Matrix | None = None,
             moment: tuple[sp.Expr, sp.Expr] | None = None) -> Contact:
     """Slip, loads, forces and their generalized force by virtual work, on the coordinates
@@ -123,15 +114,72 @@ def contact(q_: sp.Matrix | None = None, qd: sp.Matrix | None = None,
     s_ = slip_velocities()
     N = normal_loads() if moment is None else normal_loads_at(moment)
     F = friction_forces(s_, N)
-    J = tuple(s_[:, i].jacobian(qd) for i in range(s_.shape[1]))
-    Q = sp.zeros(len(q_), 1)
-    for i, Ji in enumerate(J):
-        Q += Ji.T * F[:, i]
-    power = sum((F[:, i].T * s_[:, i])[0] for i in range(s_.shape[1]))
-    return Contact(slip=s_, N=N, F=F, J=J, Q=Q, power=power)
+    return by_virtual_work(s_, N, F, len(q_), qd)
 
 
 def resisting_moment_arms(x0: sp.Expr) -> sp.Matrix:
     """Each wheel's distance ahead of the point of zero lateral velocity at ``x0`` (for the
     controller's model of the yaw moment that lateral friction opposes to a turn)."""
     return sp.Matrix([x - x0 for _, x, _, _ in WHEELS])
+
+
+def friction_sx(D, c2: Converter, slip: sp.Matrix, N: sp.Matrix, pp: ca.SX) -> dict[str, ca.SX]:
+    """The contact of an unconstrained model on SX at the state bound in ``c2``: each wheel's slip,
+    normal load and regularized Coulomb force (the law of :func:`friction_forces`) and their
+    generalized force ``Q = sum J_i^T F_i``."""
+    params = D.model.params
+    slip_, N_ = c2(slip), c2(N)
+    F = ca.SX(2, slip_.size2())
+    for i in range(slip_.size2()):
+        den = ca.sqrt(slip_[0, i] ** 2 + slip_[1, i] ** 2 + pp[params.index(v_s)] ** 2)
+        F[:, i] = -pp[params.index(mu)] * N_[i] * slip_[:, i] / den
+    Q = ca.SX.zeros(len(D.model.q))
+    for i, Ji in enumerate(D.contact.J):
+        Q += ca.mtimes(c2(Ji).T, F[:, i])
+    return {"slip": slip_, "N": N_, "F": F, "Q": Q}
+
+
+class SkidContact:
+    """The skid-steer contact as a model's forces (``Model.forces``): four wheels on a level floor,
+    regularized Coulomb friction, static normal loads from the mass centre."""
+
+    def __init__(self, contact_of=None, normal_load_doc: str = "N, normal load of each wheel",
+                 Q_doc: str = "generalized friction force (N, N, N m, N m, N m), by virtual work"):
+        self._contact_of = contact_of
+        self.normal_load_doc, self.Q_doc = normal_load_doc, Q_doc
+
+    def contact(self, model) -> Contact:
+        """The symbolic contact on the model's coordinates."""
+        return contact() if self._contact_of is None else self._contact_of()
+
+    @staticmethod
+    def sx(ctx, xx: ca.SX, pp: ca.SX) -> dict[str, ca.SX]:
+        nq = ctx.nq
+        return friction_sx(ctx.D, ctx.conv(xx[:nq], pp, xx[nq:]), ctx.block("slip"), ctx.block("N"), pp)
+
+    def friction_function(self, ctx) -> dict[str, ca.SX]:
+        """``friction_forces``: each wheel's force, slip and load and the generalized force."""
+        ct = self.sx(ctx, ctx.x, ctx.p)
+        ctx.add("friction_forces", [("x", ctx.x), ("p", ctx.p)],
+                [("F", ct["F"], "N, 2x4: [F_x; F_y] of wheels RF, RR, LF, LR, body frame"),
+                 ("slip", ct["slip"], "m/s, 2x4: [s_x; s_y] of each wheel's contact, body frame"),
+                 ("N", ct["N"], self.normal_load_doc),
+                 ("Q", ct["Q"], self.Q_doc)],
+                "skid-steer", "regularized Coulomb friction F = -mu N s / sqrt(|s|^2 + v_s^2) at each wheel")
+        return ct
+
+    def functions(self, ctx) -> None:
+        """``friction_forces``, and the slip speeds one state and a chunk of states at a time."""
+        ct = self.friction_function(ctx)
+        x, p = ctx.x, ctx.p
+        slip_speed = ca.sqrt(ct["slip"][0, :] ** 2 + ct["slip"][1, :] ** 2).T
+        ctx.add("slip_speeds", [("x", x), ("p", p)], [("slip", slip_speed, "m/s, |s| of wheels RF, RR, LF, LR")],
+                "skid-steer", "each wheel's slip speed |s| (the CSV's slip columns)")
+        fs = ctx.funcs["slip_speeds"]
+        ctx.funcs["slip_speeds_chunk"] = fs.map("slip_speeds_chunk", "serial", CHUNK, [1], [])
+        ctx.specs["slip_speeds_chunk"] = Spec("slip_speeds_chunk", "skid-steer", f"slip_speeds on {CHUNK} states at once",
+                                              (("X", f"states (10 x {CHUNK})"), ("p", ctx.docs["p"])),
+                                              (("SLIP", f"m/s, 4 x {CHUNK}"),))
+
+
+SKID_CONTACT = SkidContact()

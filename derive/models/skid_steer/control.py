@@ -33,9 +33,12 @@ from __future__ import annotations
 
 import casadi as ca
 
-from . import symbols as s
-from .contact import WHEELS
-from .sym2casadi import Converter
+from ...codegen.constrained import Blocks
+from ...codegen.rk4 import add_rk4_step
+from ...core import symbols as s
+from ...core.sym2casadi import Converter
+from ..paper.control import has_torque_law, npid_sx
+from .contact import WHEELS, mass_centre_offset
 
 #: the controller's state
 STATE = ("z1", "z2", "u_r", "omega_r", "i_u", "i_omega", "x0")
@@ -56,7 +59,7 @@ def controller(D, x: ca.SX, sv: ca.SX, ref: ca.SX, gains: ca.SX, pc: ca.SX, npid
     """``(tau, s_dot)`` of the skid-steer controller at the measured state ``x`` (10).
 
     ``feedforward``: a forward force and a yaw moment about G (body frame) that the platform
-    must supply on top of its own motion, such as an arm's reaction (``derive/whole_body.py``)."""
+    must supply on top of its own motion, such as an arm's reaction (``derive/models/mobile_manipulator``)."""
     model = D.model
     n_p = len(model.params)
     P = {sym: pc[i] for i, sym in enumerate(model.params)}
@@ -136,10 +139,92 @@ def controller(D, x: ca.SX, sv: ca.SX, ref: ca.SX, gains: ca.SX, pc: ca.SX, npid
 def initial_state(D, x: ca.SX, pc: ca.SX) -> ca.SX:
     """The controller's state at rest: no integral, the reference at the measured body velocity,
     x0 at the model's mass-centre offset."""
-    from .contact import mass_centre_offset
-
     model = D.model
     P = {sym: pc[i] for i, sym in enumerate(model.params)}
     th = x[2]
     u = x[5] * ca.cos(th) + x[6] * ca.sin(th)
     return ca.vertcat(0, 0, u, x[7], 0, 0, Converter(P)(mass_centre_offset()))
+
+
+def controller_state(x: ca.SX, pc: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """The constrained models' coordinates from a measured skid-steer state: ``q_c = [x_G, y_G,
+    phi_R', phi_L']`` with the mean wheel angle kept and ``c (phi_R' - phi_L') = theta`` (the
+    measured heading, not the wheels'), and the measured wheel rates ``delta``."""
+    c_ = pc[0] / pc[1]
+    mean = (x[3] + x[4]) / 2
+    qc = ca.vertcat(x[0], x[1], mean + x[2] / (2 * c_), mean - x[2] / (2 * c_))
+    return qc, x[8:10]
+
+
+def eta_force(ctx, xs: ca.SX, et: ca.SX) -> ca.SX:
+    """eta of (63) on a skid-steer plant: a horizontal force m eta at F (the force that would give
+    the whole robot the acceleration eta), generalized by virtual work through dh/dq."""
+    model, p = ctx.model, ctx.p
+    J_F = ctx.conv(xs[:ctx.nq], p)(ctx.D.J_h)
+    m_p = p[model.params.index(s.m_c)] + 4 * p[model.params.index(s.m_w)] + p[model.params.index(s.m_m)]
+    return ca.mtimes(J_F.T, m_p * et)
+
+
+def no_slip_controllers(ctx) -> None:
+    """Each constrained model's NPID and torque law on this plant (suffix ``_ctrl_<model>``):
+    ``control``, the closed loop and its RK4 step. The controller sees the measured state through
+    :func:`controller_state`; its NPID is fed with the measured rate of F."""
+    add, funcs, x, p, nq, blk = ctx.add, ctx.funcs, ctx.x, ctx.p, ctx.nq, ctx.block
+    model = ctx.model
+    xi = ca.SX.sym("xi", 2 * nq + 2)
+    ref, eta, gains = ctx.sym("ref", 6), ctx.sym("eta", 2), ctx.sym("gains", 8)
+    z = ca.SX.sym("z", 2)
+    ref3, eta3, hh = ctx.sym("ref3", 18), ctx.sym("eta3", 6), ctx.sym("h", 1)
+    for Dc in (c for c in ctx.others if has_torque_law(c)):
+        suffix = f"_ctrl_{Dc.model.name}"
+        Bc = Blocks(Dc)
+        pc = ca.SX.sym("p_ctrl", len(Dc.model.params))
+        # the measured F and its rate, on the controller's geometry (f_G)
+        cm = Converter({**{sym: pc[i] for i, sym in enumerate(Dc.model.params) if sym in model.params},
+                        **{sym: x[i] for i, sym in enumerate(s.q_free)},
+                        **{sym: x[nq + i] for i, sym in enumerate(s.qdot_free)}})
+        qc, dc = controller_state(x, pc)
+        bc = Bc.blocks(qc, dc, pc)
+        vv, zd = npid_sx(cm(blk("h")) - ref[0:2], cm(blk("h_dot")) - ref[2:4], z, ref[4:6], gains)
+        u = ca.mtimes(bc["Phi_inv"], vv - ca.mtimes(bc["Phi_dot"], dc))
+        tq = bc["bias"] + ca.mtimes(bc["SMS"], u)
+        add(f"control{suffix}", [("x", x), ("z", z), ("ref", ref), ("gains", gains), ("p_ctrl", pc)],
+            [("tau", tq, "N m"), ("zdot", zd, "rad")],
+            "(57), (60), (62)", f"the {Dc.model.name} model's NPID and torque law on a measured skid-steer state "
+            "(heading measured, NPID on the measured rate of F)")
+        f_ctl = funcs[f"control{suffix}"]
+        xs, zz = xi[:2 * nq], xi[2 * nq:]
+        t_c, z_d = f_ctl(xs, zz, ref, gains, pc)
+        add(f"closed_loop{suffix}", [("xi", xi), ("ref", ref), ("eta", eta), ("gains", gains), ("p", p), ("p_ctrl", pc)],
+            [("xi_dot", ca.vertcat(ctx.fd(xs, t_c, p, eta_force(ctx, xs, eta)), z_d), "SI"), ("tau", t_c, "N m")],
+            "(31), (60)-(63)", f"skid-steer plant under the {Dc.model.name} controller, eta as a force m eta at F")
+        add_rk4_step(add, funcs, suffix, (xi, ref3, eta3, gains, p, pc, hh), nq, "(31), (60)-(63)",
+                     f"one classical RK4 step of closed_loop{suffix}; tau and y at the step's start")
+
+
+def skid_controller(ctx) -> None:
+    """The model's own controller (:func:`controller`): ``control``, ``control_init``, the closed
+    loop and its RK4 step."""
+    add, funcs, x, p, nq = ctx.add, ctx.funcs, ctx.x, ctx.p, ctx.nq
+    model, D = ctx.model, ctx.D
+    ref, eta, gains = ctx.sym("ref", 6), ctx.sym("eta", 2), ctx.sym("gains", 8)
+    ref3, eta3, hh = ctx.sym("ref3", 18), ctx.sym("eta3", 6), ctx.sym("h", 1)
+    n_s = len(STATE)
+    sv = ca.SX.sym("s", n_s)
+    pc = ca.SX.sym("p_ctrl", len(model.params) + len(EXTRA))
+    t_c, s_d = controller(D, x, sv, ref, gains, pc, npid_sx)
+    add("control", [("x", x), ("s", sv), ("ref", ref), ("gains", gains), ("p_ctrl", pc)],
+        [("tau", t_c, "N m, clamped to +-tau_max"), ("s_dot", s_d, "rate of the controller state s")],
+        "(62), skid-steer", "the skid-steer controller: NPID (62) on F, F linearized with the ICR offset, "
+        "body-velocity loop with friction feed-forward, torque and wheel-speed limits, anti-windup")
+    add("control_init", [("x", x), ("p_ctrl", pc)], [("s", initial_state(D, x, pc), "controller state")],
+        "skid-steer", "the controller's state at the measured state x (at rest: no integral, x0 at the mass centre)")
+    f_ctl = funcs["control"]
+    xi = ca.SX.sym("xi", 2 * nq + n_s)
+    xs, ss = xi[:2 * nq], xi[2 * nq:]
+    t_c, s_d = f_ctl(xs, ss, ref, gains, pc)
+    add("closed_loop", [("xi", xi), ("ref", ref), ("eta", eta), ("gains", gains), ("p", p), ("p_ctrl", pc)],
+        [("xi_dot", ca.vertcat(ctx.fd(xs, t_c, p, eta_force(ctx, xs, eta)), s_d), "SI"), ("tau", t_c, "N m")],
+        "(31), (62), skid-steer", "skid-steer plant under its own controller, eta as a force m eta at F")
+    add_rk4_step(add, funcs, "", (xi, ref3, eta3, gains, p, pc, hh), nq, "(31), (62), skid-steer",
+                 "one classical RK4 step of closed_loop; tau and y at the step's start")

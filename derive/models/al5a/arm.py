@@ -1,5 +1,5 @@
 """The AL5A arm at the front point F: forward kinematics, geometric Jacobian and closed-form
-inverse kinematics of the gripper, derived in SymPy (issue: the mobile manipulator, part 1).
+inverse kinematics of the gripper, and its fixed-base dynamics, derived in SymPy.
 
 Joints ``q_a = [psi, alpha, beta, gamma]``: base yaw psi about the vertical axis through F
 (0 = straight ahead), shoulder pitch alpha (from the horizontal, up positive), elbow beta and
@@ -15,7 +15,13 @@ kinematics). The preset's values are documented assumptions (``a4wd1_codegen.arm
 
 from __future__ import annotations
 
+import casadi as ca
 import sympy as sp
+
+from a4wd1_codegen.contract import G as G0
+
+from ...codegen.spec import Spec
+from ...core.sym2casadi import Converter
 
 psi, alpha, beta, gamma = sp.symbols("psi alpha beta gamma", real=True)
 Q_ARM = (psi, alpha, beta, gamma)
@@ -99,11 +105,6 @@ def inverse_kinematics(fold: int = 1) -> sp.Matrix:
 # --- code generation ---------------------------------------------------------------------------
 def build():
     """The arm's CasADi functions and their specs (contract-style names, ``al5a`` folder)."""
-    import casadi as ca
-
-    from .codegen import Spec
-    from .sym2casadi import Converter
-
     funcs: dict = {}
     specs: dict = {}
     qa = ca.SX.sym("q_a", 4)
@@ -246,13 +247,6 @@ def fixed_base_dynamics() -> tuple[sp.Matrix, sp.Matrix]:
 
 def build_dynamics(funcs: dict, specs: dict) -> None:
     """``arm_mass_matrix`` and ``arm_gravity`` of the fixed-base arm."""
-    import casadi as ca
-
-    from a4wd1_codegen.contract import G as G0
-
-    from .codegen import Spec
-    from .sym2casadi import Converter
-
     qa = ca.SX.sym("q_a", 4)
     pa = ca.SX.sym("p_arm", len(PARAMS))
     pi_ = ca.SX.sym("p_inertia", len(INERTIA_PARAMS))

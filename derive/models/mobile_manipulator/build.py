@@ -1,6 +1,6 @@
 """The mobile manipulator's generated functions: the whole-body dynamics and its controller.
 
-The model (``derive/models.py``: ``mobile_manipulator``) is the skid-steer platform with the
+The model (``derive/models/mobile_manipulator``) is the skid-steer platform with the
 AL5A's turntable and three links as rigid bodies, ``q = [x_G, y_G, theta, phi_R, phi_L, psi,
 alpha, beta, gamma]`` (9), state ``x = [q; qdot]`` (18), inputs ``tau = [tau_R, tau_L, tau_psi,
 tau_alpha, tau_beta, tau_gamma]``: the two side torques and the four servos' torques (the joints
@@ -14,7 +14,7 @@ by an LDL^T factorization (a symbolic 7x7 inverse would be enormous), the wheel 
 
 The controller (``control``):
 
-* the platform runs the skid-steer controller (``derive/skid_control.py``) on its own ten states;
+* the platform runs the skid-steer controller (``derive/models/skid_steer/control.py``) on its own ten states;
 * the gripper follows a world path ``[p_d, dp_d/dt, phi_d]`` (position and tool pitch) by
   closed-loop inverse kinematics on a joint reference ``q_r``:
   ``dq_r/dt = J^T (J J^T + lambda^2 I)^-1 ([dp_d/dt + k_task (p_d - p); k_task (phi_d - phi)] - v_base)``,
@@ -34,11 +34,18 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
-from . import skid_control as sc
-from . import symbols as s
-from .codegen import FREE_INPUT_DOC, INPUT_DOC as _BASE_DOC, Spec, _adder, add_rk4_step, friction_sx, npid_sx
-from .models import whole_body_moment
-from .sym2casadi import Converter
+from ...codegen.free import ldl_solve as _ldl_solve
+from ...codegen.rk4 import add_rk4_step
+from ...codegen.spec import Spec, adder, input_docs
+from ...core import symbols as s
+from ...core.pipeline import derive
+from ...core.sym2casadi import Converter
+from ..paper.control import npid_sx
+from ..skid_steer import FREE_INPUT_DOC
+from ..skid_steer import MODEL as SKID_STEER
+from ..skid_steer import control as sc
+from ..skid_steer.contact import friction_sx
+from .energy import whole_body_moment
 
 #: the whole-body model's assumptions beyond the skid-steer contact's (written to the manifest)
 ASSUMPTIONS = (
@@ -56,7 +63,6 @@ STATE = sc.STATE + ("psi_r", "alpha_r", "beta_r", "gamma_r")
 REF_SIZE = 13
 
 INPUT_DOC = {
-    **_BASE_DOC,
     **FREE_INPUT_DOC,
     "q": "[x_G, y_G, theta, phi_R, phi_L, psi, alpha, beta, gamma] (m, m, rad x 7)",
     "qdot": "dq/dt (m/s, m/s, rad/s x 7)",
@@ -75,25 +81,6 @@ INPUT_DOC = {
     "ref3": f"ref at t, t + h/2, t + h, stacked ({3 * REF_SIZE})",
     "REF": f"ref3 for each step ({3 * REF_SIZE} x chunk)",
 }
-
-
-def _ldl_solve(M: ca.SX, b: ca.SX) -> ca.SX:
-    """``M^-1 b`` for a symmetric positive definite ``M`` by LDL^T (no square roots; structural
-    zeros, such as the wheel spins' rows, cost nothing)."""
-    n = M.size1()
-    L = [[ca.SX(0)] * n for _ in range(n)]
-    Dg = [ca.SX(0)] * n
-    for j in range(n):
-        Dg[j] = M[j, j] - sum((L[j][k] ** 2 * Dg[k] for k in range(j)), ca.SX(0))
-        for i in range(j + 1, n):
-            L[i][j] = (M[i, j] - sum((L[i][k] * L[j][k] * Dg[k] for k in range(j)), ca.SX(0))) / Dg[j]
-    y = [ca.SX(0)] * n
-    for i in range(n):
-        y[i] = b[i] - sum((L[i][k] * y[k] for k in range(i)), ca.SX(0))
-    out = [ca.SX(0)] * n
-    for i in reversed(range(n)):
-        out[i] = y[i] / Dg[i] - sum((L[k][i] * out[k] for k in range(i + 1, n)), ca.SX(0))
-    return ca.vertcat(*out)
 
 
 def _blocks(D) -> dict[str, sp.Basic]:
@@ -122,21 +109,20 @@ def equivalent_platform_sx(D, q: ca.SX, p: ca.SX, D_skid) -> ca.SX:
     m_c, m_m, f = ps[D_skid.model.params.index(s.m_c)], ps[D_skid.model.params.index(s.m_m)], ps[D_skid.model.params.index(s.f_G)]
     out = [ps[i] for i in range(n13)]
     out[i_d] = (Mx - m_m * f) / m_c
-    # I_c is the platform's yaw inertia about G whatever d is (derive.models.rigid_bodies); the
+    # I_c is the platform's yaw inertia about G whatever d is (derive.models.rigid_body); the
     # whole body's yaw inertia about G, M[2, 2], exceeds the skid-steer model's (the arm a point
     # at F) by what the links add: the platform takes that up
     out[i_Ic] = ps[i_Ic] + (J_whole - J_skid)
     return ca.vertcat(*out)
 
 
-def build(D) -> tuple[dict[str, ca.Function], dict[str, Spec]]:
-    """All generated functions of the mobile manipulator, in a fixed order."""
-    from .dynamics import derive
-
-    D_skid = derive("skid_steer")
+def build(D, others: tuple = ()) -> tuple[dict[str, ca.Function], dict[str, Spec]]:
+    """All generated functions of the mobile manipulator, in a fixed order (no controller of
+    another model runs on it: ``others`` is not used)."""
+    D_skid = derive(SKID_STEER)
     funcs: dict[str, ca.Function] = {}
     specs: dict[str, Spec] = {}
-    add = _adder(funcs, specs, INPUT_DOC)
+    add = adder(funcs, specs, input_docs(D.model))
     model = D.model
     nq = len(model.q)
     nu = len(model.actuated)

@@ -1,14 +1,24 @@
-"""Kinematics and constraints, paper eqs. (5)-(38). Each function is one quantity of the paper."""
+"""The paper's kinematics and constraints, eqs. (5)-(38). Each function is one quantity of the paper.
+
+:data:`CONSTRAINTS` is what a model on these constraints declares (``Model.constraints``): the
+reduced constraint matrix, its null space, and the kinematic functions they add to the model's.
+"""
 
 from __future__ import annotations
 
+from functools import lru_cache
+
+import casadi as ca
 import sympy as sp
 
-from .simplify import canon_matrix
-from .symbols import (
+from ...codegen.spec import compact
+from ...core.simplify import canon_matrix
+from ...core.sym2casadi import Converter
+from ...core.symbols import (
     L,
     d,
     delta,
+    q5_G,
     f_G,
     l,
     phi_L,
@@ -134,7 +144,50 @@ def pfaffian_forms() -> dict[str, sp.Matrix]:
     return {"(21)": A[0, :], "(22)-(23)": A[1, :] - A[2, :]}
 
 
+@lru_cache(maxsize=None)
+def _compact_A5() -> sp.Matrix:
+    return compact(constraint_matrix_5(), sp.factor)
+
+
+class PaperConstraints:
+    """The paper's no-slip constraints (rolling without lateral slip, eqs. 14-38) on
+    ``q = [x_G, y_G, phi_R, phi_L]`` with ``theta = c (phi_R - phi_L)``."""
+
+    name = "paper"
+
+    @staticmethod
+    def matrix() -> sp.Matrix:
+        return constraint_matrix()
+
+    @staticmethod
+    def null_space() -> sp.Matrix:
+        return null_space()
+
+    @staticmethod
+    def functions(ctx) -> None:
+        """The kinematics (11)-(13) and the constraints (27) on q5, after the plant's functions."""
+        add, B, q, p, dl = ctx.add, ctx.B, ctx.q, ctx.p, ctx.delta
+        cvd = B.conv(q, p, delta=dl)
+        add("wheel_kinematics", [("delta", dl), ("p", p)],
+            [("V", cvd(wheel_kinematics() * delta), "m/s, rad/s")],
+            "(11)", "[V_G, omega] from the wheel rates (corrected eq. 11)")
+        add("body_kinematics", [("q", q), ("delta", dl), ("p", p)],
+            [("G_dot", cvd(body_kinematics() * delta), "m/s, m/s, rad/s")],
+            "(12)", "[dx_G, dy_G, dtheta] from the wheel rates")
+        add("front_point_kinematics", [("q", q), ("delta", dl), ("p", p)],
+            [("F_dot", cvd(front_point_kinematics() * delta), "m/s, m/s, rad/s")],
+            "(13)", "[dx_F, dy_F, dtheta] from the wheel rates")
+        q5 = ca.SX.sym("q5", 5)
+        c5 = Converter({**{sym: p[i] for i, sym in enumerate(ctx.model.params)},
+                        **{sym: q5[i] for i, sym in enumerate(q5_G)}})
+        add("constraint_matrix_5", [("q5", q5), ("p", p)], [("A5", c5(_compact_A5()), "3x5")],
+            "(27)", "the three constraints (14), (22), (23) on q5 at G, A5 q5dot = 0")
+
+
+CONSTRAINTS = PaperConstraints()
+
 __all__ = [
+    "CONSTRAINTS",
     "wheel_speeds",
     "wheel_kinematics",
     "unicycle_map",

@@ -1,0 +1,27 @@
+"""The AL5A arm, a component at F beside the models: kinematics, inverse kinematics and
+fixed-base dynamics (``arm.py``)."""
+
+from __future__ import annotations
+
+from ...core.dimensions import ACCEL, LENGTH, MASS, ONE, RATE
+from ...core.model import Component
+from . import arm
+
+#: the SI dimension of the arm's symbols
+DIMS = {
+    **{sym: LENGTH for sym in (arm.h_0, arm.L_1, arm.L_2, arm.L_3, arm.w_link, arm.r_base)},
+    **{sym: MASS for sym in (arm.m_0, arm.m_1, arm.m_2, arm.m_3)},
+    **{sym: ONE for sym in arm.Q_ARM},
+    **{sym: RATE for sym in arm.dq_arm},
+    arm.g_0: ACCEL,
+}
+
+COMPONENT = Component(
+    name="al5a",
+    description="the AL5A arm at F: forward, differential and inverse kinematics, fixed-base dynamics",
+    build=arm.build,
+    manifest={"params": [str(s_) for s_ in arm.PARAMS], "param_units": arm.PARAM_UNITS,
+              "inertia_params": [str(s_) for s_ in arm.INERTIA_PARAMS], "inertia_units": arm.INERTIA_UNITS,
+              "joints": [str(s_) for s_ in arm.Q_ARM]},
+    dims=DIMS,
+)

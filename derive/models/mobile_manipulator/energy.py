@@ -1,0 +1,91 @@
+"""The mobile manipulator's energies: the platform's coordinates and the AL5A's four joints,
+the arm's turntable and links as rigid bodies on the skid-steer platform."""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from ...core.bodies import kinetic_energy_of
+from ...core.symbols import PARAMS_SKID, d, dtheta, f_G, g0, m_c, m_m, q_free, qdot_free, theta, x_G, y_G
+from ..al5a import arm
+from ..paper.constraints import output_point
+from ..rigid_body.energy import rigid_bodies
+from ..skid_steer import contact as _contact
+
+
+def whole_body_coordinates() -> tuple[tuple[sp.Symbol, ...], tuple[sp.Symbol, ...]]:
+    """``q = [x_G, y_G, theta, phi_R, phi_L, psi, alpha, beta, gamma]`` and its rates."""
+    return tuple(q_free) + arm.Q_ARM, tuple(qdot_free) + arm.dq_arm
+
+
+def arm_links_on_platform() -> list[tuple[sp.Expr, sp.Matrix, sp.Matrix, sp.Matrix, sp.Matrix]]:
+    """The arm's turntable and three links (``derive.models.al5a.arm._links``) with the arm's base at F:
+    (mass, mass centre in the platform frame with origin G, orientation, body inertia, angular
+    velocity relative to the platform). The turntable's mass is what the links leave of m_m,
+    ``m_0 = m_m - m_1 - m_2 - m_3``, so the arm's total mass is the paper's m_m by construction."""
+    rest = {arm.m_0: m_m - arm.m_1 - arm.m_2 - arm.m_3}
+    at_F = sp.Matrix([f_G, 0, 0])
+    return [(mass.xreplace(rest), c_ + at_F, R, Ib.xreplace(rest), om) for mass, c_, R, Ib, om in arm._links()]
+
+
+def _yaw(angle: sp.Expr) -> sp.Matrix:
+    return sp.Matrix([[sp.cos(angle), -sp.sin(angle), 0], [sp.sin(angle), sp.cos(angle), 0], [0, 0, 1]])
+
+
+def _pythagoras(expr: sp.Expr, *angles: sp.Symbol) -> sp.Expr:
+    """``expr`` expanded with sin^2 = 1 - cos^2 of each angle (the one identity the energies need)."""
+    expr = sp.expand(expr)
+    for a_ in angles:
+        expr = sp.expand(expr.subs(sp.sin(a_) ** 2, 1 - sp.cos(a_) ** 2))
+    return expr
+
+
+def whole_body_kinetic_energy() -> sp.Expr:
+    """K of the platform (the skid-steer model's bodies without the lumped arm) plus the arm's
+    links as rigid bodies: 1/2 m |v|^2 + 1/2 omega^T R I R^T omega each, with every velocity the
+    derivative of the link's world position and omega the heading rate plus the arm's own."""
+    qv, qd = (sp.Matrix(v_) for v_ in whole_body_coordinates())
+    K = kinetic_energy_of(rigid_bodies()[:-1], dtheta)
+    Rz = _yaw(theta)
+    ez = sp.Matrix([0, 0, 1])
+    for mass, c_, R, Ib, om in arm_links_on_platform():
+        pw = sp.Matrix([x_G, y_G, 0]) + Rz * c_
+        vw = pw.jacobian(qv) * qd
+        w = om + ez * dtheta  # in the platform frame: R_world = Rz(theta) R, so Rz drops out
+        K += (mass * (vw.T * vw)[0] + (w.T * R * Ib * R.T * w)[0]) / 2
+    return _pythagoras(K, theta, arm.psi)
+
+
+def whole_body_potential() -> sp.Expr:
+    """V = g sum m_i z_i of the arm's links (the platform's own height does not change)."""
+    return sp.expand(sum(g0 * mass * c_[2] for mass, c_, _, _, _ in arm_links_on_platform()))
+
+
+def whole_body_moment() -> tuple[sp.Expr, sp.Expr]:
+    """The robot's first moment of mass about G in the platform frame, ``m [x_c, y_c]``: the
+    platform at d, the wheels symmetric, each arm link where the joints put it."""
+    links = arm_links_on_platform()
+    Mx = m_c * d + sum(mass * c_[0] for mass, c_, _, _, _ in links)
+    My = sum(mass * c_[1] for mass, c_, _, _, _ in links)
+    return sp.expand(Mx), sp.expand(My)
+
+
+def whole_body_contact() -> _contact.Contact:
+    """The skid-steer contact on the whole-body coordinates, the normal loads following the
+    mass centre as the arm moves."""
+    qv, qd = whole_body_coordinates()
+    return _contact.contact(sp.Matrix(qv), sp.Matrix(qd), whole_body_moment())
+
+
+def whole_body_params() -> tuple[sp.Symbol, ...]:
+    """The skid-steer model's 13 parameters, then the arm's geometry and link masses."""
+    return PARAMS_SKID + (arm.h_0, arm.L_1, arm.L_2, arm.L_3, arm.m_1, arm.m_2, arm.m_3, arm.w_link, arm.r_base)
+
+
+def tool_point() -> sp.Matrix:
+    """The tool point [x, y, z] and its pitch in the world: the platform's F, then the arm."""
+    h = output_point()
+    fk = arm.forward_kinematics()
+    Rz = sp.Matrix([[sp.cos(theta), -sp.sin(theta)], [sp.sin(theta), sp.cos(theta)]])
+    xy = h + Rz * fk[:2, :]
+    return sp.Matrix([xy[0], xy[1], fk[2], fk[4]])

@@ -1,0 +1,59 @@
+"""The skid-steer model: the rigid bodies with theta independent, no slip constraints, regularized
+Coulomb friction at four wheel contacts (``contact.py``), and its own controller (``control.py``)."""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from ...codegen.free import build_free
+from ...core.bodies import kinetic_energy_of
+from ...core.free import derive_free
+from ...core.model import Model
+from ...core.symbols import PARAMS_SKID, dtheta, q_free, qdot_free
+from ..paper.constraints import output_point
+from ..rigid_body.energy import rigid_bodies
+from .contact import ASSUMPTIONS, SKID_CONTACT, WHEELS
+from .control import no_slip_controllers, skid_controller
+
+#: inputs of the unconstrained (skid-steer) model's functions
+FREE_INPUT_DOC = {
+    "q": "[x_G, y_G, theta, phi_R, phi_L] (m, m, rad, rad, rad), theta independent",
+    "qdot": "dq/dt (m/s, m/s, rad/s, rad/s, rad/s)",
+    "x": "[q; qdot] (10)",
+    "p": "parameter vector [r, L, f_G, d, m_c, m_w, m_m, I_c, I_w, a, I_wz, mu, v_s] (SI)",
+    "xi": "closed-loop state [x; controller state]: [x; z] (12), [x; s] (17) under the skid-steer controller",
+    "xi0": "initial closed-loop state [x; controller state]",
+    "s": "controller state [z1, z2, u_r, omega_r, i_u, i_omega, x0] (rad s, rad s, m/s, rad/s, m, rad, m)",
+    "p_ctrl": "the controller's model parameters (SI), that model's layout",
+}
+
+
+def skid_kinetic_energy() -> sp.Expr:
+    """K of the skid-steer model: the same bodies as ``rigid_body``, theta independent."""
+    return kinetic_energy_of(rigid_bodies(), dtheta)
+
+
+def _manifest(q, qdot) -> dict:
+    state = [str(s_) for s_ in q] + [str(s_) for s_ in qdot]
+    return {"state": state, "closed_loop_state": state + ["z1", "z2"], "constraints": None,
+            "wheels": [w[0] for w in WHEELS], "assumptions": list(ASSUMPTIONS)}
+
+
+_FACTOR = {name: sp.factor for name in ("M", "M_inv", "C", "h", "h_dot", "N")}
+
+MODEL = Model(
+    name="skid_steer",
+    params=PARAMS_SKID,
+    kinetic_energy=skid_kinetic_energy,
+    equation="(39), assembled from the bodies, theta independent",
+    description="skid steering: the rigid bodies, no slip constraints, regularized Coulomb friction at four wheel contacts",
+    derivation=derive_free,
+    builder=build_free,
+    output=output_point,
+    forces=SKID_CONTACT,
+    compact=_FACTOR,
+    controllers=(no_slip_controllers, skid_controller),
+    input_docs=FREE_INPUT_DOC,
+    signal_loops={"rk4_chunk_signals": "closed_loop"},
+    manifest=_manifest(q_free, qdot_free),
+)
