@@ -51,8 +51,8 @@ def sympy_closed_loop():
     """The closed-loop right-hand side as one SymPy expression (lumped model, eta = 0, p_ctrl = p)."""
     import sympy as sp
 
-    from derive import symbols as s
-    from derive.dynamics import derive
+    from derive.core import symbols as s
+    from derive.models import derive
 
     D = derive("paper")
     ref = sp.Matrix(sp.symbols("yd1 yd2 dyd1 dyd2 ddyd1 ddyd2", real=True))
@@ -73,12 +73,12 @@ def bench_derivation(reps: int) -> list[tuple[str, float, str]]:
     import sympy as sp
     from sympy.physics import mechanics as me
 
-    from derive import dynamics
-    from derive import symbols as s
-    from derive.models import PAPER
+    from derive.core import symbols as s
+    from derive.core.constrained import derive_constrained
+    from derive.models.paper import MODEL as PAPER
 
     def ours():
-        dynamics._derive(PAPER)  # uncached
+        derive_constrained(PAPER)  # uncached
 
     def lagranges():
         t = me.dynamicsymbols._t
@@ -92,7 +92,7 @@ def bench_derivation(reps: int) -> list[tuple[str, float, str]]:
         lm.form_lagranges_equations()
         lm.rhs()
 
-    return [("this pipeline: K → M, C, A, S, SᵀMS, Φ, Φ̇, torque law (`derive.dynamics.derive`)", median_time(ours, reps), f"{reps}"),
+    return [("this pipeline: K → M, C, A, S, SᵀMS, Φ, Φ̇, torque law (`derive.core.constrained.derive_constrained`)", median_time(ours, reps), f"{reps}"),
             ("sympy.physics.mechanics LagrangesMethod: equations + `rhs()` (accelerations and λ)", median_time(lagranges, reps), f"{reps}")]
 
 

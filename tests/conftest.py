@@ -12,7 +12,7 @@ N_SAMPLES = 200
 
 @pytest.fixture(scope="session")
 def D():
-    from derive.dynamics import derive
+    from derive.models import derive
 
     return derive("paper")
 

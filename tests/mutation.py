@@ -114,17 +114,17 @@ MUTANTS: tuple[Mutant, ...] = (
            "return out.is_file()", "a damaged cached library is loaded"),
     Mutant(SRC + "artifacts.py", "return cache_dir() / f\"a4wd1_{model}_{key[:16]}.so\"",
            "return cache_dir() / f\"a4wd1_{model}.so\"", "a stale compiled library used after make derive"),
-    Mutant("derive/skid_control.py", "    M_z = J * dw_r + M_r\n", "    M_z = J * dw_r - M_r\n",
+    Mutant("derive/models/skid_steer/control.py", "    M_z = J * dw_r + M_r\n", "    M_z = J * dw_r - M_r\n",
            "skid-steer controller: the resisting moment with the wrong sign"),
-    Mutant("derive/codegen.py", "    k3 = f_cl(xi + hh / 2 * k2, *stage[1], gains, p, pc)[0]",
+    Mutant("derive/codegen/rk4.py", "    k3 = f_cl(xi + hh / 2 * k2, *stage[1], gains, p, pc)[0]",
            "    k3 = f_cl(xi + hh / 2 * k2, *stage[2], gains, p, pc)[0]", "RK4's third stage at t + h"),
-    Mutant("derive/codegen.py", "qc = ca.vertcat(x[0], x[1], mean + x[2] / (2 * c_), mean - x[2] / (2 * c_))",
+    Mutant("derive/models/skid_steer/control.py", "qc = ca.vertcat(x[0], x[1], mean + x[2] / (2 * c_), mean - x[2] / (2 * c_))",
            "qc = ca.vertcat(x[0], x[1], mean + x[2] / c_, mean - x[2] / c_)", "measured heading doubled for the no-slip laws"),
     Mutant(SRC + "manipulator.py", "dpx = dF[:, 0] + c * drho - s * dlam - dth * (s * rho + c * lam)",
            "dpx = dF[:, 0] + c * drho - s * dlam", "gripper path: the velocity without the path's turn (x)"),
     Mutant(SRC + "mujoco_plant.py", "np.asarray(tau, dtype=float)[2:2 + len(self._arm_act)]", "np.asarray(tau, dtype=float)[2]",
            "MuJoCo arm: every servo gets the yaw servo's torque"),
-    Mutant("derive/whole_body.py", "    out[i_Ic] = ps[i_Ic] + (J_whole - J_skid)", "    out[i_Ic] = ps[i_Ic]",
+    Mutant("derive/models/mobile_manipulator/build.py", "    out[i_Ic] = ps[i_Ic] + (J_whole - J_skid)", "    out[i_Ic] = ps[i_Ic]",
            "equivalent platform: the arm's yaw inertia forgotten"),
     Mutant(SRC + "manipulator.py", "[1.0 if self.compensate else 0.0]", "[1.0]", "the compensation always on"),
     Mutant(SRC + "manipulator.py", "margin = np.minimum(q - self.limits[:, 0], self.limits[:, 1] - q).min()",
@@ -192,8 +192,18 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python tests/mutation.py")
     ap.add_argument("--markdown", type=Path)
     ap.add_argument("--only", help="comma-separated mutant numbers (1-based)")
+    ap.add_argument("--check", action="store_true",
+                    help="only check that each mutant's snippet occurs exactly once in its file (runs nothing)")
     args = ap.parse_args(argv)
     picks = [int(v) for v in args.only.split(",")] if args.only else list(range(1, len(MUTANTS) + 1))
+    if args.check:
+        bad = [(i, MUTANTS[i - 1]) for i in picks
+               if not (ROOT / MUTANTS[i - 1].file).is_file()
+               or (ROOT / MUTANTS[i - 1].file).read_text().count(MUTANTS[i - 1].old) != 1]
+        for i, m in bad:
+            print(f"{i:2d} does not apply: {m.file}: {m.what}")
+        print(f"{len(picks) - len(bad)} of {len(picks)} mutants apply")
+        return 1 if bad else 0
     rows = []
     for i in picks:
         m = MUTANTS[i - 1]

@@ -15,8 +15,8 @@ import sympy as sp
 
 from a4wd1_codegen import Params
 from a4wd1_codegen.artifacts import generated_dir, manifest
-from derive import kinematics as kin
-from derive import symbols as s
+from derive.core import symbols as s
+from derive.models.paper import constraints as kin
 
 ROOT = Path(__file__).resolve().parent.parent
 RTOL = 1e-12
@@ -59,7 +59,7 @@ def _sympy_reference(D):
         "wheel_kinematics": (kin.wheel_kinematics() * s.delta, ["delta", "p"]),
         "body_kinematics": (kin.body_kinematics() * s.delta, ["q", "delta", "p"]),
         "front_point_kinematics": (kin.front_point_kinematics() * s.delta, ["q", "delta", "p"]),
-        "constraint_matrix_5": (D.A5, ["q5", "p"]),
+        "constraint_matrix_5": (kin.constraint_matrix_5(), ["q5", "p"]),
         "constraint_forces": (lam, ["x", "tau", "p"]),
     }
 
@@ -114,7 +114,7 @@ def models():
     """model name -> (derivation, VM functions, C functions, parameter symbols, sample parameters)."""
     import a4wd1_codegen as a4
     from a4wd1_codegen.params import RigidBodyParams
-    from derive.dynamics import derive
+    from derive.models import derive
 
     rng = np.random.default_rng(11)
     base = RigidBodyParams.paper().as_vector()

@@ -1,7 +1,7 @@
 """Paper conformance: every printed equation of derive/printed.py is either reproduced exactly or
 shown wrong, here, with the exact difference pinned and its cause demonstrated.
 
-The pinned differences are typed in this file, independently of derive/printed.py.
+The pinned differences are typed in this file, independently of derive/models/paper/printed.py.
 """
 
 from __future__ import annotations
@@ -14,13 +14,19 @@ import pytest
 import sympy as sp
 
 from a4wd1_codegen.gains import analyse
-from derive import kinematics as kin
-from derive import symbols as s
-from derive.dynamics import derive
-from derive.printed import equations
-from derive.simplify import canon, is_zero
+from derive.core import symbols as s
+from derive.core.simplify import canon, is_zero
+from derive.models import derive
+from derive.models.paper import constraints as kin
+from derive.models.paper import printed
 
 D = derive("paper")
+
+
+def equations():
+    return printed.equations(D)
+
+
 EQ = {e.number: e for e in equations()}
 cos, sin = sp.cos(s.theta), sp.sin(s.theta)
 r, L, c, l, d, m_c, f_G = s.r, s.L, s.c, s.l, s.d, s.m_c, s.f_G
@@ -145,7 +151,7 @@ def test_eq35_37_factor():
     e = EQ["(35), (37)"]
     assert is_zero(e.printed[0] - e.derived[0] - (c - r / 2) * (s.dphi_R + s.dphi_L))
     # adding (22) and (23) as printed gives the derived factor
-    A = D.A5_P
+    A = kin.constraint_matrix_5_P()
     summed = -((A[1, :] + A[2, :]) * s.q5dot_P)[0]  # = 2 (dx cos + dy sin) - r (dphi_R + dphi_L)
     lhs = s.dx_P * cos + s.dy_P * sin
     assert is_zero(summed - 2 * (lhs - e.derived[0]))

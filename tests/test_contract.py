@@ -64,7 +64,7 @@ REAL_IDS = [i for f, i in zip(FIELDS, FIELD_IDS) if f[2].rule != "flag"]
 
 # --- one source of truth ------------------------------------------------------------------------
 def test_the_derivations_symbols_are_the_contracts_names_in_its_order():
-    import derive.symbols as s
+    import derive.core.symbols as s
 
     assert tuple(map(str, s.PARAMS)) == contract.PARAM_NAMES
     assert tuple(map(str, s.PARAMS_RIGID)) == contract.RIGID_PARAM_NAMES
@@ -77,8 +77,11 @@ def test_the_derivations_symbols_are_the_contracts_names_in_its_order():
 
 
 def test_the_arm_and_whole_body_derivation_follow_the_contract():
-    from derive import arm, skid_control, whole_body
-    from derive.models import MODELS, whole_body_params
+    from derive.models import MODELS
+    from derive.models.al5a import arm
+    from derive.models.mobile_manipulator import build as whole_body
+    from derive.models.mobile_manipulator.energy import whole_body_params
+    from derive.models.skid_steer import control as skid_control
 
     assert tuple(map(str, arm.PARAMS)) == contract.ARM_NAMES
     assert tuple(map(str, arm.INERTIA_PARAMS)) == contract.names(contract.ARM_INERTIA)
@@ -131,7 +134,7 @@ def test_the_friction_estimate_is_one_constant():
     assert SkidSteerParams.paper().mu == contract.MU_ESTIMATE
     assert SkidControllerParams.paper().model.mu == contract.MU_ESTIMATE
     assert ManipulatorControllerParams.paper().platform.model.mu == contract.MU_ESTIMATE
-    for path in [*(ROOT / "src" / "a4wd1_codegen").glob("*.py"), *(ROOT / "derive").glob("*.py")]:
+    for path in [*(ROOT / "src" / "a4wd1_codegen").glob("*.py"), *(ROOT / "derive").rglob("*.py")]:
         assert not friction_literals(path), friction_literals(path)
 
 

@@ -66,22 +66,21 @@ def test_manifest_hashes_match_files():
 
 
 @pytest.mark.slow
-def test_semantic_drift_names_functions_and_entries(tmp_path, monkeypatch):
+def test_semantic_drift_names_functions_and_entries(tmp_path):
     """One more spin inertia in the paper model's K, in a temporary copy: the report names the
     functions and entries it changes, with the symbolic difference, and leaves the others alone."""
     from dataclasses import replace
 
     import sympy as sp
 
-    from derive import dynamics, models, writer
-    from derive import symbols as s
+    from derive.core import symbols as s
+    from derive.generate import write_all
+    from derive.models import COMPONENTS, MODELS
     from derive.semantic import semantic_report
 
-    old = models.MODELS["paper"]
+    old = MODELS["paper"]
     new = replace(old, kinetic_energy=lambda: old.kinetic_energy() + sp.Rational(1, 2) * s.I_w * s.dphi_R**2)
-    for mod in (models, dynamics, writer):
-        monkeypatch.setitem(mod.MODELS, "paper", new)
-    writer.write_all(tmp_path / "fresh")
+    write_all(tmp_path / "fresh", models={**MODELS, "paper": new}, components=COMPONENTS)
     report = semantic_report(ROOT / "generated", tmp_path / "fresh")
     text = "\n".join(report)
     assert "paper: mass_matrix changed" in text

@@ -55,10 +55,11 @@ def test_with_the_arm_still_the_whole_body_energy_and_loads_are_the_skid_steer_m
     """K with dq_a = 0 and psi = 0 is the skid-steer model's K with the platform's d and I_c taking
     up the arm's links (d' from the first moment, I_c' from the yaw inertia about G), and so are the
     normal loads and the friction's generalized force: exactly, in SymPy."""
-    from derive import arm, symbols as s
-    from derive.dynamics import derive
-    from derive.models import arm_links_on_platform, whole_body_moment
-    from derive.simplify import is_zero
+    from derive.core import symbols as s
+    from derive.core.simplify import is_zero
+    from derive.models import derive
+    from derive.models.al5a import arm
+    from derive.models.mobile_manipulator.energy import arm_links_on_platform, whole_body_moment
 
     W, S = derive("mobile_manipulator"), derive("skid_steer")
     still = {arm.psi: 0, **{r: 0 for r in arm.dq_arm}}
@@ -81,9 +82,10 @@ def test_with_the_arm_still_the_whole_body_energy_and_loads_are_the_skid_steer_m
 
 def test_normal_loads_balance_the_weight_and_its_moments():
     """The loads balance the weight and its two moments wherever the arm puts the mass centre."""
-    from derive import contact, symbols as s
-    from derive.dynamics import derive
-    from derive.models import whole_body_moment
+    from derive.core import symbols as s
+    from derive.models import derive
+    from derive.models.mobile_manipulator.energy import whole_body_moment
+    from derive.models.skid_steer import contact
 
     W = derive("mobile_manipulator")
     N = W.contact.N

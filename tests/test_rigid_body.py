@@ -9,10 +9,11 @@ import sympy as sp
 
 import a4wd1_codegen as a4
 from a4wd1_codegen.params import RigidBodyParams
-from derive import symbols as s
-from derive.dynamics import derive
-from derive.models import lumped_kinetic_energy, rigid_kinetic_energy
-from derive.simplify import is_zero
+from derive.core import symbols as s
+from derive.core.simplify import is_zero
+from derive.models import derive
+from derive.models.paper.energy import lumped_kinetic_energy
+from derive.models.rigid_body.energy import rigid_kinetic_energy
 
 DP, DR = derive("paper"), derive("rigid_body")
 dth = s.c * (s.dphi_R - s.dphi_L)

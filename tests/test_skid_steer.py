@@ -17,9 +17,9 @@ from a4wd1_codegen import InputError, get_scenario, load, simulate
 from a4wd1_codegen.control import make_controller
 from a4wd1_codegen.params import G0, RigidBodyParams, SkidSteerParams
 from a4wd1_codegen.simulate import SKID_CSV_COLUMNS, fastest_rate
-from derive import symbols as s
-from derive.dynamics import derive
-from derive.simplify import canon, is_zero
+from derive.core import symbols as s
+from derive.core.simplify import canon, is_zero
+from derive.models import derive
 
 SKID = SkidSteerParams.paper()
 P = SKID.as_vector()

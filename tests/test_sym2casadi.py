@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from derive.sym2casadi import Converter, UnsupportedExpression, to_casadi
+from derive.core.sym2casadi import Converter, UnsupportedExpression, to_casadi
 
 x, y, z = sp.symbols("x y z", real=True)
 X = ca.SX.sym("X", 3)

@@ -6,10 +6,12 @@ from __future__ import annotations
 import sympy as sp
 import pytest
 
-from derive import kinematics as kin
-from derive import symbols as s
-from derive.dynamics import derive, euler_lagrange, on_constraints
-from derive.simplify import canon, is_zero
+from derive.core import symbols as s
+from derive.core.constrained import on_constraints
+from derive.core.lagrange import euler_lagrange
+from derive.core.simplify import canon, is_zero
+from derive.models import derive
+from derive.models.paper import constraints as kin
 
 D = derive("paper")
 
@@ -81,9 +83,9 @@ def test_euler_lagrange_equals_M_qddot_plus_C():
 def test_five_coordinate_and_reduced_constraints_admit_the_same_motions():
     # every reduced motion qdot = S delta satisfies the three constraints of (27) ...
     S5 = kin.holonomic_elimination() * D.S
-    assert is_zero(D.A5 * S5)
+    assert is_zero(kin.constraint_matrix_5() * S5)
     # ... and the five-coordinate model has exactly 2 freedoms too (rank A5 = 3)
-    assert D.A5.subs(s.theta, sp.Rational(3, 10)).rank() == 3
+    assert kin.constraint_matrix_5().subs(s.theta, sp.Rational(3, 10)).rank() == 3
     # the rolling rows coincide after theta = c (phi_R - phi_L): their difference is (32)
     A3 = kin.eliminated_constraints()
     assert is_zero(A3[1, :] - A3[2, :])
@@ -161,7 +163,7 @@ def test_lumped_model_derived_a_second_way_with_sympy_mechanics():
     import numpy as np
     from sympy.physics import mechanics as me
 
-    from derive.models import lumped_kinetic_energy
+    from derive.models.paper.energy import lumped_kinetic_energy
 
     t = me.dynamicsymbols._t
     q_t = me.dynamicsymbols("x y phi_R phi_L")

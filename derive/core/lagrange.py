@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from math import lcm
+
 import sympy as sp
 
 from .simplify import canon, canon_matrix
-from .symbols import ddt, dq, q, qddot, qdot
+from .symbols import ddt, dq, q, qddot, qdot, theta
 
 
 def inverse_2x2(A: sp.Matrix) -> sp.Matrix:
@@ -35,14 +37,103 @@ def input_matrix(actuated: tuple[sp.Symbol, ...], q_: sp.Matrix = q) -> sp.Matri
     return sp.Matrix(actuated).jacobian(q_).T
 
 
+class _Polynomial:
+    """Derivatives of an expanded polynomial in the rates, the coordinates, the sines and cosines
+    of their (linear) combinations and the parameters, by sparse polynomial arithmetic: the same
+    expanded expressions ``sp.diff`` gives, without its general machinery (which dominates on
+    the large energies)."""
+
+    def __init__(self, expr: sp.Expr, q_: sp.Matrix):
+        trig = sorted({f.args[0] for f in expr.atoms(sp.sin, sp.cos)}, key=sp.default_sort_key)
+        atoms = [f for u in trig for f in (sp.sin(u), sp.cos(u))]
+        rest = sorted(expr.free_symbols, key=sp.default_sort_key)
+        # each sine and cosine stands in the ring as a symbol of its own
+        names = [sp.Symbol(f"_trig{k}") for k in range(len(atoms))]
+        self.back = dict(zip(names, atoms))
+        forward = dict(zip(atoms, names))
+        self.ring, *gens = sp.ring(names + rest, sp.QQ)
+        self.gen = dict(zip(atoms + rest, gens))
+        self.q = list(q_)
+        self.P = self.ring.from_expr(expr.xreplace(forward))
+        # d(sin u)/dq_j and d(cos u)/dq_j in the ring
+        self.chain = {j: [(self.gen[sp.sin(u)], self.gen[sp.cos(u)],
+                           self.ring.from_expr((sp.cos(u) * sp.diff(u, qj)).xreplace(forward)),
+                           self.ring.from_expr((-sp.sin(u) * sp.diff(u, qj)).xreplace(forward)))
+                          for u in trig if sp.diff(u, qj) != 0]
+                      for j, qj in enumerate(self.q)}
+
+    def d_coordinate(self, R, j: int):
+        """The total derivative of ``R`` with respect to the coordinate ``q_j``."""
+        qj = self.q[j]
+        out = R.diff(self.gen[qj]) if qj in self.gen else self.ring.zero
+        for s_, c_, ds, dc in self.chain[j]:
+            out = out + R.diff(s_) * ds + R.diff(c_) * dc
+        return out
+
+    def d_rate(self, R, qdi: sp.Symbol):
+        return R.diff(self.gen[qdi]) if qdi in self.gen else self.ring.zero
+
+    def expr(self, R) -> sp.Expr:
+        return R.as_expr().xreplace(self.back)
+
+    @staticmethod
+    def denominators(R) -> int:
+        """The least common multiple of the denominators of ``R``'s coefficients."""
+        out = 1
+        for c_ in R.values():
+            out = lcm(out, int(c_.denominator))
+        return out
+
+    def canon(self, R, den: int) -> sp.Expr:
+        """:func:`derive.core.simplify.canon` of the polynomial ``R`` written with the common
+        denominator ``den`` (what ``together`` finds: the least common multiple of the
+        denominators of the rational numbers of the form ``R`` stands for), sin(theta)^k reduced
+        by sin^2 + cos^2 = 1 in the ring."""
+        num = R * den
+        s_, c_ = self.gen.get(sp.sin(theta)), self.gen.get(sp.cos(theta))
+        if s_ is not None:
+            i = self.ring.gens.index(s_)
+            out = self.ring.zero
+            for monom, coeff in num.terms():
+                k = monom[i]
+                if k < 2:
+                    out += self.ring({monom: coeff})
+                    continue
+                rest = self.ring({monom[:i] + (k % 2,) + monom[i + 1:]: coeff})
+                out += rest * (1 - c_**2) ** (k // 2)
+            num = out
+        e = self.expr(num)
+        return e if den == 1 else e / sp.Integer(den)
+
+
 def lagrange_terms(K: sp.Expr, q_: sp.Matrix, qd: sp.Matrix) -> tuple[sp.Matrix, sp.Matrix]:
     """M = d^2 K / d qdot^2 and C = the Euler-Lagrange terms at qddot = 0, for coordinates
     ``q_`` that are all independent (eq. 31 with no holonomic elimination):
-    C_i = sum_j d^2 K/(d qdot_i d q_j) qdot_j - dK/dq_i."""
+    C_i = sum_j d^2 K/(d qdot_i d q_j) qdot_j - dK/dq_i.
+
+    ``K`` is an expanded polynomial in the rates, the coordinates, the parameters and the sines
+    and cosines of linear combinations of the coordinates (every energy of this project)."""
     n = len(q_)
-    M = canon_matrix(sp.hessian(K, list(qd)))
-    C = sp.Matrix([sum(sp.diff(K, qd[i], q_[j]) * qd[j] for j in range(n)) - sp.diff(K, q_[i]) for i in range(n)])
-    return M, canon_matrix(C)
+    Kp = _Polynomial(sp.expand(K), q_)
+    dK = [Kp.d_rate(Kp.P, qd[i]) for i in range(n)]
+    d2 = [[Kp.d_rate(dK[i], qd[j]) for j in range(n)] for i in range(n)]
+    M = sp.Matrix(n, n, lambda i, j: Kp.canon(d2[i][j], Kp.denominators(d2[i][j])))
+    C = []
+    for i in range(n):
+        # C_i = sum_j (d dK_i / dq_j) qdot_j - dK/dq_i: a factor with several terms stays a
+        # factor of its qdot_j, the single terms join the sum (and its common denominator)
+        terms = [Kp.d_coordinate(dK[i], j) for j in range(n)]
+        loose = -Kp.d_coordinate(Kp.P, i)
+        den = 1
+        for j, A in enumerate(terms):
+            if len(A) > 1:
+                den = lcm(den, Kp.denominators(A))
+            else:
+                loose += A * Kp.gen[qd[j]]
+        den = lcm(den, Kp.denominators(loose))
+        total = loose + sum((A * Kp.gen[qd[j]] for j, A in enumerate(terms) if len(A) > 1), Kp.ring.zero)
+        C.append(Kp.canon(total, den))
+    return M, sp.Matrix(C)
 
 
 def gravity(V: sp.Expr, q_: sp.Matrix) -> sp.Matrix:

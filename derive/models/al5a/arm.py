@@ -64,7 +64,8 @@ def geometric_jacobian() -> sp.Matrix:
     Jv = pos.jacobian(sp.Matrix(Q_ARM))
     pitch_axis = sp.Matrix([sp.sin(psi), -sp.cos(psi), 0])
     Jw = sp.Matrix.hstack(sp.Matrix([0, 0, 1]), pitch_axis, pitch_axis, pitch_axis)
-    return sp.Matrix.vstack(Jv, Jw).applyfunc(sp.simplify)
+    # common factors and signs pulled out: what sp.simplify gives on these entries, at a fraction of its cost
+    return sp.Matrix.vstack(Jv, Jw).applyfunc(sp.factor_terms)
 
 
 # --- inverse kinematics ------------------------------------------------------------------------
