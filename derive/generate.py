@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import multiprocessing as mp
+import traceback
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 from . import docs, units
 from .codegen.banner import banner, md_banner
@@ -13,41 +14,100 @@ from .core.pipeline import derive_all_in_parallel
 from .models import COMPONENTS, MODELS
 
 
+class _Forked:
+    """``fn()`` in a forked process (it inherits every derivation made so far); ``result()``
+    waits for its return value (raising what it raised)."""
+
+    def __init__(self, fn: Callable[[], Any], name: str):
+        self._recv, send = mp.get_context("fork").Pipe(duplex=False)
+
+        def run() -> None:
+            try:
+                send.send((True, fn()))
+            except BaseException:
+                send.send((False, traceback.format_exc()))
+            finally:
+                send.close()
+
+        self.name = name
+        self._proc = mp.get_context("fork").Process(target=run, name=f"derive-{name}")
+        self._proc.start()
+        send.close()
+
+    def wait(self) -> None:
+        """Wait for the process, whatever it returns."""
+        self._proc.join()
+        self._recv.close()
+
+    def result(self) -> Any:
+        try:
+            ok, value = self._recv.recv()
+        except EOFError:
+            ok, value = False, "the process ended without a result"
+        self._proc.join()
+        if not ok:
+            raise RuntimeError(f"derive: {self.name} failed:\n{value}")
+        return value
+
+
 def write_all(out: Path, models: dict | None = None, components: dict | None = None,
               on_c_source: Callable[[str, Path], None] | None = None) -> None:
     """Regenerate ``out`` from scratch (it is emptied first) with the models ``models`` (name ->
     declaration, the default model first; the registry's by default) and the components
     ``components`` (the registry's by default; none with a registry of one's own).
 
-    ``on_c_source(name, path)`` is called as soon as a C source is written (to start compiling
-    it while the rest is generated)."""
+    Each component, each model's functions and the docs are written by a process of their own
+    (forked once the derivations they need are made). ``on_c_source(name, path)`` is called with
+    each C source as soon as it is written (to start compiling it while the rest is generated)."""
     if models is None:
         models = MODELS
         components = COMPONENTS if components is None else components
     elif components is None:
         components = {}
     out = empty(out)
-    derive_all_in_parallel(list(models.values()))
-    for model in models.values():  # a model with a dimensionally inconsistent term does not generate
-        units.assert_consistent(model)
-    # the docs are independent of the code generation: a forked process writes them meanwhile
-    docs_proc = mp.get_context("fork").Process(target=docs.write_docs, args=(out / "docs", models), name="derive-docs")
-    docs_proc.start()
+    sources: list[tuple[str, Path]] = []
+
+    def collect(name: str, path: Path) -> None:
+        sources.append((name, path))
+
+    def written(job: _Forked) -> dict:
+        entry, c_sources = job.result()
+        for name, path in c_sources:
+            if on_c_source is not None:
+                on_c_source(name, path)
+        return entry
+
+    def writing(write: Callable[..., dict], *args) -> Callable[[], tuple[dict, list]]:
+        def run() -> tuple[dict, list]:
+            sources.clear()
+            return write(*args, collect), list(sources)
+        return run
+
+    # a component needs no derivation: it is written while the models are derived
+    comp_jobs = {name: _Forked(writing(write_component, c, out), name) for name, c in components.items()}
     try:
-        default = next(iter(models))
-        entries = {}
-        for name, model in models.items():
-            others = tuple(m for n, m in models.items() if n != name)
-            entries[name] = write_model(model, out, "" if name == default else name, others, on_c_source)
-        comps = {name: write_component(c, out, on_c_source) for name, c in components.items()}
-    finally:
-        docs_proc.join()
-    if docs_proc.exitcode != 0:
-        raise RuntimeError(f"writing {out / 'docs'} failed (exit code {docs_proc.exitcode})")
+        derive_all_in_parallel(list(models.values()))
+        for model in models.values():  # a model with a dimensionally inconsistent term does not generate
+            units.assert_consistent(model)
+    except BaseException:
+        for job in comp_jobs.values():
+            job.wait()
+        raise
+    default = next(iter(models))
+    jobs = {}
+    # the largest first: the processes share the machine's cores
+    for name, model in sorted(models.items(), key=lambda kv: -len(kv[1].q) * len(kv[1].params)):
+        others = tuple(m for n, m in models.items() if n != name)
+        jobs[name] = _Forked(writing(write_model, model, out, "" if name == default else name, others), name)
+    docs_job = _Forked(lambda: docs.write_docs(out / "docs", models), "docs")
+    entries = {name: written(jobs[name]) for name in models}
+    comps = {name: written(job) for name, job in comp_jobs.items()}
+    docs_job.result()
     (out / "README.md").write_text(md_banner() + "\n" + README_TEXT)
     # generated/ is installed as the package a4wd1_codegen._generated (package data)
     (out / "__init__.py").write_text(banner("#") + '"""Generated functions and docs of a4wd1_codegen (package data)."""\n')
     write_manifest(out, models, default, entries, comps)
+
 
 README_TEXT = """
 # generated/

@@ -11,8 +11,6 @@ add, the constraint forces, then each of the model's controllers (``Model.contro
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 import casadi as ca
 import sympy as sp
 
@@ -25,10 +23,24 @@ from .spec import Spec, adder, compact, input_docs
 _TERMS_ONLY = ("K", "lam")
 
 
-@lru_cache(maxsize=None)
+#: the blocks the functions are converted from
+BLOCKS = ("K", "M", "C", "A", "S", "SMS", "bias", "Phi", "Phi_inv", "Phi_dot", "h", "lam")
+_COMPACT: dict[tuple, sp.Matrix | sp.Expr] = {}
+
+
 def compact_block(model, name: str) -> sp.Matrix | sp.Expr:
     """The quantity ``name`` of the model's derivation in compact form, computed once."""
-    return compact(getattr(derive(model), name), sp.factor_terms if name in _TERMS_ONLY else sp.factor)
+    key = (model, name)
+    if key not in _COMPACT:
+        _COMPACT[key] = compact(getattr(derive(model), name), sp.factor_terms if name in _TERMS_ONLY else sp.factor)
+    return _COMPACT[key]
+
+
+def prepare(model) -> None:
+    """Every block in compact form, once (``derive.core.pipeline``: before the processes that
+    build the models are forked; the functions of every model its controller runs on use them)."""
+    for name in BLOCKS:
+        compact_block(model, name)
 
 
 def inv2_sx(A: ca.SX) -> ca.SX:
@@ -170,5 +182,7 @@ def build_constrained(D, others: tuple = ()) -> tuple[dict[str, ca.Function], di
         controller(ctx)
     return ctx.funcs, ctx.specs
 
+
+build_constrained.prepare = prepare
 
 __all__ = ["Blocks", "Context", "build_constrained", "compact_block", "inv2_sx", "state_rate", "torque_for"]

@@ -8,8 +8,6 @@ model's controllers (``Model.controllers``).
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 import casadi as ca
 import sympy as sp
 
@@ -20,13 +18,25 @@ from ..core.sym2casadi import Converter
 from .spec import Spec, adder, compact, input_docs
 
 
-@lru_cache(maxsize=None)
+_COMPACT: dict[tuple, sp.Matrix | sp.Expr] = {}
+
+
 def compact_free(model, name: str):
     """The quantity ``name`` of the model's derivation (or of its contact) in the compact form the
     model declares (``Model.compact``; common factors pulled out by default), computed once."""
-    D = derive(model)
-    expr = getattr(D.contact, name) if name in ("slip", "N") else getattr(D, name)
-    return compact(expr, model.compact.get(name, sp.factor_terms))
+    key = (model, name)
+    if key not in _COMPACT:
+        D = derive(model)
+        expr = getattr(D.contact, name) if name in ("slip", "N") else getattr(D, name)
+        _COMPACT[key] = compact(expr, model.compact.get(name, sp.factor_terms))
+    return _COMPACT[key]
+
+
+def prepare(model) -> None:
+    """The blocks the free builder converts, in compact form, once (``derive.core.pipeline``:
+    before the process that builds the model is forked)."""
+    for name in ["K", "M", "C", "slip", "N", "h", "h_dot"] + (["M_inv"] if model.symbolic_inverse else []):
+        compact_free(model, name)
 
 
 def ldl_solve(M: ca.SX, b: ca.SX) -> ca.SX:
@@ -137,5 +147,7 @@ def build_free(D, others: tuple = ()) -> tuple[dict[str, ca.Function], dict[str,
         controller(ctx)
     return ctx.funcs, ctx.specs
 
+
+build_free.prepare = prepare
 
 __all__ = ["FreeContext", "build_free", "compact_free", "generalized_force_units", "ldl_solve"]

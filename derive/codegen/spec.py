@@ -76,8 +76,20 @@ def compact(expr: sp.Matrix | sp.Expr, how=sp.factor) -> sp.Matrix | sp.Expr:
     """Factored form of each entry: fewer operations and no cancellation between expanded terms
     (e.g. (dphi_R - dphi_L)^2 rather than dphi_R^2 - 2 dphi_R dphi_L + dphi_L^2)."""
     if isinstance(expr, sp.MatrixBase):
-        return expr.applyfunc(how)
+        return each_once(expr, how)
     return how(expr)
 
 
-__all__ = ["Spec", "INPUT_DOC", "input_docs", "adder", "compact"]
+def each_once(mat: sp.Matrix, how) -> sp.Matrix:
+    """``mat.applyfunc(how)``, ``how`` applied once to each distinct entry (a mass matrix is symmetric)."""
+    done: dict = {}
+
+    def once(e):
+        if e not in done:
+            done[e] = how(e)
+        return done[e]
+
+    return mat.applyfunc(once)
+
+
+__all__ = ["Spec", "INPUT_DOC", "input_docs", "adder", "compact", "each_once"]

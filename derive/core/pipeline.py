@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import multiprocessing as mp
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
 
 _DERIVED: dict[Any, Any] = {}
@@ -19,6 +19,15 @@ def derive(model) -> Any:
     return _DERIVED[model]
 
 
+def _prepare(model) -> None:
+    """What the model's builder computes from the derivation before it builds (its
+    ``builder.prepare(model)``, if it has one): done here, once, so that every process forked
+    afterwards to build the models inherits it."""
+    prepare = getattr(model.builder, "prepare", None)
+    if prepare is not None:
+        prepare(model)
+
+
 def _derive_forked(i: int) -> Any:
     model = _FORKED[i]
     # the model goes back by identity: the parent re-attaches its own (a model need not pickle)
@@ -26,19 +35,24 @@ def _derive_forked(i: int) -> Any:
 
 
 def derive_all_in_parallel(models: list) -> None:
-    """Derive several models at once, one process each (the results are cached here)."""
+    """Derive several models at once, one process each (the results are cached here); each
+    builder prepares what it needs from a derivation here, as the derivations arrive."""
     todo = [m for m in models if m not in _DERIVED]
     if len(todo) < 2:
         for m in todo:
             derive(m)
+            _prepare(m)
         return
     _FORKED[:] = todo
     try:
         with ProcessPoolExecutor(max_workers=len(todo) - 1, mp_context=mp.get_context("fork")) as pool:
-            remote = {i: pool.submit(_derive_forked, i) for i in range(1, len(todo))}
+            remote = {pool.submit(_derive_forked, i): todo[i] for i in range(1, len(todo))}
             derive(todo[0])
-            for i, fut in remote.items():
-                _DERIVED[todo[i]] = dataclasses.replace(fut.result(), model=todo[i])
+            _prepare(todo[0])
+            for fut in as_completed(remote):
+                model = remote[fut]
+                _DERIVED[model] = dataclasses.replace(fut.result(), model=model)
+                _prepare(model)
     finally:
         _FORKED.clear()
 

@@ -36,7 +36,7 @@ import sympy as sp
 
 from ...codegen.free import ldl_solve as _ldl_solve
 from ...codegen.rk4 import add_rk4_step
-from ...codegen.spec import Spec, adder, input_docs
+from ...codegen.spec import Spec, adder, each_once, input_docs
 from ...core import symbols as s
 from ...core.pipeline import derive
 from ...core.sym2casadi import Converter
@@ -83,11 +83,20 @@ INPUT_DOC = {
 }
 
 
+_BLOCKS: dict = {}
+
+
 def _blocks(D) -> dict[str, sp.Basic]:
-    """The derivation's quantities in a compact form for code generation (common factors out)."""
+    """The derivation's quantities in a compact form for code generation (common factors out), once."""
+    if D.model not in _BLOCKS:
+        _BLOCKS[D.model] = _compact_blocks(D)
+    return _BLOCKS[D.model]
+
+
+def _compact_blocks(D) -> dict[str, sp.Basic]:
     ft = sp.factor_terms
-    return {"K": ft(D.K), "V": ft(D.V), "M": D.M.applyfunc(ft), "C": D.C.applyfunc(ft), "G": D.G.applyfunc(ft),
-            "h": D.h, "h_dot": D.h_dot, "tool": D.tool, "slip": D.contact.slip, "N": D.contact.N.applyfunc(ft),
+    return {"K": ft(D.K), "V": ft(D.V), "M": each_once(D.M, ft), "C": each_once(D.C, ft), "G": each_once(D.G, ft),
+            "h": D.h, "h_dot": D.h_dot, "tool": D.tool, "slip": D.contact.slip, "N": each_once(D.contact.N, ft),
             "J_h": D.J_h}
 
 
