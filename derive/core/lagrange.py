@@ -6,6 +6,7 @@ from math import lcm
 
 import sympy as sp
 
+from .polynomial import TrigRing
 from .simplify import canon, canon_matrix
 from .symbols import ddt, dq, q, qddot, qdot, theta
 
@@ -44,21 +45,14 @@ class _Polynomial:
     the large energies)."""
 
     def __init__(self, expr: sp.Expr, q_: sp.Matrix):
-        trig = sorted({f.args[0] for f in expr.atoms(sp.sin, sp.cos)}, key=sp.default_sort_key)
-        atoms = [f for u in trig for f in (sp.sin(u), sp.cos(u))]
-        rest = sorted(expr.free_symbols, key=sp.default_sort_key)
-        # each sine and cosine stands in the ring as a symbol of its own
-        names = [sp.Symbol(f"_trig{k}") for k in range(len(atoms))]
-        self.back = dict(zip(names, atoms))
-        forward = dict(zip(atoms, names))
-        self.ring, *gens = sp.ring(names + rest, sp.QQ)
-        self.gen = dict(zip(atoms + rest, gens))
+        self.trig_ring = tr = TrigRing([expr])
+        self.ring, self.gen = tr.ring, tr.gen
         self.q = list(q_)
-        self.P = self.ring.from_expr(expr.xreplace(forward))
+        self.P = tr(expr)
+        trig = sorted({f.args[0] for f in expr.atoms(sp.sin, sp.cos)}, key=sp.default_sort_key)
         # d(sin u)/dq_j and d(cos u)/dq_j in the ring
-        self.chain = {j: [(self.gen[sp.sin(u)], self.gen[sp.cos(u)],
-                           self.ring.from_expr((sp.cos(u) * sp.diff(u, qj)).xreplace(forward)),
-                           self.ring.from_expr((-sp.sin(u) * sp.diff(u, qj)).xreplace(forward)))
+        self.chain = {j: [(self.gen[sp.sin(u)], self.gen[sp.cos(u)], tr(sp.cos(u) * sp.diff(u, qj)),
+                           tr(-sp.sin(u) * sp.diff(u, qj)))
                           for u in trig if sp.diff(u, qj) != 0]
                       for j, qj in enumerate(self.q)}
 
@@ -74,7 +68,7 @@ class _Polynomial:
         return R.diff(self.gen[qdi]) if qdi in self.gen else self.ring.zero
 
     def expr(self, R) -> sp.Expr:
-        return R.as_expr().xreplace(self.back)
+        return self.trig_ring.expr(R)
 
     @staticmethod
     def denominators(R) -> int:
@@ -89,19 +83,7 @@ class _Polynomial:
         denominator ``den`` (what ``together`` finds: the least common multiple of the
         denominators of the rational numbers of the form ``R`` stands for), sin(theta)^k reduced
         by sin^2 + cos^2 = 1 in the ring."""
-        num = R * den
-        s_, c_ = self.gen.get(sp.sin(theta)), self.gen.get(sp.cos(theta))
-        if s_ is not None:
-            i = self.ring.gens.index(s_)
-            out = self.ring.zero
-            for monom, coeff in num.terms():
-                k = monom[i]
-                if k < 2:
-                    out += self.ring({monom: coeff})
-                    continue
-                rest = self.ring({monom[:i] + (k % 2,) + monom[i + 1:]: coeff})
-                out += rest * (1 - c_**2) ** (k // 2)
-            num = out
+        num = self.trig_ring.pythagoras(R * den, theta)
         e = self.expr(num)
         return e if den == 1 else e / sp.Integer(den)
 

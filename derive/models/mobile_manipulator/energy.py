@@ -6,6 +6,7 @@ from __future__ import annotations
 import sympy as sp
 
 from ...core.bodies import kinetic_energy_of
+from ...core.polynomial import TrigRing, matmul, transpose
 from ...core.symbols import PARAMS_SKID, d, dtheta, f_G, g0, m_c, m_m, q_free, qdot_free, theta, x_G, y_G
 from ..al5a import arm
 from ..paper.constraints import output_point
@@ -32,28 +33,32 @@ def _yaw(angle: sp.Expr) -> sp.Matrix:
     return sp.Matrix([[sp.cos(angle), -sp.sin(angle), 0], [sp.sin(angle), sp.cos(angle), 0], [0, 0, 1]])
 
 
-def _pythagoras(expr: sp.Expr, *angles: sp.Symbol) -> sp.Expr:
-    """``expr`` expanded with sin^2 = 1 - cos^2 of each angle (the one identity the energies need)."""
-    expr = sp.expand(expr)
-    for a_ in angles:
-        expr = sp.expand(expr.subs(sp.sin(a_) ** 2, 1 - sp.cos(a_) ** 2))
-    return expr
-
-
 def whole_body_kinetic_energy() -> sp.Expr:
     """K of the platform (the skid-steer model's bodies without the lumped arm) plus the arm's
     links as rigid bodies: 1/2 m |v|^2 + 1/2 omega^T R I R^T omega each, with every velocity the
-    derivative of the link's world position and omega the heading rate plus the arm's own."""
+    derivative of the link's world position and omega the heading rate plus the arm's own;
+    expanded, with sin^2 = 1 - cos^2 of the heading and of the base yaw (polynomial arithmetic)."""
     qv, qd = (sp.Matrix(v_) for v_ in whole_body_coordinates())
-    K = kinetic_energy_of(rigid_bodies()[:-1], dtheta)
+    K_platform = kinetic_energy_of(rigid_bodies()[:-1], dtheta)
     Rz = _yaw(theta)
     ez = sp.Matrix([0, 0, 1])
+    links = []
     for mass, c_, R, Ib, om in arm_links_on_platform():
         pw = sp.Matrix([x_G, y_G, 0]) + Rz * c_
         vw = pw.jacobian(qv) * qd
         w = om + ez * dtheta  # in the platform frame: R_world = Rz(theta) R, so Rz drops out
-        K += (mass * (vw.T * vw)[0] + (w.T * R * Ib * R.T * w)[0]) / 2
-    return _pythagoras(K, theta, arm.psi)
+        links.append((mass, vw, w, R, Ib))
+    ring = TrigRing([K_platform] + [x for m_, vw, w, R, Ib in links for x in (m_, *vw, *w, *R, *Ib)])
+    zero = ring.ring.zero
+    K = ring(K_platform)
+    for mass, vw, w, R, Ib in links:
+        V, W, RR, II = ring.matrix(vw), ring.matrix(w), ring.matrix(R), ring.matrix(Ib)
+        vv = matmul(transpose(V), V, zero)[0][0]
+        ww = matmul(matmul(matmul(matmul(transpose(W), RR, zero), II, zero), transpose(RR), zero), W, zero)[0][0]
+        K += (ring(mass) * vv + ww) * ring(sp.Rational(1, 2))
+    for angle in (theta, arm.psi):
+        K = ring.pythagoras(K, angle)
+    return ring.expr(K)
 
 
 def whole_body_potential() -> sp.Expr:
