@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import traceback
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from . import docs, units
 from .codegen.banner import banner, md_banner
@@ -128,10 +129,10 @@ any difference (`make check-generated`).
   functions, `jac_adj1_<symbol>`, the names `casadi.external` looks up) is generated from the
   committed functions on first use (`load("c", derivatives=True)`) into the runtime's cache.
 * `c/<model>/` — the same for the models other than the default.
-* `casadi/al5a/`, `c/al5a/` — the AL5A arm's kinematics and fixed-base dynamics (`derive/arm.py`),
+* `casadi/al5a/`, `c/al5a/` — the AL5A arm's kinematics and fixed-base dynamics (`derive/models/al5a/`),
   a component beside the models (`manifest.json`: `components`).
 * `casadi/mobile_manipulator/`, `c/mobile_manipulator/` — the whole-body model (the skid-steer platform
-  with the arm's links as rigid bodies, `derive/whole_body.py`) and its controller.
+  with the arm's links as rigid bodies, `derive/models/mobile_manipulator/`) and its controller.
 * `manifest.json` — every function's inputs, outputs, shapes, units, paper equation, size, and
   the SHA-256 of every file here; the runtime refuses files that do not match it.
 * `docs/equations.md`, `docs/errata.md` — the derived equations and the paper's errata.

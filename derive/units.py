@@ -14,9 +14,34 @@ import sys
 import sympy as sp
 
 from .codegen.banner import md_banner
-from .core.dimensions import (ACCEL, D, DIMS, ENERGY, FORCE, INERTIA, LENGTH, MASS, NAMED, ONE, RATE, RATE2,  # noqa: F401
-                              SPEED, TORQUE, Check, Dim, DimensionError, add, check_entry, check_matrix, declare, dim,
-                              dim_of_symbol, scale, show, sub)
+from .core.dimensions import (  # noqa: F401
+    ACCEL,
+    DIMS,
+    ENERGY,
+    FORCE,
+    INERTIA,
+    LENGTH,
+    MASS,
+    NAMED,
+    ONE,
+    RATE,
+    RATE2,
+    SPEED,
+    TORQUE,
+    Check,
+    D,
+    Dim,
+    DimensionError,
+    add,
+    check_entry,
+    check_matrix,
+    declare,
+    dim,
+    dim_of_symbol,
+    scale,
+    show,
+    sub,
+)
 from .core.pipeline import derive
 from .models import COMPONENTS, MODELS
 

@@ -17,7 +17,6 @@ from ..core.pipeline import derive
 from ..core.sym2casadi import Converter
 from .spec import Spec, adder, compact, input_docs
 
-
 _COMPACT: dict[tuple, sp.Matrix | sp.Expr] = {}
 
 

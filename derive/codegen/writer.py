@@ -11,12 +11,13 @@ import ast
 import hashlib
 import json
 import shutil
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
-import a4wd1_codegen
 import casadi as ca
 import sympy as sp
+
+import a4wd1_codegen
 from a4wd1_codegen.contract import PARAM_UNITS
 
 from ..core.pipeline import derive

@@ -6,8 +6,9 @@ The generic stages (``derive.core``, ``derive.codegen``) read only this declarat
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import sympy as sp
 
@@ -83,7 +84,7 @@ class Model:
     kinetic_energy: Callable[[], sp.Expr]
     equation: str
     description: str
-    derivation: Callable[["Model"], Any]
+    derivation: Callable[[Model], Any]
     builder: Callable[..., Any]
     constraints: Any = None
     output: Callable[[], sp.Matrix] | None = None

@@ -7,7 +7,7 @@ across outputs. Only the operations this project uses are supported; anything el
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
 
 import casadi as ca
 import sympy as sp

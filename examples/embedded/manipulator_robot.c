@@ -2,7 +2,7 @@
  * Standalone C99 closed loop of the mobile manipulator: the platform on the paper's ellipse under
  * the skid-steer controller, the AL5A's gripper drawing 4 cm circles in the vertical plane ahead
  * of F while sweeping 5 cm sideways, by closed-loop inverse kinematics and computed torque on the
- * whole-body model (derive/whole_body.py), at 1 kHz, on the whole-body model.
+ * whole-body model (derive/models/mobile_manipulator/build.py), at 1 kHz, on the whole-body model.
  *
  * Two generated models link into one program, their symbols apart by their prefixes:
  *   generated/c/mobile_manipulator/a4wd1.c  control, control_init, forward_dynamics, gripper_pose

@@ -1,6 +1,6 @@
 /*
  * Standalone C99 closed loop of the A4WD1 as it is: the skid-steer controller
- * (derive/skid_control.py: the paper's NPID on F, F linearized with the adapted ICR offset, a
+ * (derive/models/skid_steer/control.py: the paper's NPID on F, F linearized with the adapted ICR offset, a
  * body-velocity loop with friction feed-forward, torque and wheel-speed limits, anti-windup) at
  * 1 kHz, on the skid-steer model with wheel-ground friction.
  *

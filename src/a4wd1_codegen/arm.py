@@ -3,7 +3,7 @@
 The paper lumps the arm into a point mass m_m at F; this module gives the arm's geometry so that
 the gripper can be placed (``load("casadi", model="al5a")``: ``arm_forward_kinematics``,
 ``arm_jacobian``, ``arm_inverse_kinematics``, ``arm_within_limits``, ``gripper_pose``,
-``gripper_inverse_kinematics``; derived in ``derive/arm.py``).
+``gripper_inverse_kinematics``; derived in ``derive/models/al5a/arm.py``).
 
 The preset is a documented assumption, not a measurement: the link lengths are Lynxmotion's
 catalogue figures for the AL5A as recalled here (shoulder to elbow 3.75 in, elbow to wrist

@@ -2,7 +2,7 @@
 
 This module is the one place where the names, their order and their SI units are written down.
 The runtime's parameter classes (:mod:`a4wd1_codegen.params`, :mod:`a4wd1_codegen.arm`,
-:mod:`a4wd1_codegen.manipulator`) and the derivation's symbols (``derive/symbols.py``) are both
+:mod:`a4wd1_codegen.manipulator`) and the derivation's symbols (``derive/core/symbols.py``) are both
 built from it, so a generated function's ``p`` and the runtime's ``as_vector()`` cannot drift.
 
 It imports nothing but the standard library: the derivation reads it at build time without the

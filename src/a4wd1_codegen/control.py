@@ -30,7 +30,7 @@ from .params import Params
 from .registry import controller_params_class
 
 #: controllers by name: the model whose torque law they use ("skid_steer": the controller built
-#: for the skid-steer robot, derive/skid_control.py)
+#: for the skid-steer robot, derive/models/skid_steer/control.py)
 CONTROLLERS = ("skid_steer", "paper", "rigid_body")
 #: the controllers of the mobile manipulator (platform and arm; ``a4wd1_codegen.manipulator``):
 #: its measured state is the whole body's (18), its reference has the gripper's path (13)

@@ -4,7 +4,7 @@ a path in the world, on the generated whole-body model (``mobile_manipulator``) 
 >>> res = run_manipulator()                      # the platform on the paper's ellipse, the gripper drawing circles
 >>> res.metrics()["gripper_rms_mm"]
 
-The model (``derive/models.py``, ``derive/whole_body.py``): the platform's five coordinates and
+The model (``derive/models/mobile_manipulator/``): the platform's five coordinates and
 the arm's four joints ``[psi, alpha, beta, gamma]``, the links rigid bodies, the joints driven by
 the servos' torques; the friction's normal loads follow the mass centre as the arm moves. The
 controller: the skid-steer controller on the platform, closed-loop inverse kinematics and

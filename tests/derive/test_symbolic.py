@@ -3,8 +3,8 @@ derivation were wrong; all are simplified to zero modulo sin^2 + cos^2 = 1."""
 
 from __future__ import annotations
 
-import sympy as sp
 import pytest
+import sympy as sp
 
 from derive.core import symbols as s
 from derive.core.constrained import on_constraints

@@ -24,7 +24,8 @@ MODEL = "al5a"  # the smallest generated C: a build takes well under a second
 #: writes "garbage" where the compiler was asked to write the library
 FAKE_CC = '#!/bin/bash\nfor a in "$@"; do [ "$p" = -o ] && o=$a; p=$a; done; echo garbage > "$o"\n'
 #: a compiler driver that starts a long child (as gcc starts cc1), records both pids, and waits
-SLOW_CC = ('#!/bin/bash\n[ "$1" = --version ] && {{ echo slowcc 1.0; exit 0; }}\nsleep 600 &\necho "$$ $!" > "{pids}.part"; mv "{pids}.part" "{pids}"\nwait\n')
+SLOW_CC = ('#!/bin/bash\n[ "$1" = --version ] && {{ echo slowcc 1.0; exit 0; }}\nsleep 600 &\n'
+           'echo "$$ $!" > "{pids}.part"; mv "{pids}.part" "{pids}"\nwait\n')
 GCC = shutil.which("gcc")
 
 

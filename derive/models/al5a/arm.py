@@ -95,8 +95,9 @@ def inverse_kinematics(fold: int = 1) -> sp.Matrix:
     """The joints that put the tool at the target, in terms of the clipped ``cos_beta``: the arm
     faces the target (psi = atan2(y_t, x_t); a target straight above the yaw axis takes psi = 0),
     the elbow on the ``elbow`` branch, the wrist completes the pitch. ``fold = -1``: the arm faces
-    away from the target (psi = atan2(-y_t, -x_t)) and reaches back over its yaw axis; the tool's pitch phi_t is alpha + beta + gamma as always (measured
-    in the arm's plane, from the direction the arm faces)."""
+    away from the target (psi = atan2(-y_t, -x_t)) and reaches back over its yaw axis; the tool's
+    pitch phi_t is alpha + beta + gamma as always (measured in the arm's plane, from the direction
+    the arm faces)."""
     rw, zw = wrist_point(fold)
     b = -elbow * sp.acos(cos_beta)
     a = sp.atan2(zw, rw) - sp.atan2(L_2 * sp.sin(b), L_1 + L_2 * sp.cos(b))

@@ -6,14 +6,20 @@ from __future__ import annotations
 from ...core.free import derive_free
 from ...core.model import Model
 from ...core.symbols import phi_L, phi_R
-from ..al5a import arm
 from ..al5a import DIMS as ARM_DIMS
+from ..al5a import arm
 from ..paper.constraints import output_point
 from ..skid_steer.contact import ASSUMPTIONS as CONTACT_ASSUMPTIONS
 from ..skid_steer.contact import WHEELS, SkidContact
 from . import build as wb
-from .energy import (tool_point, whole_body_contact, whole_body_coordinates, whole_body_kinetic_energy,
-                     whole_body_params, whole_body_potential)
+from .energy import (
+                     tool_point,
+                     whole_body_contact,
+                     whole_body_coordinates,
+                     whole_body_kinetic_energy,
+                     whole_body_params,
+                     whole_body_potential,
+)
 
 _Q, _QD = whole_body_coordinates()
 _STATE = [str(s_) for s_ in _Q] + [str(s_) for s_ in _QD]

@@ -6,7 +6,7 @@ reduced constraint matrix, its null space, and the kinematic functions they add 
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import casadi as ca
 import sympy as sp
@@ -18,12 +18,12 @@ from ...core.symbols import (
     L,
     d,
     delta,
-    q5_G,
     f_G,
     l,
     phi_L,
     phi_R,
     q,
+    q5_G,
     q5_P,
     r,
     theta,
@@ -144,7 +144,7 @@ def pfaffian_forms() -> dict[str, sp.Matrix]:
     return {"(21)": A[0, :], "(22)-(23)": A[1, :] - A[2, :]}
 
 
-@lru_cache(maxsize=None)
+@cache
 def _compact_A5() -> sp.Matrix:
     return compact(constraint_matrix_5(), sp.factor)
 

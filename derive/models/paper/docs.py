@@ -7,8 +7,6 @@ numbers formatted to a few significant digits.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import sympy as sp
 
 from a4wd1_codegen.gains import analyse
@@ -95,7 +93,7 @@ def equations_md(D, R=None) -> str:
     if R is None:
         return "\n".join(lines)
     lines += ["## The rigid-body model", "",
-              "K assembled from the platform, the four wheels at (±a, ±l) and the arm mass at F (`derive/models.py`);",
+              "K assembled from the platform, the four wheels at (±a, ±l) and the arm mass at F (`derive/models/rigid_body/`);",
               "A, S, h and Φ are those above. The quantities that differ:", ""]
     for lhs, expr in (("K", nice(R.K)), (r"\mathbf M", nice_matrix(R.M)), (r"\mathbf C", nice_matrix(R.C)),
                       (r"\mathbf S^T\mathbf M\mathbf S", nice_matrix(R.SMS)), (r"\mathbf n", nice_matrix(R.bias))):
@@ -148,7 +146,7 @@ def errata_md(D) -> str:
                      f"{_md_cell(e.cause)} | {_md_cell(e.consequence)} | `{e.test}` |")
     agree = [e.number for e in equations(D) if not e.is_erratum]
     lines += ["", "## Equations that agree with the derivation", "",
-              "Asserted equal, exactly, by `test_printed_equations_that_agree` and the tests named in `derive/printed.py`: "
+              "Asserted equal, exactly, by `test_printed_equations_that_agree` and the tests named in `derive/models/paper/printed.py`: "
               + ", ".join(agree) + ".", "",
               "## The simulation claims (Section 7)", "",
               "Each axis of the closed loop under the NPID (62), linearised about e = 0, has the characteristic",

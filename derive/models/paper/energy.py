@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ...core.symbols import I, c, d, dphi_L, dphi_R, dx_G, dy_G, I_w, m, m_c, theta
+from ...core.symbols import I, I_w, c, d, dphi_L, dphi_R, dx_G, dy_G, m, m_c, theta
 
 
 def lumped_kinetic_energy() -> sp.Expr:

@@ -156,7 +156,7 @@ def models_section(out: Path, backend: str = "c", done: dict[str, SimResult] | N
     plot_models(runs, out / "models.png")
     md = ["## The paper's lumped model (39) and the rigid-body model", "",
           "The rigid-body model assembles K from the platform, the four wheels at (±a, ±l) and the arm mass at F",
-          "(`derive/models.py`); the controller is built on the model it is given. Plant and controller parameters:",
+          "(`derive/models/`); the controller is built on the model it is given. Plant and controller parameters:",
           f"the paper preset, with a = {pr.a} m and I_wz = {pr.I_wz:.4g} kg m² for the rigid body.", "",
           "| | lumped (39) | rigid body |", "|---|---|---|",
           f"| yaw inertia about G [kg m²] | I = I_c + 4 I_w = {pp.I:.4g} | I_c + 4 m_w (a² + l²) + 4 I_wz + m_m f_G² = {pr.yaw_inertia:.4g} ({pr.yaw_inertia / pp.I:.1f}×) |",

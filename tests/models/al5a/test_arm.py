@@ -170,6 +170,7 @@ def _random_joints(n: int, seed: int) -> list[np.ndarray]:
 def test_arm_mass_matrix_matches_pinocchio_on_the_urdf_written_from_the_same_parameters(arm):
     """An independent rigid-body library (Pinocchio's CRBA and gravity) on ``ArmParams.urdf()``."""
     import pinocchio as pin  # in the [dev] extra (a missing one fails, never skips)
+
     from a4wd1_codegen.params import G0
 
     model = pin.buildModelFromXML(P.urdf())
@@ -205,7 +206,7 @@ def test_arm_mass_matrix_is_the_kinetic_energy_of_the_moving_links(arm):
         return _fk(arm, qq, p.as_vector())[:3]
 
     K = 0.0
-    for k, (m, L) in enumerate(((P.m_1, P.L_1), (P.m_2, P.L_2), (P.m_3, P.L_3)), start=1):
+    for k, (m, _length) in enumerate(((P.m_1, P.L_1), (P.m_2, P.L_2), (P.m_3, P.L_3)), start=1):
         v = (centre(q + eps * qd, k) - centre(q - eps * qd, k)) / (2 * eps)
         K += 0.5 * m * v @ v
     # rotational energy, from the generated Jacobian's angular rows (the same for every link up to

@@ -16,8 +16,14 @@ import sympy as sp
 import a4wd1_codegen as a4
 from a4wd1_codegen import InputError
 from a4wd1_codegen.arm import ArmParams
-from a4wd1_codegen.manipulator import (GripperTask, ManipulatorControllerParams, ManipulatorParams, initial_state,
-                                       run_manipulator, run_sampled)
+from a4wd1_codegen.manipulator import (
+    GripperTask,
+    ManipulatorControllerParams,
+    ManipulatorParams,
+    initial_state,
+    run_manipulator,
+    run_sampled,
+)
 from a4wd1_codegen.signals import Ellipse
 
 ROBOT = ManipulatorParams.paper()
@@ -150,6 +156,7 @@ def test_whole_body_dynamics_match_pinocchio_on_the_robots_urdf(wb):
     base (x, y, theta) at G and the four wheels as joints of their own, mapped to the model's
     coordinates by T (each side's two wheels turn together): M = T^T M_pin T, C = T^T C_pin."""
     import pinocchio as pin  # in the [dev] extra (a missing one fails, never skips)
+
     from a4wd1_codegen.params import G0
 
     model = pin.buildModelFromXML(ROBOT.urdf())

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from a4wd1_codegen import InputError, load, make_controller, simulate
-from a4wd1_codegen.studies.montecarlo import monte_carlo
 from a4wd1_codegen.params import SkidControllerParams, SkidSteerParams
 from a4wd1_codegen.scenarios import get_scenario
+from a4wd1_codegen.studies.montecarlo import monte_carlo
 
 SKID = SkidSteerParams.paper()
 CTRL = SkidControllerParams.paper()

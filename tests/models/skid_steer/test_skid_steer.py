@@ -15,8 +15,8 @@ from hypothesis import strategies as st
 
 from a4wd1_codegen import InputError, get_scenario, load, simulate
 from a4wd1_codegen.control import make_controller
-from a4wd1_codegen.params import G0, RigidBodyParams, SkidSteerParams
 from a4wd1_codegen.engine import fastest_rate
+from a4wd1_codegen.params import G0, RigidBodyParams, SkidSteerParams
 from a4wd1_codegen.simulate import SKID_CSV_COLUMNS
 from derive.core import symbols as s
 from derive.core.simplify import canon, is_zero
