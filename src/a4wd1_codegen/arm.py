@@ -15,7 +15,7 @@ split the paper's m_m = 0.595 kg. Measure your arm and pass your own :class:`Arm
 from __future__ import annotations
 
 import math
-from typing import ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
@@ -28,20 +28,79 @@ from .paramset import ParamSet, parameters
 IN = 0.0254  # m
 
 
+#: The drives' figures behind the URDF's ``<limit effort velocity>`` (assumptions, not measurements):
+#: the AL5A's standard hobby servos turn 60 degrees in about 0.2 s at 6 V (5.2 rad/s) and stall at
+#: about 0.75 N m (a 7.5 kg cm servo); the A4WD1's 12 V gear motors run at about 200 rpm without load
+#: (20.9 rad/s) and stall at about 0.75 N m each at the wheel.
+SERVO_SPEED = (math.pi / 3) / 0.2  # rad/s
+SERVO_STALL_TORQUE = 0.75  # N m
+MOTOR_NO_LOAD_SPEED = 200 * 2 * math.pi / 60  # rad/s
+MOTOR_STALL_TORQUE = 0.75  # N m
+#: mass [kg] and principal inertias [kg m^2] of a massless link that moves (the planar base's
+#: slides): MuJoCo refuses a moving body whose mass or inertia is below its mjMINVAL (1e-15); a
+#: slide only translates, so its inertia never enters M and its mass adds 1e-13 kg to the x and y
+#: entries (2e-13 at most: y's slide rides on x's), far under the 1e-10 to which tests/test_urdf.py
+#: compares the tools' M with the model's. Links that never move (the floor, the tool frame on its fixed joint) carry
+#: explicit zeros.
+MASSLESS = 1e-13
+#: the URDF's materials, and MuJoCo's compiler options in its own ``<mujoco>`` element (the other
+#: tools ignore it): keep the bodies on fixed joints (the tool frame) instead of fusing them.
+URDF_HEADER = ('<mujoco><compiler fusestatic="false" discardvisual="true"/></mujoco>',
+               '<material name="body"><color rgba="0.75 0.35 0.1 1"/></material>',
+               '<material name="wheel"><color rgba="0.1 0.1 0.1 1"/></material>',
+               '<material name="servo"><color rgba="0.15 0.15 0.15 1"/></material>',
+               '<material name="link"><color rgba="0.8 0.8 0.85 1"/></material>')
+
+
 def urdf_inertial(m: float, xyz: str, ixx: float, iyy: float, izz: float) -> str:
     """A URDF ``<inertial>``: mass ``m`` at ``xyz``, principal inertias along the link's axes."""
     return (f'<inertial><origin xyz="{xyz}" rpy="0 0 0"/><mass value="{m!r}"/>'
             f'<inertia ixx="{ixx!r}" ixy="0" ixz="0" iyy="{iyy!r}" iyz="0" izz="{izz!r}"/></inertial>')
 
 
-def urdf_joint(name: str, parent: str, child: str, xyz: str, axis: str, lo: float | None = None,
-               hi: float | None = None, kind: str = "revolute") -> str:
-    """A URDF ``<joint>`` (``kind`` revolute with limits, or continuous / prismatic without)."""
-    limit = f'<limit lower="{lo!r}" upper="{hi!r}" effort="1" velocity="10"/>' if lo is not None else ""
-    if kind == "prismatic":
-        limit = '<limit lower="-100" upper="100" effort="1" velocity="10"/>'
-    return (f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
-            f'<origin xyz="{xyz}" rpy="0 0 0"/><axis xyz="{axis}"/>{limit}</joint>')
+def urdf_shape(geometry: str, xyz: str, rpy: str = "0 0 0", material: str | None = None) -> str:
+    """The same shape as the link's ``<visual>`` and ``<collision>``: ``geometry`` is a URDF
+    geometry element (``<box size=.../>``, ``<cylinder radius=... length=.../>``)."""
+    origin = f'<origin xyz="{xyz}" rpy="{rpy}"/>'
+    mat = f'<material name="{material}"/>' if material else ""
+    return (f"<visual>{origin}<geometry>{geometry}</geometry>{mat}</visual>"
+            f"<collision>{origin}<geometry>{geometry}</geometry></collision>")
+
+
+def urdf_joint(name: str, parent: str, child: str, xyz: str, axis: str | None = None, lo: float | None = None,
+               hi: float | None = None, kind: str = "revolute", effort: float = 0.0, velocity: float = 0.0) -> str:
+    """A URDF ``<joint>``: ``kind`` revolute or prismatic (limits ``lo``, ``hi``), continuous, or
+    fixed (no axis, no limit); ``effort`` [N m or N] and ``velocity`` [rad/s or m/s] bound the drive."""
+    body = f'<parent link="{parent}"/><child link="{child}"/><origin xyz="{xyz}" rpy="0 0 0"/>'
+    if kind != "fixed":
+        body += f'<axis xyz="{axis}"/>'
+        bounds = f'lower="{lo!r}" upper="{hi!r}" ' if kind in ("revolute", "prismatic") else ""
+        body += f'<limit {bounds}effort="{effort!r}" velocity="{velocity!r}"/>'
+    return f'<joint name="{name}" type="{kind}">{body}</joint>'
+
+
+class PlatformShape(NamedTuple):
+    """The platform's drawn and colliding shape [m] (``ManipulatorParams.urdf`` and
+    :mod:`a4wd1_codegen.animate`): a box ``length`` x ``width`` x ``height`` centred over G at
+    height ``z``, and wheels of radius ``r`` and width ``wheel_width``."""
+
+    length: float
+    width: float
+    height: float
+    z: float
+    wheel_width: float
+
+
+def platform_shape(p: Any) -> PlatformShape:
+    """The shape of a rigid-body or skid-steer platform ``p`` from its own figures (assumptions for
+    the drawing; nothing of it enters the dynamics): each wheel a solid cylinder whose yaw inertia
+    is ``I_wz`` = m_w (3 r^2 + w^2) / 12, which gives its width w (the preset's 6 cm; r / 2 where
+    that leaves none); the body spans the wheelbase plus a wheel radius (2 a + r), is as wide as the
+    track less two wheel widths (L - 2 w: side plates half a wheel width inside the wheels), and
+    0.07 m tall about the axles' height r."""
+    w2 = 12.0 * p.I_wz / p.m_w - 3.0 * p.r**2
+    w = math.sqrt(w2) if w2 > 0 else p.r / 2
+    return PlatformShape(length=2 * p.a + p.r, width=max(p.L - 2 * w, p.L / 2), height=0.07, z=p.r, wheel_width=w)
 
 
 @parameters
@@ -103,28 +162,46 @@ class ArmParams(ParamSet):
 
     def urdf(self) -> str:
         """The arm as a URDF (fixed base on the floor under F), from these parameters: what an
-        independent rigid-body library loads to check the generated dynamics."""
-        parts = ['<?xml version="1.0"?>', '<robot name="al5a">', '<link name="floor"/>',
+        independent rigid-body library loads to check the generated dynamics. Its ``tool`` link
+        sits at the tool point on a fixed joint (``gripper_pose``); limits as
+        :meth:`urdf_elements`."""
+        parts = ['<?xml version="1.0"?>', '<robot name="al5a">', *URDF_HEADER,
+                 f'<link name="floor">{urdf_inertial(0.0, "0 0 0", 0.0, 0.0, 0.0)}</link>',
                  *self.urdf_elements("floor", "0 0 0"), "</robot>"]
         return "\n".join(parts) + "\n"
 
-    def urdf_elements(self, parent: str, origin: str) -> list[str]:
+    def urdf_elements(self, parent: str, origin: str, base_z: float = 0.0) -> list[str]:
         """The arm's links and joints as URDF elements, its base (the yaw axis on the floor) at
-        ``origin`` in the link ``parent``: for :meth:`urdf` and the whole robot's URDF."""
+        ``origin`` in the link ``parent``: for :meth:`urdf` and the whole robot's URDF. The links
+        are bars of section ``w_link``, the turntable a cylinder of radius ``r_base`` from
+        ``base_z`` (the top of what it stands on) up to the shoulder; the ``tool`` link (no mass)
+        is the tool point on a fixed joint ``L_3`` along the wrist. Each joint's effort and velocity
+        are the servos' (:data:`SERVO_STALL_TORQUE`, :data:`SERVO_SPEED`)."""
         r2 = self.r_base ** 2
+        lo = min(base_z, self.h_0 - 0.01)
+        post = (f'<cylinder radius="{self.r_base!r}" length="{self.h_0 - lo!r}"/>', f"0 0 {(self.h_0 + lo) / 2!r}")
+        servo = {"effort": SERVO_STALL_TORQUE, "velocity": SERVO_SPEED}
         # pitch up is a rotation about -y of the yawed frame
-        return [f'<link name="turntable">{urdf_inertial(self.m_0, "0 0 0", self.m_0 * r2 / 4, self.m_0 * r2 / 4, self.m_0 * r2 / 2)}</link>',
+        disc = urdf_inertial(self.m_0, "0 0 0", self.m_0 * r2 / 4, self.m_0 * r2 / 4, self.m_0 * r2 / 2)
+        return [f'<link name="turntable">{disc}{urdf_shape(*post, material="servo")}</link>',
                 f'<link name="upper_arm">{self._bar(self.m_1, self.L_1)}</link>',
                 f'<link name="forearm">{self._bar(self.m_2, self.L_2)}</link>',
                 f'<link name="wrist">{self._bar(self.m_3, self.L_3)}</link>',
-                urdf_joint("psi", parent, "turntable", origin, "0 0 1", self.psi_min, self.psi_max),
-                urdf_joint("alpha", "turntable", "upper_arm", f"0 0 {self.h_0!r}", "0 -1 0", self.alpha_min, self.alpha_max),
-                urdf_joint("beta", "upper_arm", "forearm", f"{self.L_1!r} 0 0", "0 -1 0", self.beta_min, self.beta_max),
-                urdf_joint("gamma", "forearm", "wrist", f"{self.L_2!r} 0 0", "0 -1 0", self.gamma_min, self.gamma_max)]
+                f'<link name="tool">{urdf_inertial(0.0, "0 0 0", 0.0, 0.0, 0.0)}</link>',
+                urdf_joint("psi", parent, "turntable", origin, "0 0 1", self.psi_min, self.psi_max, **servo),
+                urdf_joint("alpha", "turntable", "upper_arm", f"0 0 {self.h_0!r}", "0 -1 0", self.alpha_min, self.alpha_max,
+                           **servo),
+                urdf_joint("beta", "upper_arm", "forearm", f"{self.L_1!r} 0 0", "0 -1 0", self.beta_min, self.beta_max, **servo),
+                urdf_joint("gamma", "forearm", "wrist", f"{self.L_2!r} 0 0", "0 -1 0", self.gamma_min, self.gamma_max, **servo),
+                urdf_joint("tool", "wrist", "tool", f"{self.L_3!r} 0 0", kind="fixed")]
 
     def _bar(self, m: float, L: float) -> str:
-        w2 = self.w_link ** 2
-        return urdf_inertial(m, f"{L / 2!r} 0 0", m * w2 / 6, m * (L * L + w2) / 12, m * (L * L + w2) / 12)
+        """A link: mass ``m`` at half its length ``L`` along x, a uniform bar of square section
+        ``w_link`` (its inertia and its shape)."""
+        w = self.w_link
+        w2 = w ** 2
+        shape = urdf_shape(f'<box size="{L!r} {w!r} {w!r}"/>', f"{L / 2!r} 0 0", material="link")
+        return urdf_inertial(m, f"{L / 2!r} 0 0", m * w2 / 6, m * (L * L + w2) / 12, m * (L * L + w2) / 12) + shape
 
     def limits(self) -> np.ndarray:
         """(4, 2) the joints' [min, max]."""

@@ -9,7 +9,17 @@ from typing import ClassVar, Mapping
 import numpy as np
 
 from . import contract
-from .arm import ArmParams, urdf_inertial, urdf_joint
+from .arm import (
+    MASSLESS,
+    MOTOR_NO_LOAD_SPEED,
+    MOTOR_STALL_TORQUE,
+    URDF_HEADER,
+    ArmParams,
+    platform_shape,
+    urdf_inertial,
+    urdf_joint,
+    urdf_shape,
+)
 from .contract import ARM_CONTROL, ARM_IN_P
 from .errors import InputError
 from .params import SkidControllerParams, SkidSteerParams
@@ -45,23 +55,55 @@ class ManipulatorParams(ParamSet):
     def urdf(self) -> str:
         """The whole robot as a URDF from these parameters, on a planar base (prismatic x, y and
         revolute z joints at G): the platform's mass m_c at d with yaw inertia I_c - m_c d^2, the
-        four wheels spinning about their axles at (+-a, +-L/2), the arm at F. The wheels of a side
-        are two joints here (the model's one coordinate per side turns both). What an independent
-        rigid-body library loads to check the whole-body dynamics."""
+        four wheels spinning about their axles at (+-a, +-L/2), the arm at F, and the ``tool``
+        link at the gripper point (``gripper_pose``) on a fixed joint. The wheels of a side are two
+        joints here (the model's one coordinate per side turns both). What an independent
+        rigid-body library loads to check the whole-body dynamics; MuJoCo, Pinocchio, yourdfpy and
+        PyBullet load it (tests/test_urdf.py).
+
+        * Inertials: every link has one. The planar base's two slides have no mass in the model;
+          they carry :data:`~a4wd1_codegen.arm.MASSLESS` (1e-13 kg and kg m^2: MuJoCo refuses a
+          moving body lighter than its 1e-15, PyBullet gives a link without ``<inertial>`` 1 kg),
+          which moves M by 2e-13 at most; the floor and the tool frame, which do not move, carry
+          explicit zeros.
+        * Shapes (visual and collision, the same): the platform a box, the wheels cylinders, the
+          arm's links bars of section ``w_link``, the turntable a cylinder
+          (:func:`~a4wd1_codegen.arm.platform_shape` gives the platform's sizes). Frame heights:
+          the platform's frame is on the floor under G, the axles and the body's mass centre at
+          the wheel radius r (heights do not enter the planar dynamics).
+        * Limits (assumptions: the drives' catalogue figures, :mod:`a4wd1_codegen.arm`): each wheel
+          joint the A4WD1's 12 V gear motor, 0.75 N m stall, 200 rpm (20.9 rad/s) without load; each
+          arm joint a standard hobby servo, 0.75 N m stall, 0.2 s per 60 degrees (5.2 rad/s),
+          within the arm's joint limits. The base's joints are not driven: their bounds are what
+          the four wheels give at most (4 x 0.75 N m / r along x and y, times L/2 about z; r x 20.9
+          rad/s and 2 r x 20.9 / L rad/s), x and y within +-100 m.
+        """
         p = self.platform
         izz = p.I_c - p.m_c * p.d**2
-        parts = ['<?xml version="1.0"?>', '<robot name="a4wd1_al5a">', '<link name="floor"/>',
-                 '<link name="slide_x"/>', '<link name="slide_y"/>',
-                 f'<link name="platform">{urdf_inertial(p.m_c, f"{p.d!r} 0 0", izz, izz, izz)}</link>',
-                 urdf_joint("x_G", "floor", "slide_x", "0 0 0", "1 0 0", kind="prismatic"),
-                 urdf_joint("y_G", "slide_x", "slide_y", "0 0 0", "0 1 0", kind="prismatic"),
-                 urdf_joint("theta", "slide_y", "platform", "0 0 0", "0 0 1", kind="continuous")]
+        shape = platform_shape(p)
+        push, speed = 4 * MOTOR_STALL_TORQUE / p.r, p.r * MOTOR_NO_LOAD_SPEED
+        slide = {"lo": -100.0, "hi": 100.0, "kind": "prismatic", "effort": push, "velocity": speed}
+        zero, tiny = urdf_inertial(0.0, "0 0 0", 0.0, 0.0, 0.0), urdf_inertial(MASSLESS, "0 0 0", MASSLESS, MASSLESS, MASSLESS)
+        box = f'<box size="{shape.length!r} {shape.width!r} {shape.height!r}"/>'
+        wheel = f'<cylinder radius="{p.r!r}" length="{shape.wheel_width!r}"/>'
+        parts = ['<?xml version="1.0"?>', '<robot name="a4wd1_al5a">', *URDF_HEADER,
+                 f'<link name="floor">{zero}</link>',
+                 f'<link name="slide_x">{tiny}</link>', f'<link name="slide_y">{tiny}</link>',
+                 f'<link name="platform">{urdf_inertial(p.m_c, f"{p.d!r} 0 {p.r!r}", izz, izz, izz)}'
+                 f'{urdf_shape(box, f"0 0 {shape.z!r}", material="body")}</link>',
+                 urdf_joint("x_G", "floor", "slide_x", "0 0 0", "1 0 0", **slide),
+                 urdf_joint("y_G", "slide_x", "slide_y", "0 0 0", "0 1 0", **slide),
+                 urdf_joint("theta", "slide_y", "platform", "0 0 0", "0 0 1", kind="continuous", effort=push * p.L / 2,
+                            velocity=2 * speed / p.L)]
         for side, y in (("R", -p.L / 2), ("L", p.L / 2)):
             for end, x in (("front", p.a), ("rear", -p.a)):
                 name = f"wheel_{side}{end}"
-                parts.append(f'<link name="{name}">{urdf_inertial(p.m_w, "0 0 0", p.I_wz, p.I_w, p.I_wz)}</link>')
-                parts.append(urdf_joint(name, "platform", name, f"{x!r} {y!r} 0", "0 1 0", kind="continuous"))
-        parts += [*self.arm.urdf_elements("platform", f"{p.f_G!r} 0 0"), "</robot>"]
+                parts.append(f'<link name="{name}">{urdf_inertial(p.m_w, "0 0 0", p.I_wz, p.I_w, p.I_wz)}'
+                             f'{urdf_shape(wheel, "0 0 0", f"{math.pi / 2!r} 0 0", material="wheel")}</link>')
+                parts.append(urdf_joint(name, "platform", name, f"{x!r} {y!r} {p.r!r}", "0 1 0", kind="continuous",
+                                        effort=MOTOR_STALL_TORQUE, velocity=MOTOR_NO_LOAD_SPEED))
+        top = shape.z + shape.height / 2
+        parts += [*self.arm.urdf_elements("platform", f"{p.f_G!r} 0 0", base_z=top), "</robot>"]
         return "\n".join(parts) + "\n"
 
     @classmethod
