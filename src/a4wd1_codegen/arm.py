@@ -95,12 +95,12 @@ def platform_shape(p: Any) -> PlatformShape:
     """The shape of a rigid-body or skid-steer platform ``p`` from its own figures (assumptions for
     the drawing; nothing of it enters the dynamics): each wheel a solid cylinder whose yaw inertia
     is ``I_wz`` = m_w (3 r^2 + w^2) / 12, which gives its width w (the preset's 6 cm; r / 2 where
-    that leaves none); the body spans the wheelbase plus a wheel radius (2 a + r), is as wide as the
-    track less two wheel widths (L - 2 w: side plates half a wheel width inside the wheels), and
-    0.07 m tall about the axles' height r."""
+    that leaves none); the body spans the wheelbase plus a wheel radius (2 a + r), fills the track
+    between the wheels less 1 cm on each side (L - w - 0.02), and is 0.07 m tall about the axles'
+    height r."""
     w2 = 12.0 * p.I_wz / p.m_w - 3.0 * p.r**2
     w = math.sqrt(w2) if w2 > 0 else p.r / 2
-    return PlatformShape(length=2 * p.a + p.r, width=max(p.L - 2 * w, p.L / 2), height=0.07, z=p.r, wheel_width=w)
+    return PlatformShape(length=2 * p.a + p.r, width=max(p.L - w - 0.02, p.L / 2), height=0.07, z=p.r, wheel_width=w)
 
 
 @parameters
@@ -180,7 +180,7 @@ class ArmParams(ParamSet):
         r2 = self.r_base ** 2
         lo = min(base_z, self.h_0 - 0.01)
         post = (f'<cylinder radius="{self.r_base!r}" length="{self.h_0 - lo!r}"/>', f"0 0 {(self.h_0 + lo) / 2!r}")
-        servo = {"effort": SERVO_STALL_TORQUE, "velocity": SERVO_SPEED}
+        e, v = SERVO_STALL_TORQUE, SERVO_SPEED
         # pitch up is a rotation about -y of the yawed frame
         disc = urdf_inertial(self.m_0, "0 0 0", self.m_0 * r2 / 4, self.m_0 * r2 / 4, self.m_0 * r2 / 2)
         return [f'<link name="turntable">{disc}{urdf_shape(*post, material="servo")}</link>',
@@ -188,11 +188,13 @@ class ArmParams(ParamSet):
                 f'<link name="forearm">{self._bar(self.m_2, self.L_2)}</link>',
                 f'<link name="wrist">{self._bar(self.m_3, self.L_3)}</link>',
                 f'<link name="tool">{urdf_inertial(0.0, "0 0 0", 0.0, 0.0, 0.0)}</link>',
-                urdf_joint("psi", parent, "turntable", origin, "0 0 1", self.psi_min, self.psi_max, **servo),
+                urdf_joint("psi", parent, "turntable", origin, "0 0 1", self.psi_min, self.psi_max, effort=e, velocity=v),
                 urdf_joint("alpha", "turntable", "upper_arm", f"0 0 {self.h_0!r}", "0 -1 0", self.alpha_min, self.alpha_max,
-                           **servo),
-                urdf_joint("beta", "upper_arm", "forearm", f"{self.L_1!r} 0 0", "0 -1 0", self.beta_min, self.beta_max, **servo),
-                urdf_joint("gamma", "forearm", "wrist", f"{self.L_2!r} 0 0", "0 -1 0", self.gamma_min, self.gamma_max, **servo),
+                           effort=e, velocity=v),
+                urdf_joint("beta", "upper_arm", "forearm", f"{self.L_1!r} 0 0", "0 -1 0", self.beta_min, self.beta_max,
+                           effort=e, velocity=v),
+                urdf_joint("gamma", "forearm", "wrist", f"{self.L_2!r} 0 0", "0 -1 0", self.gamma_min, self.gamma_max,
+                           effort=e, velocity=v),
                 urdf_joint("tool", "wrist", "tool", f"{self.L_3!r} 0 0", kind="fixed")]
 
     def _bar(self, m: float, L: float) -> str:

@@ -58,6 +58,10 @@ def _check_outputs(args: argparse.Namespace) -> None:
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     _check_outputs(args)
+    if args.animate:
+        from .animate import check_animation_output
+
+        check_animation_output(args.animate)
 
     plan = plan_run(args.scenario, duration=args.duration, dt=args.dt, method=args.method, backend=args.backend,
                     params_file=args.params, controller_params_file=args.controller_params, plant_model=args.plant,
@@ -67,10 +71,22 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         res.to_csv(args.csv)
     if args.plot:
         plot_run(res, args.plot)
+    if args.animate:
+        from .animate import animate
+
+        animate(res, args.animate)
     en = res.error_norm
     print(f"{res.scenario.name}: {res.t[-1]:.3f} s simulated ({res.method}, {res.backend}), "
           f"max |e| = {en.max() * 1e3:.2f} mm, final |e| = {en[-1] * 1e3:.3f} mm, "
           f"settles to 1 cm {when(res.settling_time(0.01))}")
+    return 0
+
+
+def _cmd_animate(args: argparse.Namespace) -> int:
+    from .animate import animate
+
+    a = animate(args.run, args.out, fps=args.fps, speed=args.speed, width=args.width)
+    print(f"{a.path}: {a.frames} frames of {a.width} x {a.height} px at {a.fps:g} fps ({args.speed:g} s of the run a second)")
     return 0
 
 
@@ -201,9 +217,19 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--mu", type=float, help=f"floor friction coefficient of a skid_steer plant (default {MU_ESTIMATE:g})")
     s.add_argument("--csv", help="write the samples to this CSV file")
     s.add_argument("--plot", help="write the figure to this PNG file")
+    s.add_argument("--animate", metavar="FILE", help="write the run's animation to this .gif (or .mp4 where ffmpeg is installed)")
     s.add_argument("--progress", action="store_true", help="show a progress bar")
     s.add_argument("--force", action="store_true", help="replace read-only output files")
     s.set_defaults(func=_cmd_simulate)
+
+    an = sub.add_parser("animate", help="a run you can watch: the robot from above (and the arm's side view) as a GIF or MP4")
+    an.add_argument("run", help="the run's CSV (a4wd1 simulate --csv; the arm's joints psi, alpha, beta, gamma if present)")
+    an.add_argument("--out", required=True, help="the animation: .gif, or .mp4 where ffmpeg is installed")
+    an.add_argument("--fps", type=int, default=15, help="frames per second of playback (default 15)")
+    an.add_argument("--speed", type=float, default=1.0, help="seconds of the run per second of playback (default 1)")
+    an.add_argument("--width", type=int, default=480, help="the frames' width [px] (default 480)")
+    an.add_argument("--force", action="store_true", help="replace read-only output files")
+    an.set_defaults(func=_cmd_animate)
 
     r = sub.add_parser("report", help="every paper test: figures and the claimed-vs-measured table")
     r.add_argument("--out", default="out/report")

@@ -82,7 +82,6 @@ class ManipulatorParams(ParamSet):
         izz = p.I_c - p.m_c * p.d**2
         shape = platform_shape(p)
         push, speed = 4 * MOTOR_STALL_TORQUE / p.r, p.r * MOTOR_NO_LOAD_SPEED
-        slide = {"lo": -100.0, "hi": 100.0, "kind": "prismatic", "effort": push, "velocity": speed}
         zero, tiny = urdf_inertial(0.0, "0 0 0", 0.0, 0.0, 0.0), urdf_inertial(MASSLESS, "0 0 0", MASSLESS, MASSLESS, MASSLESS)
         box = f'<box size="{shape.length!r} {shape.width!r} {shape.height!r}"/>'
         wheel = f'<cylinder radius="{p.r!r}" length="{shape.wheel_width!r}"/>'
@@ -91,8 +90,8 @@ class ManipulatorParams(ParamSet):
                  f'<link name="slide_x">{tiny}</link>', f'<link name="slide_y">{tiny}</link>',
                  f'<link name="platform">{urdf_inertial(p.m_c, f"{p.d!r} 0 {p.r!r}", izz, izz, izz)}'
                  f'{urdf_shape(box, f"0 0 {shape.z!r}", material="body")}</link>',
-                 urdf_joint("x_G", "floor", "slide_x", "0 0 0", "1 0 0", **slide),
-                 urdf_joint("y_G", "slide_x", "slide_y", "0 0 0", "0 1 0", **slide),
+                 urdf_joint("x_G", "floor", "slide_x", "0 0 0", "1 0 0", -100.0, 100.0, "prismatic", push, speed),
+                 urdf_joint("y_G", "slide_x", "slide_y", "0 0 0", "0 1 0", -100.0, 100.0, "prismatic", push, speed),
                  urdf_joint("theta", "slide_y", "platform", "0 0 0", "0 0 1", kind="continuous", effort=push * p.L / 2,
                             velocity=2 * speed / p.L)]
         for side, y in (("R", -p.L / 2), ("L", p.L / 2)):

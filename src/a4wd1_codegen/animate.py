@@ -1,0 +1,470 @@
+"""Runs you can watch: a run drawn frame by frame as a GIF (matplotlib's Pillow writer) or an MP4
+(its ffmpeg writer, where ffmpeg is installed).
+
+>>> animate("run.csv", "run.gif")                       # a CSV of ``a4wd1 simulate --csv``
+>>> animate(simulate("test2"), "test2.gif", fps=10, speed=2)
+>>> animate(run_manipulator(), "manipulator.gif")       # with the arm's side view below
+
+Each frame shows the robot from above: the platform's body (a rectangle of the platform's
+dimensions, :func:`a4wd1_codegen.arm.platform_shape`) at G with its heading, the four wheels, the
+front point F, the desired path, the trail of F so far and the time. Where the run has the arm's
+joints (a mobile manipulator's run, or a CSV with the columns ``psi, alpha, beta, gamma``), the arm
+is drawn from above too, and its side view (the platform's x-z plane, seen from its right, x
+ahead) goes below, with the gripper's target where the run has it.
+
+Frames are the run's samples nearest to ``t_0 + k speed / fps`` (k = 0, 1, ...): a run of D
+seconds gives ``floor(D fps / speed) + 1`` frames, played at ``fps``.
+
+What is read from a CSV (:data:`REQUIRED`, the columns of ``a4wd1_codegen.simulate.CSV_COLUMNS``
+and ``SKID_CSV_COLUMNS`` that the drawing needs, and optionally :data:`ARM_COLUMNS`): the robot's
+dimensions are those of the preset of the model whose columns the CSV has (the paper's, the
+skid-steer model's with ``dx_G``, the mobile manipulator's with the arm's joints), or of ``robot``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from .arm import ArmParams, PlatformShape, platform_shape
+from .checks import in_range
+from .contract import JOINTS
+from .errors import InputError
+from .iohelpers import atomic_write, check_output
+
+#: file types and matplotlib's writers
+FORMATS = {".gif": "pillow", ".mp4": "ffmpeg"}
+#: the columns an animation needs
+REQUIRED = ("t", "x_G", "y_G", "theta", "x_F", "y_F", "x_d", "y_d")
+#: the arm's joints, drawn where all four are present
+ARM_COLUMNS = tuple(JOINTS)
+DPI = 100
+
+
+@dataclass(frozen=True)
+class Track:
+    """What an animation draws, a row per sample: ``t`` (N,), G (N, 2), ``theta`` (N,), F and its
+    reference (N, 2); the arm's joints ``q_a`` (N, 4) and the gripper's target (N, 3, world) where
+    the run has them; the platform (its parameters) and the arm (``ArmParams``, with ``q_a``)."""
+
+    t: np.ndarray
+    G: np.ndarray
+    theta: np.ndarray
+    F: np.ndarray
+    F_d: np.ndarray
+    platform: Any
+    q_a: np.ndarray | None = None
+    arm: ArmParams | None = None
+    target: np.ndarray | None = None
+    title: str = ""
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+
+class Animation(NamedTuple):
+    """What :func:`animate` wrote: the file, its frames, their size [px] and rate [1/s]."""
+
+    path: Path
+    frames: int
+    width: int
+    height: int
+    fps: int
+
+
+# --- the run's data ---------------------------------------------------------------------------------
+
+def _platform_and_arm(robot: Any) -> tuple[Any, ArmParams | None]:
+    from .whole_body import ManipulatorParams
+
+    if isinstance(robot, ManipulatorParams):
+        return robot.platform, robot.arm
+    return robot, None
+
+
+def _preset(columns: set[str]) -> Any:
+    from .params import Params, SkidSteerParams
+    from .whole_body import ManipulatorParams
+
+    if set(ARM_COLUMNS) <= columns:
+        return ManipulatorParams.paper()
+    return SkidSteerParams.paper() if "dx_G" in columns else Params.paper()
+
+
+def read_csv(path: str | os.PathLike, robot: Any = None) -> Track:
+    """The run in a CSV file (columns :data:`REQUIRED`, optionally :data:`ARM_COLUMNS`); a missing
+    column, an unreadable number or fewer than two samples is an :class:`InputError`."""
+    name = str(path)
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = list(csv.reader(f))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read run {name!r}: {getattr(exc, 'strerror', None) or exc}") from None
+    if not rows:
+        raise InputError(f"run {name!r} is empty: expected a header with the columns {', '.join(REQUIRED)}")
+    header = [h.strip() for h in rows[0]]
+    missing = [c for c in REQUIRED if c not in header]
+    if missing:
+        raise InputError(f"run {name!r} lacks the column{'s' if len(missing) > 1 else ''} {', '.join(missing)}: "
+                         f"an animation needs {', '.join(REQUIRED)} (the CSV of a4wd1 simulate --csv)")
+    arm_cols = [c for c in ARM_COLUMNS if c in header]
+    if arm_cols and len(arm_cols) < len(ARM_COLUMNS):
+        lack = [c for c in ARM_COLUMNS if c not in header]
+        raise InputError(f"run {name!r} has the arm's column{'s' if len(arm_cols) > 1 else ''} {', '.join(arm_cols)} "
+                         f"but lacks {', '.join(lack)}: the arm needs all of {', '.join(ARM_COLUMNS)}")
+    body = [r for r in rows[1:] if r]
+    data = np.empty((len(body), len(header)))
+    for k, r in enumerate(body):
+        if len(r) != len(header):
+            raise InputError(f"run {name!r}, line {k + 2}: {len(r)} values for {len(header)} columns")
+        try:
+            data[k] = [float(v) for v in r]
+        except ValueError:
+            raise InputError(f"run {name!r}, line {k + 2}: a value is not a number") from None
+    col = {c: data[:, header.index(c)] for c in header}
+    robot = _preset(set(header)) if robot is None else robot
+    platform, arm = _platform_and_arm(robot)
+    q_a = np.column_stack([col[c] for c in ARM_COLUMNS]) if arm_cols else None
+    if q_a is not None and arm is None:
+        raise InputError(f"run {name!r} has the arm's joints but robot = {type(robot).__name__}: "
+                         "pass ManipulatorParams to draw the arm")
+    return _checked(Track(col["t"], np.column_stack([col["x_G"], col["y_G"]]), col["theta"],
+                          np.column_stack([col["x_F"], col["y_F"]]), np.column_stack([col["x_d"], col["y_d"]]),
+                          platform, q_a, arm if q_a is not None else None, title=Path(name).stem), name)
+
+
+def _checked(track: Track, name: str) -> Track:
+    t = track.t
+    if t.size < 2:
+        raise InputError(f"run {name!r} has {t.size} sample{'s' if t.size != 1 else ''}: an animation needs at least two")
+    if not np.all(np.isfinite(t)) or not np.all(np.diff(t) > 0):
+        raise InputError(f"run {name!r}: its times t must be finite and increasing")
+    arrays = [track.G, track.theta, track.F, track.F_d] + ([track.q_a] if track.q_a is not None else [])
+    if not all(np.all(np.isfinite(a)) for a in arrays):
+        raise InputError(f"run {name!r} has non-finite positions or angles (a diverged run): nothing to draw")
+    return track
+
+
+def track_of(run: Any, robot: Any = None) -> Track:
+    """The :class:`Track` of a run: a CSV path, a ``SimResult`` (``a4wd1_codegen.simulate``) or a
+    ``ManipulatorResult`` (``a4wd1_codegen.manipulator``; its robot the preset unless ``robot``)."""
+    from .manipulator import ManipulatorResult
+    from .simulate import SimResult
+    from .whole_body import ManipulatorParams
+
+    if isinstance(run, Track):
+        return run
+    if isinstance(run, (str, os.PathLike)):
+        return read_csv(run, robot)
+    if isinstance(run, SimResult):
+        platform, _ = _platform_and_arm(run.plant if robot is None else robot)
+        return _checked(Track(run.t, run.x[:, :2], run.theta, run.y, run.y_d, platform,
+                              title=f"{run.scenario.name} ({run.plant.MODEL} plant)"), run.scenario.name)
+    if isinstance(run, ManipulatorResult):
+        robot = ManipulatorParams.paper() if robot is None else robot
+        platform, arm = _platform_and_arm(robot)
+        if arm is None:
+            raise InputError(f"robot = {type(robot).__name__}: a mobile manipulator's run needs ManipulatorParams")
+        return _checked(Track(run.t, run.x[:, :2], run.x[:, 2], run.F, run.F_d, platform, run.x[:, 5:9], arm,
+                              run.gripper_d[:, :3], title=run.label or "mobile manipulator"), run.label or "manipulator")
+    raise InputError(f"run = {type(run).__name__}: expected a CSV path, a SimResult or a ManipulatorResult")
+
+
+# --- the output ------------------------------------------------------------------------------------
+
+def ffmpeg_available() -> bool:
+    from matplotlib import animation
+
+    return bool(animation.writers.is_available("ffmpeg"))
+
+
+def check_animation_output(out: str | os.PathLike) -> Path:
+    """The path ``out`` after every check, before any work: a writable .gif or .mp4 (an .mp4 only
+    where ffmpeg is installed)."""
+    path = check_output(out, suffixes=tuple(FORMATS))
+    if path.suffix.lower() == ".mp4" and not ffmpeg_available():
+        raise InputError(f"cannot write {str(out)!r}: MP4 needs ffmpeg, which is not installed; "
+                         "install it (apt-get install ffmpeg) or write a .gif")
+    return path
+
+
+def frame_count(duration: float, fps: float, speed: float) -> int:
+    """Frames of a run of ``duration`` seconds at ``fps`` frames per second of playback and
+    ``speed`` seconds of run per second of playback: floor(duration fps / speed) + 1."""
+    return int(math.floor(duration * fps / speed + 1e-9)) + 1
+
+
+def frame_size(track: Track, width: int = 480) -> tuple[int, int]:
+    """The frames' [width, height] in pixels for ``track``: ``width`` (made even), and the height
+    that shows the view from above at the aspect of the run's extent (between 0.45 and 1.25 of
+    the width), plus the arm's side view below where the run has the arm (even, as MP4's encoder
+    needs)."""
+    return _layout(track, width)["size"]
+
+
+def _check_settings(fps: Any, speed: Any, width: Any) -> tuple[int, float, int]:
+    """fps a whole number in [1, 60], speed in (0, 1000], width a whole number of pixels in [160, 1920]."""
+    f = in_range(fps, "fps", 1.0, 60.0, lo_open=False)
+    if f != int(f):
+        raise InputError(f"fps = {f:g}: must be a whole number of frames per second")
+    speed = in_range(speed, "speed", 0.0, 1000.0)
+    w = in_range(width, "width", 160, 1920, lo_open=False, unit="px")
+    if w != int(w):
+        raise InputError(f"width = {w:g}: must be a whole number of pixels")
+    return int(f), speed, int(w)
+
+
+# --- the drawing -----------------------------------------------------------------------------------
+
+def _shape(platform: Any) -> PlatformShape:
+    """The platform's shape; a model without the wheelbase (the paper's) borrows the rigid-body
+    preset's a, I_wz and m_w with its own r and L."""
+    from .params import RigidBodyParams
+
+    if hasattr(platform, "a") and hasattr(platform, "I_wz"):
+        return platform_shape(platform)
+    ref = RigidBodyParams.paper()
+    return platform_shape(SimpleNamespace(a=ref.a, I_wz=ref.I_wz, m_w=ref.m_w, r=platform.r, L=platform.L))
+
+
+def _wheelbase(platform: Any) -> float:
+    from .params import RigidBodyParams
+
+    return float(getattr(platform, "a", RigidBodyParams.paper().a))
+
+
+def _rect(cx: float, cy: float, length: float, width: float) -> np.ndarray:
+    """Corners (4, 2) of a rectangle centred at (cx, cy), in the body frame."""
+    hx, hy = length / 2, width / 2
+    return np.array([[cx - hx, cy - hy], [cx + hx, cy - hy], [cx + hx, cy + hy], [cx - hx, cy + hy]])
+
+
+def _arm_points(arm: ArmParams, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The shoulder, elbow, wrist and tool point: reach from the yaw axis and height (4,), (4,)."""
+    _, a, b, g = q
+    angles = np.array([a, a + b, a + b + g])
+    lengths = np.array([arm.L_1, arm.L_2, arm.L_3])
+    rho = np.r_[0.0, np.cumsum(lengths * np.cos(angles))]
+    z = arm.h_0 + np.r_[0.0, np.cumsum(lengths * np.sin(angles))]
+    return rho, z
+
+
+def _layout(track: Track, width: int) -> dict[str, Any]:
+    """The frame's size and the views' limits and places [px] (see :func:`frame_size`)."""
+    w = 2 * (int(width) // 2)
+    k = w / 480
+    left, right, top_m, bottom = 62 * k, 14 * k, 26 * k, 42 * k
+    p, shape = track.platform, _shape(track.platform)
+    f_G, r = float(p.f_G), float(p.r)
+    pts = np.vstack([track.G, track.F, track.F_d])
+    pad = 0.5 * math.hypot(shape.length, shape.width + shape.wheel_width) + 0.05
+    arm = track.arm if track.q_a is not None else None
+    if arm is not None:
+        pad = max(pad, f_G + arm.reach + arm.L_3 + 0.05)
+    lo, hi = pts.min(axis=0) - pad, pts.max(axis=0) + pad
+    aw = w - left - right
+    ah = float(np.clip(aw * (hi[1] - lo[1]) / (hi[0] - lo[0]), 0.45 * w, 1.25 * w))
+    out: dict[str, Any] = {"top_lim": (lo, hi), "shape": shape}
+    side_h = 0.0
+    if arm is not None:
+        reach = arm.reach + arm.L_3
+        xs = (-shape.length / 2 - r - 0.02, f_G + reach + 0.03)
+        zs = (-0.01, arm.h_0 + reach + 0.02)
+        side_h = aw * (zs[1] - zs[0]) / (xs[1] - xs[0])
+        out["side_lim"] = (xs, zs)
+    gap = bottom if arm is not None else 0.0
+    h = 2 * round((top_m + ah + bottom + gap + side_h) / 2)
+    out["top_box"] = (left / w, (h - top_m - ah) / h, aw / w, ah / h)
+    if arm is not None:
+        out["side_box"] = (left / w, bottom / h, aw / w, side_h / h)
+    out["size"] = (w, h)
+    out["font"] = max(6.0, 7.5 * k)
+    return out
+
+
+def _render(track: Track, layout: dict[str, Any]):
+    """The figure and ``frame(k, i)``, which puts the robot at the sample ``i`` and returns the
+    artists that move. Everything that does not move is drawn once into a background image,
+    hidden, and the image shown behind the moving artists: each frame renders only those."""
+    from matplotlib.patches import Circle, Polygon
+
+    from .plots import _figure
+
+    plt = _figure()
+    w, h = layout["size"]
+    fig = plt.figure(figsize=(w / DPI, h / DPI), dpi=DPI)
+    p, shape = track.platform, layout["shape"]
+    a, r, half_track, f_G = _wheelbase(p), float(p.r), float(p.L) / 2, float(p.f_G)
+    small = layout["font"]
+    static: list[Any] = []
+    body_colour = (0.85, 0.45, 0.15, 0.9)
+
+    def axes(box, lim_x, lim_y, xlabel, ylabel):
+        ax = fig.add_axes(box)
+        ax.set_xlim(*lim_x)
+        ax.set_ylim(*lim_y)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(True, alpha=0.3)
+        ax.tick_params(labelsize=small)
+        ax.set_xlabel(xlabel, fontsize=small)
+        ax.set_ylabel(ylabel, fontsize=small)
+        return ax
+
+    (lo, hi) = layout["top_lim"]
+    top = axes(layout["top_box"], (lo[0], hi[0]), (lo[1], hi[1]), "x [m]", "y [m]")
+    static.append(top.set_title(track.title, fontsize=small + 1))
+    static += top.plot(track.F_d[:, 0], track.F_d[:, 1], "--", color="0.35", lw=1.0, label="desired path")
+    trail, = top.plot([], [], color="tab:blue", lw=1.4, label="F's trail")
+    body = top.add_patch(Polygon(_rect(0, 0, shape.length, shape.width), closed=True, fc=body_colour, ec="0.2", lw=0.8))
+    wheels = []
+    for x in (a, -a):
+        for y in (half_track, -half_track):
+            corners = _rect(x, y, 2 * r, shape.wheel_width)
+            wheels.append((top.add_patch(Polygon(corners, closed=True, fc="0.1", ec="0.1")), corners))
+    F_dot, = top.plot([], [], "o", color="tab:blue", ms=4, zorder=5, label="F")
+    F_ref, = top.plot([], [], "x", color="tab:red", ms=6, mew=1.5, zorder=5, label="desired F")
+    arm_top, = top.plot([], [], "-", color="0.45", lw=2.5, solid_capstyle="round", zorder=4)
+    stamp = top.text(0.02, 0.97, "", transform=top.transAxes, va="top", fontsize=small + 1, family="monospace")
+    static.append(top.legend(loc="lower right", fontsize=small - 1, framealpha=0.8))
+    moving = [body, trail, F_dot, F_ref, stamp, *(wp for wp, _ in wheels)]
+
+    side = arm_side = target = angle = None
+    arm = track.arm if track.q_a is not None else None
+    if arm is not None:  # the platform's x-z plane, from its right
+        xs, zs = layout["side_lim"]
+        side = axes(layout["side_box"], xs, zs, "ahead of G [m]", "z [m]")
+        static.append(side.axhline(0.0, color="0.3", lw=1.0))
+        static.append(side.add_patch(Polygon(_rect(0, shape.z, shape.length, shape.height), closed=True, fc=body_colour,
+                                             ec="0.2", lw=0.8)))
+        for x in (a, -a):
+            static.append(side.add_patch(Circle((x, r), r, fc="0.15", ec="0.1")))
+        post = min(shape.z + shape.height / 2, arm.h_0)
+        static.append(side.add_patch(Polygon(_rect(f_G, (post + arm.h_0) / 2, 2 * arm.r_base, arm.h_0 - post),
+                                             closed=True, fc="0.25", ec="0.1")))
+        arm_side, = side.plot([], [], "o-", color="0.45", lw=3, ms=4, mfc="0.15", solid_capstyle="round")
+        target, = side.plot([], [], "x", color="tab:red", ms=6, mew=1.5, label="gripper's target")
+        angle = side.text(0.01, 0.95, "", transform=side.transAxes, va="top", fontsize=small, family="monospace")
+        if track.target is not None:
+            static.append(side.legend(loc="upper right", fontsize=small - 1, framealpha=0.8))
+        moving += [arm_top, arm_side, target, angle]
+
+    # the background: the figure without the moving artists, then everything static hidden
+    for art in moving:
+        art.set_visible(False)
+    fig.canvas.draw()
+    background = np.asarray(fig.canvas.buffer_rgba()).copy()
+    for art in static:
+        art.set_visible(False)
+    for ax in fig.axes:
+        ax.set_axis_off()
+    fig.patch.set_visible(False)
+    fig.figimage(background, xo=0, yo=0, origin="upper", zorder=-1)
+    for art in moving:
+        art.set_visible(True)
+
+    t0 = float(track.t[0])
+
+    def frame(i: int) -> None:
+        c, s = math.cos(track.theta[i]), math.sin(track.theta[i])
+        Rm = np.array([[c, -s], [s, c]])
+        G = track.G[i]
+        body.set_xy(_rect(0, 0, shape.length, shape.width) @ Rm.T + G)
+        for wp, corners in wheels:
+            wp.set_xy(corners @ Rm.T + G)
+        trail.set_data(track.F[:i + 1, 0], track.F[:i + 1, 1])
+        F_dot.set_data([track.F[i, 0]], [track.F[i, 1]])
+        F_ref.set_data([track.F_d[i, 0]], [track.F_d[i, 1]])
+        stamp.set_text(f"t = {track.t[i] - t0:5.1f} s")
+        if arm is not None and track.q_a is not None:
+            assert arm_side is not None and target is not None and angle is not None
+            q = track.q_a[i]
+            rho, z = _arm_points(arm, q)
+            base = G + f_G * np.array([c, s])
+            heading = track.theta[i] + q[0]
+            arm_top.set_data(base[0] + rho * math.cos(heading), base[1] + rho * math.sin(heading))
+            arm_side.set_data(f_G + rho * math.cos(q[0]), z)
+            angle.set_text(f"psi {math.degrees(q[0]):+5.1f} deg")
+            if track.target is not None:
+                rel = Rm.T @ (track.target[i, :2] - G)
+                target.set_data([rel[0]], [track.target[i, 2]])
+
+    return plt, fig, frame
+
+
+def _one_palette(path: str, fps: float) -> None:
+    """Re-save the GIF at ``path`` with one palette for all its frames (taken from the first and
+    the last), without dithering: a pixel that does not change keeps its index, and Pillow's
+    optimizer stores only what moves (a third of the size of a palette per frame)."""
+    from PIL import Image, ImageSequence
+
+    with Image.open(path) as im:
+        frames = [f.convert("RGB") for f in ImageSequence.Iterator(im)]
+    both = Image.new("RGB", (frames[0].width, 2 * frames[0].height))
+    both.paste(frames[0], (0, 0))
+    both.paste(frames[-1], (0, frames[0].height))
+    palette = both.quantize(colors=128, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+    out = [f.quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
+    out[0].save(path, format="GIF", save_all=True, append_images=out[1:], duration=round(1000 / fps), loop=0,
+                optimize=True)
+
+
+def frame_samples(track: Track, fps: float, speed: float) -> np.ndarray:
+    """The sample shown in each frame: the one nearest to t_0 + k speed / fps."""
+    n = frame_count(track.duration, fps, speed)
+    times = float(track.t[0]) + np.arange(n) * speed / fps
+    index = np.clip(np.searchsorted(track.t, times), 0, track.t.size - 1)
+    prev = np.maximum(index - 1, 0)
+    return np.where(np.abs(track.t[prev] - times) <= np.abs(track.t[index] - times), prev, index)
+
+
+def animate(run: Any, out: str | os.PathLike, fps: int = 15, speed: float = 1.0, width: int = 480,
+            robot: Any = None) -> Animation:
+    """Draw ``run`` (a CSV path, a ``SimResult`` or a ``ManipulatorResult``) into ``out`` (.gif, or
+    .mp4 where ffmpeg is installed): ``fps`` frames per second of playback, ``speed`` seconds of
+    the run per second of playback, frames ``width`` pixels wide. ``robot``: the parameters whose
+    dimensions are drawn (default: the run's plant, or the preset of the CSV's model). The output
+    and the settings are checked before the run is read."""
+    path = check_animation_output(out)
+    fps, speed, width = _check_settings(fps, speed, width)
+    track = track_of(run, robot)
+    samples = frame_samples(track, fps, speed)
+    layout = _layout(track, width)
+    plt, fig, frame = _render(track, layout)
+    suffix = path.suffix.lower()
+    try:
+        from matplotlib import animation
+
+        writer = (animation.PillowWriter(fps=fps) if FORMATS[suffix] == "pillow"
+                  else animation.FFMpegWriter(fps=fps, codec="h264", extra_args=["-pix_fmt", "yuv420p"]))
+
+        def write(tmp: str) -> None:
+            named = tmp + suffix  # the writers choose the format by the file's extension
+            try:
+                with writer.saving(fig, named, dpi=DPI):
+                    for i in samples:
+                        frame(int(i))
+                        writer.grab_frame()
+                if suffix == ".gif":
+                    _one_palette(named, fps)
+                os.replace(named, tmp)
+            finally:
+                if os.path.exists(named):
+                    os.unlink(named)
+
+        atomic_write(out, write)
+    finally:
+        plt.close(fig)
+    w, h = layout["size"]
+    return Animation(path, int(samples.size), w, h, fps)
+
+
+__all__ = ["animate", "read_csv", "track_of", "Track", "Animation", "frame_count", "frame_size",
+           "frame_samples", "check_animation_output", "REQUIRED", "ARM_COLUMNS", "FORMATS"]
