@@ -290,9 +290,9 @@ def _layout(track: Track, width: int) -> dict[str, Any]:
     return out
 
 
-def _render(track: Track, layout: dict[str, Any]):
-    """The figure and ``frame(k, i)``, which puts the robot at the sample ``i`` and returns the
-    artists that move. Everything that does not move is drawn once into a background image,
+def _render(track: Track, layout: dict[str, Any], step: float):
+    """The figure and ``frame(i, at)``, which puts the robot at the sample ``i`` (the frames are
+    ``step`` seconds of the run apart). Everything that does not move is drawn once into a background image,
     hidden, and the image shown behind the moving artists: each frame renders only those."""
     from matplotlib.patches import Circle, Polygon
 
@@ -304,6 +304,7 @@ def _render(track: Track, layout: dict[str, Any]):
     p, shape = track.platform, layout["shape"]
     a, r, half_track, f_G = _wheelbase(p), float(p.r), float(p.L) / 2, float(p.f_G)
     small = layout["font"]
+    digits = max(1, math.ceil(-math.log10(step) - 1e-9))  # a stamp that tells each frame from the next
     static: list[Any] = []
     body_colour = (0.85, 0.45, 0.15, 0.9)
 
@@ -370,9 +371,8 @@ def _render(track: Track, layout: dict[str, Any]):
     for art in moving:
         art.set_visible(True)
 
-    t0 = float(track.t[0])
-
-    def frame(i: int) -> None:
+    def frame(i: int, at: float) -> None:
+        """The robot at the sample ``i``, the stamp the frame's time ``at`` (from the run's start)."""
         c, s = math.cos(track.theta[i]), math.sin(track.theta[i])
         Rm = np.array([[c, -s], [s, c]])
         G = track.G[i]
@@ -382,7 +382,7 @@ def _render(track: Track, layout: dict[str, Any]):
         trail.set_data(track.F[:i + 1, 0], track.F[:i + 1, 1])
         F_dot.set_data([track.F[i, 0]], [track.F[i, 1]])
         F_ref.set_data([track.F_d[i, 0]], [track.F_d[i, 1]])
-        stamp.set_text(f"t = {track.t[i] - t0:5.1f} s")
+        stamp.set_text(f"t = {at:{digits + 4}.{digits}f} s")
         if arm is not None and track.q_a is not None:
             assert arm_side is not None and target is not None and angle is not None
             q = track.q_a[i]
@@ -412,8 +412,11 @@ def _one_palette(path: str, fps: float) -> None:
     both.paste(frames[-1], (0, frames[0].height))
     palette = both.quantize(colors=128, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
     out = [f.quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
-    out[0].save(path, format="GIF", save_all=True, append_images=out[1:], duration=round(1000 / fps), loop=0,
-                optimize=True)
+    # GIF times frames in hundredths of a second: each frame's share of the clock, so that frame k
+    # starts within 5 ms of k / fps (15 fps: 70, 60, 70, 70, 60, ... ms)
+    starts = [10 * round(100 * k / fps) for k in range(len(out) + 1)]
+    out[0].save(path, format="GIF", save_all=True, append_images=out[1:], duration=list(np.diff(starts).tolist()),
+                loop=0, optimize=True)
 
 
 def frame_samples(track: Track, fps: float, speed: float) -> np.ndarray:
@@ -437,7 +440,7 @@ def animate(run: Any, out: str | os.PathLike, fps: int = 15, speed: float = 1.0,
     track = track_of(run, robot)
     samples = frame_samples(track, fps, speed)
     layout = _layout(track, width)
-    plt, fig, frame = _render(track, layout)
+    plt, fig, frame = _render(track, layout, speed / fps)
     suffix = path.suffix.lower()
     try:
         from matplotlib import animation
@@ -449,8 +452,8 @@ def animate(run: Any, out: str | os.PathLike, fps: int = 15, speed: float = 1.0,
             named = tmp + suffix  # the writers choose the format by the file's extension
             try:
                 with writer.saving(fig, named, dpi=DPI):
-                    for i in samples:
-                        frame(int(i))
+                    for k, i in enumerate(samples):
+                        frame(int(i), k * speed / fps)
                         writer.grab_frame()
                 if suffix == ".gif":
                     _one_palette(named, fps)

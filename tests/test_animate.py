@@ -1,0 +1,180 @@
+"""Runs you can watch (``a4wd1_codegen.animate``, ``a4wd1 animate``, ``a4wd1 simulate --animate``):
+a GIF of a paper run, a skid-steer run and a mobile manipulator run, each with the frames that its
+duration, fps and speed give, of the size the layout gives; an MP4 without ffmpeg and a CSV
+without the columns an animation needs are one-line errors, before any work."""
+
+from __future__ import annotations
+
+import csv
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import a4wd1_codegen.animate as an
+from a4wd1_codegen import InputError
+from a4wd1_codegen.simulate import CSV_COLUMNS, SKID_CSV_COLUMNS, simulate
+
+DURATION = 2.0
+
+
+def cli(*args: str, env: dict | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "a4wd1_codegen", *args], capture_output=True, text=True, env=env,
+                          timeout=300)
+
+
+def opened(path) -> tuple[int, tuple[int, int], int]:
+    """Frames, size and playing time [ms] of a GIF, by Pillow."""
+    with Image.open(path) as im:
+        assert im.format == "GIF"
+        total = 0
+        for k in range(im.n_frames):
+            im.seek(k)
+            total += im.info["duration"]
+        return im.n_frames, im.size, total
+
+
+@pytest.fixture(scope="module")
+def paper_csv(tmp_path_factory):
+    path = tmp_path_factory.mktemp("runs") / "test2.csv"
+    simulate("test2", duration=DURATION).to_csv(str(path))
+    return path
+
+
+@pytest.fixture(scope="module")
+def skid_run():
+    return simulate("test2-skid-ctrl", duration=DURATION)
+
+
+def test_frames_follow_duration_fps_and_speed():
+    assert an.frame_count(20.0, 15, 1.0) == 301
+    assert an.frame_count(20.0, 10, 2.0) == 101
+    assert an.frame_count(2.0, 15, 3.0) == 11  # 2 s * 15 / 3 = 10 intervals
+    assert an.frame_count(2.05, 10, 1.0) == 21  # the last partial interval has no frame
+
+
+def test_a_paper_run_from_its_csv(paper_csv, tmp_path):
+    out = tmp_path / "test2.gif"
+    a = an.animate(paper_csv, out, fps=10, speed=1.0)
+    n = an.frame_count(DURATION, 10, 1.0)
+    assert a.frames == n == 21
+    assert opened(out) == (n, (480, a.height), n * 100)
+    assert a.height == an.frame_size(an.read_csv(paper_csv), 480)[1] and a.height % 2 == 0
+    assert an.read_csv(paper_csv).q_a is None  # no arm: the view from above alone
+    # the frames show the nearest samples of t_0 + k speed / fps
+    track = an.read_csv(paper_csv)
+    np.testing.assert_allclose(track.t[an.frame_samples(track, 10, 1.0)], np.arange(n) * 0.1, atol=5e-4)
+
+
+def test_a_skid_steer_run_from_its_result(skid_run, tmp_path):
+    out = tmp_path / "skid.gif"
+    a = an.animate(skid_run, out, fps=12, speed=2.0, width=360)
+    n = an.frame_count(DURATION, 12, 2.0)
+    assert a.frames == n == 13
+    frames, size, ms = opened(out)
+    assert (frames, size) == (n, (360, a.height)) and abs(ms - n * 1000 / 12) <= 5  # GIF's clock: 1/100 s
+    assert skid_run.columns == SKID_CSV_COLUMNS
+
+
+def test_a_mobile_manipulator_run_with_the_arms_side_view(tmp_path):
+    from a4wd1_codegen.manipulator import run_manipulator
+
+    res = run_manipulator(duration=DURATION)
+    out = tmp_path / "manipulator.gif"
+    a = an.animate(res, out, fps=10)
+    track = an.track_of(res)
+    assert track.q_a is not None and track.target is not None
+    assert opened(out) == (21, (480, a.height), 2100)
+    assert a.height == an.frame_size(track, 480)[1]
+    # the arm's side view goes below the view from above: a taller frame than without the arm
+    without = an.Track(track.t, track.G, track.theta, track.F, track.F_d, track.platform)
+    assert a.height > an.frame_size(without, 480)[1] + 100
+
+
+def test_a_manipulator_csv_with_the_arms_joints_draws_the_arm(tmp_path):
+    """A CSV with the columns psi, alpha, beta, gamma (the manipulator's STATE names) is drawn
+    with the arm, on the mobile manipulator's preset."""
+    from a4wd1_codegen.manipulator import run_manipulator
+    from a4wd1_codegen.whole_body import ManipulatorParams
+
+    res = run_manipulator(duration=1.0)
+    path = tmp_path / "mm.csv"
+    cols = ["t", "x_G", "y_G", "theta", "psi", "alpha", "beta", "gamma", "x_F", "y_F", "x_d", "y_d"]
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(cols)
+        for k in range(res.t.size):
+            w.writerow([res.t[k], *res.x[k, :3], *res.x[k, 5:9], *res.F[k], *res.F_d[k]])
+    track = an.read_csv(path)
+    assert track.q_a is not None and isinstance(track.arm, type(ManipulatorParams.paper().arm))
+    a = an.animate(path, tmp_path / "mm.gif", fps=5)
+    assert opened(tmp_path / "mm.gif")[:2] == (6, (480, a.height))
+
+
+def test_simulate_animate_writes_the_gif(tmp_path):
+    out = tmp_path / "run.gif"
+    r = cli("simulate", "--scenario", "test2", "--duration", "1", "--animate", str(out))
+    assert r.returncode == 0, r.stderr
+    assert opened(out)[:2] == (an.frame_count(1.0, 15, 1.0), (480, opened(out)[1][1]))
+
+
+def test_the_cli_animates_a_csv(paper_csv, tmp_path):
+    out = tmp_path / "cli.gif"
+    r = cli("animate", str(paper_csv), "--out", str(out), "--fps", "5", "--speed", "2")
+    assert r.returncode == 0, r.stderr
+    assert opened(out)[0] == an.frame_count(DURATION, 5, 2.0) == 6
+    assert "6 frames" in r.stdout
+
+
+def test_mp4_without_ffmpeg_is_one_line_before_any_work(tmp_path, monkeypatch, paper_csv):
+    monkeypatch.setattr(an, "ffmpeg_available", lambda: False)
+    with pytest.raises(InputError, match=r"MP4 needs ffmpeg, which is not installed"):
+        an.animate(tmp_path / "missing.csv", tmp_path / "run.mp4")  # the output is checked first
+    # the command line, with no ffmpeg on the PATH: exit 2, one line, nothing simulated or written
+    env = {**os.environ, "PATH": str(tmp_path)}
+    t0 = time.monotonic()
+    r = cli("simulate", "--scenario", "test2", "--csv", str(tmp_path / "x.csv"), "--animate", str(tmp_path / "run.mp4"),
+            env=env)
+    assert r.returncode == 2 and "ffmpeg" in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert not (tmp_path / "x.csv").exists() and time.monotonic() - t0 < 60
+    r = cli("animate", str(paper_csv), "--out", str(tmp_path / "run.mp4"), env=env)
+    assert r.returncode == 2 and r.stderr.startswith("a4wd1: error: cannot write") and "ffmpeg" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "run.mp4").exists()
+
+
+def test_a_csv_without_the_columns_names_them(tmp_path, paper_csv):
+    bad = tmp_path / "bad.csv"
+    with open(paper_csv) as src:
+        rows = list(csv.reader(src))[:50]
+    keep = [i for i, c in enumerate(rows[0]) if c not in ("x_d", "y_d")]
+    with open(bad, "w", newline="") as f:
+        csv.writer(f).writerows([[r[i] for i in keep] for r in rows])
+    with pytest.raises(InputError, match=r"lacks the columns x_d, y_d") as e:
+        an.animate(bad, tmp_path / "bad.gif")
+    assert "\n" not in str(e.value)
+    r = cli("animate", str(bad), "--out", str(tmp_path / "bad.gif"))
+    assert r.returncode == 2 and "x_d, y_d" in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "bad.gif").exists()
+    # three of the arm's joints are not an arm
+    part = tmp_path / "part.csv"
+    part.write_text(",".join(CSV_COLUMNS + ("psi", "alpha", "beta")) + "\n")
+    with pytest.raises(InputError, match="lacks gamma"):
+        an.read_csv(part)
+
+
+@pytest.mark.parametrize("kw, rule", [({"fps": 0}, "fps = 0"), ({"fps": 7.5}, "whole number"), ({"speed": 0}, "speed"),
+                                      ({"width": 100}, "width"), ({"width": 480.5}, "whole number")])
+def test_bad_settings_are_named(paper_csv, tmp_path, kw, rule):
+    with pytest.raises(InputError, match=rule):
+        an.animate(paper_csv, tmp_path / "x.gif", **kw)
+
+
+def test_other_file_types_are_refused(paper_csv, tmp_path):
+    with pytest.raises(InputError, match=r"unknown file type '.avi'; use one of .gif, .mp4"):
+        an.animate(paper_csv, tmp_path / "x.avi")
+    with pytest.raises(InputError, match="SimResult or a ManipulatorResult"):
+        an.animate(42, tmp_path / "x.gif")
