@@ -76,6 +76,7 @@ nav:
   - Performance: performance.md
   - Using the artifacts: usage.md
   - Examples: examples.md
+  - Animations: animations.md
   - Quality:
       - Run-time checks: checks.md
       - Robustness: robustness.md

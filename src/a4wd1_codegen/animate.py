@@ -248,12 +248,14 @@ def _rect(cx: float, cy: float, length: float, width: float) -> np.ndarray:
 
 
 def _arm_points(arm: ArmParams, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The shoulder, elbow, wrist and tool point: reach from the yaw axis and height (4,), (4,)."""
+    """The shoulder, elbow, wrist and tool point of the joints ``q`` (4,) or (4, N): their reach
+    from the yaw axis and their height, (4,) or (4, N) each."""
     _, a, b, g = q
     angles = np.array([a, a + b, a + b + g])
-    lengths = np.array([arm.L_1, arm.L_2, arm.L_3])
-    rho = np.r_[0.0, np.cumsum(lengths * np.cos(angles))]
-    z = arm.h_0 + np.r_[0.0, np.cumsum(lengths * np.sin(angles))]
+    lengths = np.array([arm.L_1, arm.L_2, arm.L_3]).reshape((3,) + (1,) * (angles.ndim - 1))
+    zero = np.zeros((1,) + angles.shape[1:])
+    rho = np.concatenate([zero, np.cumsum(lengths * np.cos(angles), axis=0)])
+    z = arm.h_0 + np.concatenate([zero, np.cumsum(lengths * np.sin(angles), axis=0)])
     return rho, z
 
 
@@ -264,20 +266,27 @@ def _layout(track: Track, width: int) -> dict[str, Any]:
     left, right, top_m, bottom = 62 * k, 14 * k, 26 * k, 42 * k
     p, shape = track.platform, _shape(track.platform)
     f_G, r = float(p.f_G), float(p.r)
-    pts = np.vstack([track.G, track.F, track.F_d])
     pad = 0.5 * math.hypot(shape.length, shape.width + shape.wheel_width) + 0.05
     arm = track.arm if track.q_a is not None else None
-    if arm is not None:
-        pad = max(pad, f_G + arm.reach + arm.L_3 + 0.05)
-    lo, hi = pts.min(axis=0) - pad, pts.max(axis=0) + pad
+    pts = [track.G - pad, track.G + pad, track.F_d - 0.05, track.F_d + 0.05]
+    if arm is not None and track.q_a is not None:  # the arm's reach over the run, seen from above
+        rho, z = _arm_points(arm, track.q_a.T)
+        heading = track.theta + track.q_a[:, 0]
+        base = track.G + f_G * np.column_stack([np.cos(track.theta), np.sin(track.theta)])
+        tips = np.stack([base[:, 0, None] + rho.T * np.cos(heading)[:, None],
+                         base[:, 1, None] + rho.T * np.sin(heading)[:, None]], axis=-1).reshape(-1, 2)
+        pts += [tips - 0.03, tips + 0.03]
+    allp = np.vstack(pts)
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
     aw = w - left - right
     ah = float(np.clip(aw * (hi[1] - lo[1]) / (hi[0] - lo[0]), 0.45 * w, 1.25 * w))
     out: dict[str, Any] = {"top_lim": (lo, hi), "shape": shape}
     side_h = 0.0
-    if arm is not None:
-        reach = arm.reach + arm.L_3
-        xs = (-shape.length / 2 - r - 0.02, f_G + reach + 0.03)
-        zs = (-0.01, arm.h_0 + reach + 0.02)
+    if arm is not None and track.q_a is not None:  # the arm's extent over the run, from the side
+        x_arm = f_G + rho * np.cos(track.q_a[:, 0])
+        z_top = [float(z.max())] + ([float(track.target[:, 2].max())] if track.target is not None else [])
+        xs = (min(-shape.length / 2 - r, float(x_arm.min())) - 0.02, max(shape.length / 2 + r, float(x_arm.max())) + 0.03)
+        zs = (-0.01, max(arm.h_0, *z_top) + 0.04)
         side_h = aw * (zs[1] - zs[0]) / (xs[1] - xs[0])
         out["side_lim"] = (xs, zs)
     gap = bottom if arm is not None else 0.0
@@ -354,7 +363,7 @@ def _render(track: Track, layout: dict[str, Any], step: float):
         target, = side.plot([], [], "x", color="tab:red", ms=6, mew=1.5, label="gripper's target")
         angle = side.text(0.01, 0.95, "", transform=side.transAxes, va="top", fontsize=small, family="monospace")
         if track.target is not None:
-            static.append(side.legend(loc="upper right", fontsize=small - 1, framealpha=0.8))
+            static.append(side.legend(loc="lower right", fontsize=small - 1, framealpha=0.8))
         moving += [arm_top, arm_side, target, angle]
 
     # the background: the figure without the moving artists, then everything static hidden
