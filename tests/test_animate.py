@@ -119,7 +119,8 @@ def test_simulate_animate_writes_the_gif(tmp_path):
     out = tmp_path / "run.gif"
     r = cli("simulate", "--scenario", "test2", "--duration", "1", "--animate", str(out))
     assert r.returncode == 0, r.stderr
-    assert opened(out)[:2] == (an.frame_count(1.0, 15, 1.0), (480, opened(out)[1][1]))
+    frames, (width, _), ms = opened(out)
+    assert (frames, width) == (an.frame_count(1.0, 15, 1.0), 480) and abs(ms - frames * 1000 / 15) <= 5
 
 
 def test_the_cli_animates_a_csv(paper_csv, tmp_path):
@@ -178,3 +179,9 @@ def test_other_file_types_are_refused(paper_csv, tmp_path):
         an.animate(paper_csv, tmp_path / "x.avi")
     with pytest.raises(InputError, match="SimResult or a ManipulatorResult"):
         an.animate(42, tmp_path / "x.gif")
+
+
+@pytest.mark.skipif(not an.ffmpeg_available(), reason="ffmpeg is not installed: the MP4 writer cannot run here")
+def test_mp4_where_ffmpeg_is_installed(skid_run, tmp_path):
+    a = an.animate(skid_run, tmp_path / "run.mp4", fps=10)
+    assert a.path.stat().st_size > 1000 and a.frames == an.frame_count(DURATION, 10, 1.0)
