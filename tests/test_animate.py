@@ -185,3 +185,21 @@ def test_other_file_types_are_refused(paper_csv, tmp_path):
 def test_mp4_where_ffmpeg_is_installed(skid_run, tmp_path):
     a = an.animate(skid_run, tmp_path / "run.mp4", fps=10)
     assert a.path.stat().st_size > 1000 and a.frames == an.frame_count(DURATION, 10, 1.0)
+
+
+HEAD, ZEROS = ",".join(CSV_COLUMNS) + "\n", ",".join(["0"] * 16) + "\n"
+
+
+@pytest.mark.parametrize("text, rule", [
+    ("", "is empty"),
+    (HEAD + ZEROS, "has 1 sample"),
+    (HEAD + ZEROS + "1," + ",".join(["x"] * 15) + "\n", "line 3: a value is not a number"),
+    (HEAD + ZEROS + "1,0,0\n", "line 3: 3 values for 16 columns"),
+    (HEAD + ZEROS + ZEROS, "finite and increasing"),
+])
+def test_a_bad_csv_is_one_line(tmp_path, text, rule):
+    path = tmp_path / "run.csv"
+    path.write_text(text)
+    with pytest.raises(InputError, match=rule) as e:
+        an.animate(path, tmp_path / "x.gif")
+    assert "\n" not in str(e.value) and not (tmp_path / "x.gif").exists()

@@ -104,13 +104,12 @@ def read_csv(path: str | os.PathLike, robot: Any = None) -> Track:
     column, an unreadable number or fewer than two samples is an :class:`InputError`."""
     name = str(path)
     try:
-        with open(path, newline="", encoding="utf-8") as f:
-            rows = list(csv.reader(f))
+        lines = Path(path).read_text(encoding="utf-8").splitlines()
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"cannot read run {name!r}: {getattr(exc, 'strerror', None) or exc}") from None
-    if not rows:
+    if not lines or not lines[0].strip():
         raise InputError(f"run {name!r} is empty: expected a header with the columns {', '.join(REQUIRED)}")
-    header = [h.strip() for h in rows[0]]
+    header = [h.strip() for h in next(csv.reader([lines[0]]))]
     missing = [c for c in REQUIRED if c not in header]
     if missing:
         raise InputError(f"run {name!r} lacks the column{'s' if len(missing) > 1 else ''} {', '.join(missing)}: "
@@ -120,15 +119,23 @@ def read_csv(path: str | os.PathLike, robot: Any = None) -> Track:
         lack = [c for c in ARM_COLUMNS if c not in header]
         raise InputError(f"run {name!r} has the arm's column{'s' if len(arm_cols) > 1 else ''} {', '.join(arm_cols)} "
                          f"but lacks {', '.join(lack)}: the arm needs all of {', '.join(ARM_COLUMNS)}")
-    body = [r for r in rows[1:] if r]
-    data = np.empty((len(body), len(header)))
-    for k, r in enumerate(body):
-        if len(r) != len(header):
-            raise InputError(f"run {name!r}, line {k + 2}: {len(r)} values for {len(header)} columns")
-        try:
-            data[k] = [float(v) for v in r]
-        except ValueError:
-            raise InputError(f"run {name!r}, line {k + 2}: a value is not a number") from None
+    body = [(k + 1, ln) for k, ln in enumerate(lines[1:], start=1) if ln.strip()]
+    if len(body) < 2:
+        raise InputError(f"run {name!r} has {len(body)} sample{'s' if len(body) != 1 else ''}: an animation needs at least two")
+    try:
+        data = np.loadtxt([ln for _, ln in body], delimiter=",", ndmin=2)
+        if data.shape[1] != len(header):
+            raise ValueError
+    except ValueError:  # find the line, for the message
+        for number, ln in body:
+            values = ln.split(",")
+            if len(values) != len(header):
+                raise InputError(f"run {name!r}, line {number}: {len(values)} values for {len(header)} columns") from None
+            try:
+                [float(v) for v in values]
+            except ValueError:
+                raise InputError(f"run {name!r}, line {number}: a value is not a number") from None
+        raise InputError(f"run {name!r}: not a table of numbers under its header") from None
     col = {c: data[:, header.index(c)] for c in header}
     robot = _preset(set(header)) if robot is None else robot
     platform, arm = _platform_and_arm(robot)
@@ -380,6 +387,8 @@ def _render(track: Track, layout: dict[str, Any], step: float):
     for art in moving:
         art.set_visible(True)
 
+    keep = np.arange(0, track.t.size, max(1, track.t.size // 4000))  # the trail: 4000 points at most
+
     def frame(i: int, at: float) -> None:
         """The robot at the sample ``i``, the stamp the frame's time ``at`` (from the run's start)."""
         c, s = math.cos(track.theta[i]), math.sin(track.theta[i])
@@ -388,7 +397,8 @@ def _render(track: Track, layout: dict[str, Any], step: float):
         body.set_xy(_rect(0, 0, shape.length, shape.width) @ Rm.T + G)
         for wp, corners in wheels:
             wp.set_xy(corners @ Rm.T + G)
-        trail.set_data(track.F[:i + 1, 0], track.F[:i + 1, 1])
+        past = keep[:np.searchsorted(keep, i)]
+        trail.set_data(np.r_[track.F[past, 0], track.F[i, 0]], np.r_[track.F[past, 1], track.F[i, 1]])
         F_dot.set_data([track.F[i, 0]], [track.F[i, 1]])
         F_ref.set_data([track.F_d[i, 0]], [track.F_d[i, 1]])
         stamp.set_text(f"t = {at:{digits + 4}.{digits}f} s")
