@@ -38,6 +38,11 @@ from .checks import in_range
 from .contract import JOINTS
 from .errors import InputError
 from .iohelpers import atomic_write, check_output
+from .manipulator import ManipulatorResult
+from .params import Params, RigidBodyParams, SkidSteerParams
+from .plots import _figure
+from .simulate import SimResult
+from .whole_body import ManipulatorParams
 
 #: file types and matplotlib's writers
 FORMATS = {".gif": "pillow", ".mp4": "ffmpeg"}
@@ -83,17 +88,12 @@ class Animation(NamedTuple):
 # --- the run's data ---------------------------------------------------------------------------------
 
 def _platform_and_arm(robot: Any) -> tuple[Any, ArmParams | None]:
-    from .whole_body import ManipulatorParams
-
     if isinstance(robot, ManipulatorParams):
         return robot.platform, robot.arm
     return robot, None
 
 
 def _preset(columns: set[str]) -> Any:
-    from .params import Params, SkidSteerParams
-    from .whole_body import ManipulatorParams
-
     if set(ARM_COLUMNS) <= columns:
         return ManipulatorParams.paper()
     return SkidSteerParams.paper() if "dx_G" in columns else Params.paper()
@@ -163,10 +163,6 @@ def _checked(track: Track, name: str) -> Track:
 def track_of(run: Any, robot: Any = None) -> Track:
     """The :class:`Track` of a run: a CSV path, a ``SimResult`` (``a4wd1_codegen.simulate``) or a
     ``ManipulatorResult`` (``a4wd1_codegen.manipulator``; its robot the preset unless ``robot``)."""
-    from .manipulator import ManipulatorResult
-    from .simulate import SimResult
-    from .whole_body import ManipulatorParams
-
     if isinstance(run, Track):
         return run
     if isinstance(run, (str, os.PathLike)):
@@ -234,7 +230,6 @@ def _check_settings(fps: Any, speed: Any, width: Any) -> tuple[int, float, int]:
 def _shape(platform: Any) -> PlatformShape:
     """The platform's shape; a model without the wheelbase (the paper's) borrows the rigid-body
     preset's a, I_wz and m_w with its own r and L."""
-    from .params import RigidBodyParams
 
     if hasattr(platform, "a") and hasattr(platform, "I_wz"):
         return platform_shape(platform)
@@ -243,8 +238,6 @@ def _shape(platform: Any) -> PlatformShape:
 
 
 def _wheelbase(platform: Any) -> float:
-    from .params import RigidBodyParams
-
     return float(getattr(platform, "a", RigidBodyParams.paper().a))
 
 
@@ -312,7 +305,6 @@ def _render(track: Track, layout: dict[str, Any], step: float):
     hidden, and the image shown behind the moving artists: each frame renders only those."""
     from matplotlib.patches import Circle, Polygon
 
-    from .plots import _figure
 
     plt = _figure()
     w, h = layout["size"]

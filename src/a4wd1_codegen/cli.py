@@ -11,6 +11,7 @@ import math
 import sys
 from pathlib import Path
 
+from .animate import animate, check_animation_output
 from .checks import friction, frictions, in_range
 from .contract import MU_ESTIMATE
 from .engine import PROGRESS_OPEN
@@ -59,8 +60,6 @@ def _check_outputs(args: argparse.Namespace) -> None:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     _check_outputs(args)
     if args.animate:
-        from .animate import check_animation_output
-
         check_animation_output(args.animate)
 
     plan = plan_run(args.scenario, duration=args.duration, dt=args.dt, method=args.method, backend=args.backend,
@@ -72,8 +71,6 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.plot:
         plot_run(res, args.plot)
     if args.animate:
-        from .animate import animate
-
         animate(res, args.animate)
     en = res.error_norm
     print(f"{res.scenario.name}: {res.t[-1]:.3f} s simulated ({res.method}, {res.backend}), "
@@ -83,8 +80,6 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_animate(args: argparse.Namespace) -> int:
-    from .animate import animate
-
     a = animate(args.run, args.out, fps=args.fps, speed=args.speed, width=args.width)
     print(f"{a.path}: {a.frames} frames of {a.width} x {a.height} px at {a.fps:g} fps ({args.speed:g} s of the run a second)")
     return 0

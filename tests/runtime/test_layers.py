@@ -16,7 +16,7 @@ LAYERS: dict[str, tuple[str, ...]] = {
     "base": ("errors", "contract", "checks", "paramset", "iohelpers", "c_code", "loops", "artifacts", "native"),
     "models": ("params", "arm", "whole_body", "gains", "registry", "signals", "scenarios"),
     "engine": ("engine", "plan"),
-    "simulation": ("simulate", "control", "manipulator", "mujoco_plant", "plots", "fmu"),
+    "simulation": ("simulate", "control", "manipulator", "mujoco_plant", "plots", "fmu", "animate"),
     "studies": ("studies.montecarlo", "studies.cluster", "studies.tuning", "studies.validate", "studies.report",
                 "studies.manipulator_report"),
     "cli": ("cli", "__main__"),
