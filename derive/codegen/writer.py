@@ -22,7 +22,7 @@ from a4wd1_codegen.contract import PARAM_UNITS
 
 from ..core.pipeline import derive
 from .banner import BANNER_LINES, GENERATOR, c_banner
-from .c import C_NAME, c_prefix, renamed, write_c
+from .c import C_NAME, c_prefix, c_work, renamed, write_c
 from .loops import CHUNK, SIGNAL_DOC, SIGNAL_SIZE, build_chunk, build_signal_chunk
 from .spec import Spec, input_docs
 
@@ -96,6 +96,23 @@ def _sparsity_shape(f: ca.Function, i: int, out: bool) -> list[int]:
     return [f.size1_out(i), f.size2_out(i)] if out else [f.size1_in(i), f.size2_in(i)]
 
 
+def header_doc(symbol: str, meta: dict) -> str:
+    """The comment block that documents ``symbol`` in the generated header: what it computes,
+    its inputs and outputs in order with their shapes and meanings, and how to call it."""
+    def shape(item: dict) -> str:
+        rows, cols = item["shape"]
+        return f"{rows}" if cols == 1 else f"{rows}x{cols}"
+
+    lines = [f"{symbol}: {meta['doc']}" + (f" (paper {meta['equation']})" if meta.get("equation") else "")]
+    for kind, key, what in (("in ", "inputs", "meaning"), ("out", "outputs", "unit")):
+        for i, item in enumerate(meta[key]):
+            lines.append(f"  {kind} {i}  {item['name']} [{shape(item)}]: {item[what]}")
+    lines.append(f"Call {symbol}(arg, res, iw, w, 0): arg[i] points at input i, res[j] at output j (dense,")
+    lines.append(f"column-major); iw and w hold {symbol}_SZ_IW integers and {symbol}_SZ_W reals.")
+    body = "\n".join(" * " + line.replace("*/", "* /") for line in lines)
+    return f"/*\n{body}\n */\n"
+
+
 def write_functions(name: str, funcs: dict[str, ca.Function], specs: dict, out: Path, subdir: str,
                     entry: dict, on_c_source: Callable[[str, Path], None] | None = None,
                     assembled: dict[str, dict] | None = None) -> None:
@@ -138,7 +155,11 @@ def write_functions(name: str, funcs: dict[str, ca.Function], specs: dict, out: 
     entry["c_prefix"] = prefix
     for n in funcs:
         entry["functions"][n]["c_symbol"] = prefix + n
-    write_c(c_dir / C_NAME, [renamed(f, prefix + n) for n, f in funcs.items()], prefix, c_banner())
+    docs = {prefix + n: header_doc(prefix + n, entry["functions"][n]) for n in funcs}
+    write_c(c_dir / C_NAME, [renamed(f, prefix + n) for n, f in funcs.items()], prefix, c_banner(), docs)
+    header = (c_dir / f"{C_NAME}.h").read_text()
+    for n in funcs:
+        entry["functions"][n]["c_work"] = c_work(header, prefix + n)
     entry["c_source"] = (c_dir / f"{C_NAME}.c").relative_to(out).as_posix()
     entry["c_header"] = (c_dir / f"{C_NAME}.h").relative_to(out).as_posix()
     if on_c_source is not None:

@@ -102,14 +102,34 @@ def derivative_functions(funcs: dict[str, ca.Function], prefix: str
     return out, kept, omitted
 
 
-def write_c(stem: Path, funcs: list[ca.Function], prefix: str, banner: str) -> None:
+def write_c(stem: Path, funcs: list[ca.Function], prefix: str, banner: str,
+            docs: dict[str, str] | None = None) -> None:
     """One C99 source and its header (``stem``.c, ``stem``.h) holding ``funcs``, each file
-    opening with ``banner``; CasADi's internal symbols get ``prefix``."""
+    opening with ``banner``; CasADi's internal symbols get ``prefix``. The header has an include
+    guard, and ``docs`` (exported symbol -> a comment block) stands before each function's
+    declarations."""
     with tempfile.TemporaryDirectory() as tmp:
         gen = ca.CodeGenerator(f"{stem.name}.c", {"with_header": True, "prefix": prefix})
         for f in funcs:
             gen.add(f)
         gen.generate(tmp + os.sep)
-        for suffix in (".c", ".h"):
-            text = (Path(tmp) / f"{stem.name}{suffix}").read_text()
-            stem.with_suffix(suffix).write_text(banner + text)
+        source = (Path(tmp) / f"{stem.name}.c").read_text()
+        header = (Path(tmp) / f"{stem.name}.h").read_text()
+    stem.with_suffix(".c").write_text(banner + source)
+    for symbol, doc in (docs or {}).items():
+        declaration = f"int {symbol}(const casadi_real** arg"
+        if header.count(declaration) != 1:
+            raise RuntimeError(f"{symbol} is not declared once in the generated header")
+        header = header.replace(declaration, doc + declaration)
+    guard = f"{prefix.upper()}{stem.name.upper()}_H"
+    stem.with_suffix(".h").write_text(f"{banner}#ifndef {guard}\n#define {guard}\n\n{header}\n#endif /* {guard} */\n")
+
+
+def c_work(header: str, symbol: str) -> dict[str, int]:
+    """The work sizes of ``symbol`` as the generated C declares them (its ``_SZ_*`` macros)."""
+    out = {}
+    for key in ("ARG", "RES", "IW", "W"):
+        marker = f"#define {symbol}_SZ_{key} "
+        start = header.index(marker) + len(marker)
+        out[f"sz_{key.lower()}"] = int(header[start:header.index("\n", start)])
+    return out
