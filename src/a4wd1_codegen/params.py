@@ -25,6 +25,7 @@ from .contract import (  # noqa: F401 - the contract's names, re-exported where 
     SKID_PARAM_NAMES,
 )
 from .errors import InputError
+from .iohelpers import read_input, show
 from .paramset import ParamSet, parameters
 
 #: standard gravity [m/s^2] (the skid-steer model's normal loads)
@@ -312,39 +313,52 @@ class SkidControllerParams(ParamSet):
         return cls(SkidSteerParams.paper())
 
 
+#: the largest parameter file read [bytes]
+PARAMS_FILE_LIMIT = 1_000_000
+#: how many names a message lists before it says how many more there are
+LISTED_NAMES = 8
+
+
+def listed(names: list[str] | tuple[str, ...], limit: int = LISTED_NAMES) -> str:
+    """``names`` joined for a message: the first ``limit`` and how many more."""
+    shown = [n if len(n) <= 40 else n[:37] + "..." for n in map(str, names[:limit])]
+    more = len(names) - limit
+    return ", ".join(shown) + (f" and {more} more" if more > 0 else "")
+
+
 def params_from_mapping(table: Mapping[str, Any], base: Params | None = None, where: str = "[robot]") -> Params:
     """Override ``base`` (default: the paper preset) with the entries of ``table``."""
     base = Params.paper() if base is None else base
     unknown = sorted(set(table) - set(base.NAMES))
     if unknown:
         raise InputError(
-            f"{where}: unknown parameter name(s) {', '.join(unknown)}; "
+            f"{where}: unknown parameter name(s) {listed(unknown)}; "
             f"expected any of {', '.join(base.NAMES)}"
         )
     return base.replace(**dict(table))
 
 
 def load_params(path: str | Path, base: Params | None = None) -> Params:
-    """Read a TOML file whose ``[robot]`` table overrides the paper preset (SI units)."""
-    path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise InputError(f"cannot read parameter file {str(path)!r}: {exc.strerror or exc}") from None
-    if len(raw) > 1_000_000:
-        raise InputError(f"parameter file {str(path)!r} is {len(raw)} bytes: not a parameter file (limit 1 MB)")
+    """Read a TOML file whose ``[robot]`` table overrides the paper preset (SI units).
+
+    The file goes through :func:`~a4wd1_codegen.iohelpers.read_input`: a regular file of at most
+    :data:`PARAMS_FILE_LIMIT` bytes, refused otherwise before it is read."""
+    raw = read_input(path, PARAMS_FILE_LIMIT, "parameter file")
+    name = show(path)
     try:
         text = raw.decode("utf-8-sig")  # a byte-order mark is tolerated
     except UnicodeDecodeError as exc:
-        raise InputError(f"parameter file {str(path)!r} is not UTF-8 text (byte {exc.start})") from None
+        raise InputError(f"parameter file {name} is not UTF-8 text (byte {exc.start})") from None
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"parameter file {str(path)!r} is not valid TOML: {exc}") from None
+        raise InputError(f"parameter file {name} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise InputError(f"parameter file {name} nests arrays or tables too deeply to be a parameter file") from None
     extra = sorted(set(doc) - {"robot"})
     if extra:
-        raise InputError(f"parameter file {str(path)!r}: unknown table(s) {', '.join(extra)}; expected [robot]")
+        raise InputError(f"parameter file {name}: unknown table(s) {listed(extra)}; expected [robot]")
     robot = doc.get("robot")
     if not isinstance(robot, dict):
-        raise InputError(f"parameter file {str(path)!r}: needs a [robot] table")
-    return params_from_mapping(robot, base, where=f"{path}: [robot]")
+        raise InputError(f"parameter file {name}: needs a [robot] table")
+    return params_from_mapping(robot, base, where=f"parameter file {name}: [robot]")
