@@ -1,13 +1,21 @@
 """Command-line interface: ``python -m a4wd1_codegen`` or ``a4wd1``.
 
 Exit status: 0 on success, 2 on bad input (one line on stderr, no traceback), 1 when a run
-fails (non-finite state, runaway torque) or the generated files are stale.
+fails (non-finite state, runaway torque) or the generated files are stale, 130 on Ctrl-C
+(SIGINT), 143 on SIGTERM, 141 when the reader of the output goes away (a closed pipe, as in
+``a4wd1 list | head -1``; nothing more is written).
+
+Text goes out in whatever encoding the streams have: a character they cannot encode is written
+as an escape, never an error after the work is done.
 """
 
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import math
+import os
+import re
 import sys
 from pathlib import Path
 
@@ -20,9 +28,9 @@ from .gains import analyse
 from .iohelpers import (
     FIGURE_FORMATS,
     OVERWRITE,
-    atomic_write_text,
+    ReportFolder,
     check_output,
-    prepare_folder,
+    show,
 )
 from .manipulator import GripperTask
 from .plan import plan_run
@@ -34,6 +42,25 @@ from .studies.montecarlo import monte_carlo
 from .studies.report import run_report, table_markdown
 from .studies.tuning import report_markdown, tune
 from .studies.validate import BREAKAWAY_TOL, STRAIGHT_TOL, write_validation
+
+#: the report ``a4wd1 tune`` writes into its folder
+TUNE_REPORT = "tune.md"
+#: what argparse takes for a negative number rather than an option
+NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)(e[+-]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE)
+
+
+def _path(kind: str):
+    """An argparse type for a path option: an empty or blank name is refused before any work."""
+    def parse(text: str) -> str:
+        if not text.strip():
+            raise argparse.ArgumentTypeError(f"expected {kind}, got {text!r}")
+        return text
+    parse.__name__ = kind
+    return parse
+
+
+FILE = _path("a file name")
+FOLDER = _path("a folder name")
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
@@ -49,15 +76,54 @@ def when(t: float) -> str:
 
 
 def _check_outputs(args: argparse.Namespace) -> None:
-    """Refuse unwritable output paths before any work (CSV: any name; figures: .png, .pdf, .svg)."""
-    if getattr(args, "csv", None):
-        check_output(args.csv)
-    if getattr(args, "plot", None):
-        check_output(args.plot, suffixes=tuple(FIGURE_FORMATS))
+    """Refuse unwritable output paths before any work (CSV: any name; figures: .png, .pdf, .svg),
+    and two outputs that name the same file."""
+    targets = {}
+    if getattr(args, "csv", None) is not None:
+        targets["--csv"] = check_output(args.csv)
+    if getattr(args, "plot", None) is not None:
+        targets["--plot"] = check_output(args.plot, suffixes=tuple(FIGURE_FORMATS))
+    if len(targets) == 2 and _same_file(*targets.values()):
+        raise InputError(f"--csv {show(args.csv)} and --plot {show(args.plot)} name the same file; "
+                         "give each output its own")
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    if os.path.realpath(a) == os.path.realpath(b):
+        return True
+    try:
+        return os.path.samefile(a, b)  # two names of one file (a hard link)
+    except OSError:
+        return False
+
+
+def _dask_address(text: str) -> str:
+    """A Dask scheduler's address, checked before any connection: ``local``, or
+    ``[tcp://|tls://]host:port`` with a host name, an IPv4 address or a bracketed IPv6 one and a
+    port in 1..65535."""
+    if text == "local":
+        return text
+    hint = "expected 'local' or a scheduler address such as tcp://host:8786 or tcp://[::1]:8786"
+    m = re.fullmatch(r"(?:(?:tcp|tls)://)?(\[[^\]]*\]|[^:/\[\]]+):(\d{1,6})", text)
+    if not m:
+        raise InputError(f"--dask {show(text)}: {hint}")
+    host, port = m.group(1), int(m.group(2))
+    if host.startswith("["):
+        try:
+            ipaddress.IPv6Address(host[1:-1])
+        except ValueError:
+            raise InputError(f"--dask {show(text)}: {host} is not an IPv6 address; {hint}") from None
+    elif len(host) > 253 or not re.fullmatch(r"(?!-)[A-Za-z0-9-]{1,63}(?<!-)(\.(?!-)[A-Za-z0-9-]{1,63}(?<!-))*\.?", host):
+        raise InputError(f"--dask {show(text)}: {show(host)} is not a host name; {hint}")
+    if not 1 <= port <= 65535:
+        raise InputError(f"--dask {show(text)}: port {port} must be in 1..65535")
+    return text
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     _check_outputs(args)
+    if args.mu is not None:
+        friction(args.mu, "--mu")
 
     plan = plan_run(args.scenario, duration=args.duration, dt=args.dt, method=args.method, backend=args.backend,
                     params_file=args.params, controller_params_file=args.controller_params, plant_model=args.plant,
@@ -105,6 +171,8 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
         if len(vals) != 2:
             raise InputError(f"--mu-range {args.mu_range!r}: expected two numbers lo,hi")
         mu_range = vals
+    if args.dask is not None:
+        _dask_address(args.dask)
     res = monte_carlo(args.scenario, runs=args.runs, duration=args.duration, dt=args.dt,
                       uncertainty=args.uncertainty, eta=args.eta, workers=args.workers, seed=args.seed,
                       mu_range=mu_range, progress=not args.quiet, engine=args.engine, dask=args.dask)
@@ -140,17 +208,22 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors (exit 2), like every other bad input."""
+    """argparse with one-line errors (exit 2), like every other bad input; a value such as
+    ``-inf``, ``-1e3`` or ``-nan`` is a (negative) number, not an option."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message: str):
         self.exit(2, f"a4wd1: error: {_one_line(message)} (see {self.prog} --help)\n")
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    out = prepare_folder(args.out)
-    r = tune(args.evals)
-    md = report_markdown(r)
-    atomic_write_text(out / "tune.md", md)
+    with ReportFolder(args.out, (TUNE_REPORT,)) as rep:  # checked before the search
+        md = report_markdown(tune(args.evals))
+        rep.write_text(TUNE_REPORT, md)
+        rep.commit()
     print(md)
     return 0
 
@@ -192,20 +265,20 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--dt", type=float, help="step / sample time [s] (default 0.001)")
     s.add_argument("--method", default="rk4", help="rk4 (generated fixed-step loop) or cvodes (adaptive)")
     s.add_argument("--backend", default="c", help="c (compiled generated C) or casadi (CasADi VM)")
-    s.add_argument("--params", help="TOML file whose [robot] table overrides the paper preset (SI)")
-    s.add_argument("--controller-params", help="TOML file for the controller's model (default: the plant's)")
+    s.add_argument("--params", type=FILE, help="TOML file whose [robot] table overrides the paper preset (SI)")
+    s.add_argument("--controller-params", type=FILE, help="TOML file for the controller's model (default: the plant's)")
     s.add_argument("--plant", help="plant model: paper (lumped K of eq. 39), rigid_body or skid_steer (default: the scenario's)")
     s.add_argument("--controller-model", help="the model the controller's torque law uses: paper or rigid_body "
                    "(default: the scenario's)")
     s.add_argument("--mu", type=float, help=f"floor friction coefficient of a skid_steer plant (default {MU_ESTIMATE:g})")
-    s.add_argument("--csv", help="write the samples to this CSV file")
-    s.add_argument("--plot", help="write the figure to this PNG file")
+    s.add_argument("--csv", type=FILE, help="write the samples to this CSV file")
+    s.add_argument("--plot", type=FILE, help="write the figure to this PNG file")
     s.add_argument("--progress", action="store_true", help="show a progress bar")
     s.add_argument("--force", action="store_true", help="replace read-only output files")
     s.set_defaults(func=_cmd_simulate)
 
     r = sub.add_parser("report", help="every paper test: figures and the claimed-vs-measured table")
-    r.add_argument("--out", default="out/report")
+    r.add_argument("--out", default="out/report", type=FOLDER)
     r.add_argument("--backend", default="c")
     r.add_argument("--progress", action="store_true")
     r.add_argument("--force", action="store_true", help="replace read-only output files")
@@ -231,13 +304,13 @@ def build_parser() -> argparse.ArgumentParser:
                    "than one worker, threads for one or for a scenario with Python functions)")
     m.add_argument("--dask", help="run on a Dask cluster: its scheduler's address (tcp://host:8786) or 'local'")
     m.add_argument("--seed", type=int, default=0)
-    m.add_argument("--csv")
-    m.add_argument("--plot")
+    m.add_argument("--csv", type=FILE)
+    m.add_argument("--plot", type=FILE)
     m.add_argument("--quiet", action="store_true")
     m.add_argument("--force", action="store_true", help="replace read-only output files")
     m.set_defaults(func=_cmd_montecarlo)
     v = sub.add_parser("validate", help="every model and controller against the same robot in MuJoCo: report + figures")
-    v.add_argument("--out", default="out/validate")
+    v.add_argument("--out", default="out/validate", type=FOLDER)
     v.add_argument("--mu", default="0.3,0.6,1.0", help="floor friction coefficients, comma-separated")
     v.add_argument("--duration", default=None, type=float, help="closed-loop runs [s] (default: each path's own: 20 s, 30 s)")
     v.add_argument("--quiet", action="store_true")
@@ -252,7 +325,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     mm = sub.add_parser("manipulator", help="the mobile manipulator: the gripper on a world path while the platform "
                         "tracks the ellipse, on the generated model and on MuJoCo: report + figures")
-    mm.add_argument("--out", default="out/manipulator")
+    mm.add_argument("--out", default="out/manipulator", type=FOLDER)
     mm.add_argument("--duration", default=20.0, type=float, help="each run [s]")
     mm.add_argument("--no-mujoco", action="store_true", help="only the generated model's runs")
     mm.add_argument("--mu", type=float, help=f"the floor's friction coefficient (default {MU_ESTIMATE:g}; the controller's estimate stays {MU_ESTIMATE:g})")
@@ -269,7 +342,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     t = sub.add_parser("tune", help="tune the skid-steer controller's gains on the generated dynamics, robust over mu")
     t.add_argument("--evals", type=int, default=200, help="objective evaluations (3 closed-loop runs each)")
-    t.add_argument("--out", default="out/tune")
+    t.add_argument("--out", default="out/tune", type=FOLDER)
     t.add_argument("--force", action="store_true", help="replace read-only output files")
     t.set_defaults(func=_cmd_tune)
     return ap
@@ -287,11 +360,39 @@ def _terminate(signum, frame):
     raise Terminated
 
 
+def _safe_text_streams() -> None:
+    """Make stdout and stderr write any character: one their encoding lacks becomes an escape."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.reconfigure(errors="backslashreplace")  # type: ignore[union-attr]
+        except (AttributeError, ValueError, OSError):  # not a text file of the io module (a test's buffer)
+            pass
+
+
+def _drop_stdout() -> None:
+    """The reader of stdout is gone: send what is still buffered to /dev/null, so that nothing
+    fails again when the interpreter flushes it at exit."""
+    try:
+        fd = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(fd, sys.stdout.fileno())
+        os.close(fd)
+    except (AttributeError, ValueError, OSError):
+        pass
+
+
+#: the exit status when the output's reader went away (128 + SIGPIPE, as a shell reports it)
+BROKEN_PIPE = 141
+
+
 def main(argv: list[str] | None = None) -> int:
     import signal
 
-
-    args = build_parser().parse_args(argv)
+    _safe_text_streams()
+    try:
+        args = build_parser().parse_args(argv)
+    except BrokenPipeError:  # --help into a closed pipe
+        _drop_stdout()
+        return BROKEN_PIPE
     previous = None
     try:
         previous = signal.signal(signal.SIGTERM, _terminate)
@@ -300,11 +401,16 @@ def main(argv: list[str] | None = None) -> int:
     token = OVERWRITE.set(bool(getattr(args, "force", False)))
     try:
         try:
-            return int(args.func(args))
+            code = int(args.func(args))
+            sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
+            return code
         finally:
             if PROGRESS_OPEN[0]:  # end the progress bar's line before any message
                 sys.stderr.write("\n")
                 PROGRESS_OPEN[0] = False
+    except BrokenPipeError:
+        _drop_stdout()
+        return BROKEN_PIPE
     except InputError as exc:
         print(f"a4wd1: error: {_one_line(exc)}", file=sys.stderr)
         return 2

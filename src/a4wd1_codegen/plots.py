@@ -3,6 +3,8 @@ path, and the errors e1, e2 against time. Matplotlib with the Agg backend; files
 
 from __future__ import annotations
 
+import os
+import sys
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -16,6 +18,17 @@ if TYPE_CHECKING:
 def _figure():
     import warnings
 
+    if "matplotlib" not in sys.modules:
+        # the figures are drawn off screen (Agg) whatever MPLBACKEND says, so a backend name
+        # matplotlib does not know there must not stop its import
+        saved = os.environ.get("MPLBACKEND")
+        if saved is not None:
+            os.environ["MPLBACKEND"] = "agg"
+        try:
+            import matplotlib  # noqa: F401
+        finally:
+            if saved is not None:
+                os.environ["MPLBACKEND"] = saved
     import matplotlib
 
     matplotlib.use("Agg", force=True)

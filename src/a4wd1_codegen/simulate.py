@@ -7,9 +7,12 @@ integrator on the generated ``closed_loop`` (CasADi VM, whose derivatives CVODES
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import math
+import signal
+import sys
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any, Callable
@@ -305,6 +308,49 @@ def _run_cvodes(scn: Scenario, xi0: np.ndarray, g: np.ndarray, p: np.ndarray, pc
     ode = vm["closed_loop" + suffix](xi, scn.trajectory.symbolic(ts), scn.perturbation.symbolic(ts), g, p, pc)[0]
     integ = ca.integrator("closed_loop_cvodes", "cvodes", {"x": xi, "t": ts, "ode": ode}, 0.0, t[1:].tolist(),
                           {"abstol": atol, "reltol": rtol, "max_num_steps": 1_000_000})
-    X = np.asarray(integ(x0=xi0)["xf"]).T
+    X = np.asarray(interruptible(lambda: integ(x0=xi0))["xf"]).T
     bar(float(t[-1]))
     return np.vstack([xi0, X])
+
+
+def interruptible(call: Callable[[], Any]) -> Any:
+    """``call()``, a long CasADi evaluation, interrupted by Ctrl-C or SIGTERM as the RK4 runs are
+    between their chunks: the signal's own exception (KeyboardInterrupt, or the CLI's exit on
+    SIGTERM) comes out, not a failed call.
+
+    CasADi runs Python's signal handlers during its evaluations and turns what they raise into a
+    failed call, with a line on stderr. Here the signal is noted, CasADi's line held back, and the
+    handler that was in place run again once CasADi has returned."""
+    caught: list[int] = []
+    previous: dict[int, Any] = {}
+
+    def note(signum, frame):
+        caught.append(signum)
+        raise KeyboardInterrupt  # ends CasADi's evaluation
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        try:
+            handler = signal.getsignal(sig)
+            if callable(handler):  # a signal that kills the process needs no help
+                signal.signal(sig, note)
+                previous[sig] = handler
+        except ValueError:  # not the main thread: signals are the main thread's
+            pass
+    held = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(held):
+            try:
+                out = call()
+            except (RuntimeError, KeyboardInterrupt):  # in CasADi, or in Python around it
+                if not caught:
+                    raise
+                out = None
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        if not caught:
+            sys.stderr.write(held.getvalue())
+    if caught:
+        previous[caught[0]](caught[0], None)  # raises the exception the signal means here
+        raise KeyboardInterrupt
+    return out

@@ -22,7 +22,7 @@ import numpy as np
 from ..artifacts import load
 from ..checks import friction
 from ..contract import MU_ESTIMATE
-from ..iohelpers import atomic_write_text, prepare_folder
+from ..iohelpers import ReportFolder
 from ..manipulator import (
     GripperTask,
     ManipulatorControllerParams,
@@ -229,15 +229,24 @@ is (mass centre, yaw inertia) and feeds its reaction forward. Errors after the f
 """
 
 
+#: the files ``a4wd1 manipulator`` writes into its folder: the figures by key, then the report
+FIGURES = {"gripper": "manipulator_gripper.png", "platform": "manipulator_platform.png",
+           "joints": "manipulator_joints.png", "strip": "manipulator_strip.png"}
+REPORT = "manipulator.md"
+FILES = (*FIGURES.values(), REPORT)
+
+
 def write_report(out: str | Path, duration: float = 20.0, mujoco: bool = True, task: GripperTask | None = None,
                  mu: float | None = None) -> dict[str, ManipulatorResult]:
-    out = prepare_folder(out)
-    runs = run_all(duration, mujoco, task, mu)
-    main = runs["moving, compensated"]
-    figs = {"gripper": plot_gripper(runs, out / "manipulator_gripper.png"),
-            "platform": plot_platform(runs, out / "manipulator_platform.png"),
-            "joints": plot_joints(main, out / "manipulator_joints.png"),
-            "strip": plot_strip(main, ManipulatorParams.paper(), out / "manipulator_strip.png")}  # the arm is the preset's
-    figs = {k: Path(v).name for k, v in figs.items()}
-    atomic_write_text(out / "manipulator.md", report_markdown(runs, figs, duration, task, MU_ESTIMATE if mu is None else mu))
+    """Run the report's runs and write :data:`FILES` into ``out`` as one set; the folder and
+    every name in it are checked before the first run (:class:`~a4wd1_codegen.iohelpers.ReportFolder`)."""
+    with ReportFolder(out, FILES) as rep:
+        runs = run_all(duration, mujoco, task, mu)
+        main = runs["moving, compensated"]
+        plot_gripper(runs, rep.path(FIGURES["gripper"]))
+        plot_platform(runs, rep.path(FIGURES["platform"]))
+        plot_joints(main, rep.path(FIGURES["joints"]))
+        plot_strip(main, ManipulatorParams.paper(), rep.path(FIGURES["strip"]))  # the arm is the preset's
+        rep.write_text(REPORT, report_markdown(runs, FIGURES, duration, task, MU_ESTIMATE if mu is None else mu))
+        rep.commit()
     return runs

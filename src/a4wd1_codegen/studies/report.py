@@ -6,6 +6,7 @@ Every number in the report is computed here from a simulation or from the gains;
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -15,7 +16,7 @@ from ..artifacts import load
 from ..contract import MU_ESTIMATE
 from ..errors import InputError
 from ..gains import GainAnalysis
-from ..iohelpers import atomic_write, atomic_write_text, figure_format, prepare_folder
+from ..iohelpers import ReportFolder, atomic_write, figure_format
 from ..params import Params, RigidBodyParams
 from ..plots import _figure, new_figure, plot_run, plot_torques, save_figure
 from ..scenarios import PAPER_TESTS, get_scenario
@@ -97,16 +98,35 @@ def table_markdown(rows: list[TestRow]) -> str:
     return head + "\n".join(lines) + "\n"
 
 
+#: the report of ``a4wd1 report`` and every file it writes beside it
+REPORT = "report.md"
+FILES = (*(f"{name}{tail}" for name in PAPER_TESTS for tail in (".png", "_torques.png", ".csv")),
+         "models.png", "skid_steer.png", REPORT)
+
+
+def _where(out: Path | Callable[[str], Path]) -> Callable[[str], Path]:
+    """Where a file of the report goes: into the folder ``out``, or where ``out(name)`` says."""
+    return out if callable(out) else (lambda name: Path(out) / name)
+
+
 def run_report(out: str | Path, backend: str = "c", progress: bool = False) -> list[TestRow]:
-    """Simulate Tests 1-4, write ``testN.png``, ``testN_torques.png``, ``testN.csv`` and ``report.md`` into ``out``."""
-    out = prepare_folder(out)
+    """Simulate Tests 1-4, write :data:`FILES` (``testN.png``, ``testN_torques.png``, ``testN.csv``,
+    the models' figures and ``report.md``) into ``out`` as one set; the folder and every name in
+    it are checked before the first run (:class:`~a4wd1_codegen.iohelpers.ReportFolder`)."""
+    with ReportFolder(out, FILES) as rep:
+        rows = _write_report(rep, backend, progress)
+        rep.commit()
+    return rows
+
+
+def _write_report(rep: ReportFolder, backend: str, progress: bool) -> list[TestRow]:
     rows = []
     runs: dict[str, SimResult] = {}
     for name in PAPER_TESTS:
         res = runs[name] = simulate(name, backend=backend, progress=progress)
-        plot_run(res, str(out / f"{name}.png"))
-        plot_torques(res, str(out / f"{name}_torques.png"))
-        res.to_csv(str(out / f"{name}.csv"))
+        plot_run(res, str(rep.path(f"{name}.png")))
+        plot_torques(res, str(rep.path(f"{name}_torques.png")))
+        res.to_csv(str(rep.path(f"{name}.csv")))
         rows.append(measure(res))
     md = ["# Paper Tests 1-4: claimed against measured", "",
           "Written by `python -m a4wd1_codegen report`. Scenarios, trajectory and initial conditions:",
@@ -123,9 +143,9 @@ def run_report(out: str | Path, backend: str = "c", progress: bool = False) -> l
                f"slowest decay rate {a.decay_rate:.4f} 1/s (2 % settling of the linearised error ≈ {_fmt_t(a.settling_time_2pct)})",
                f"* measured: max |e| {r.max_error * 1e3:.1f} mm, final |e| {r.final_error * 1e3:.3f} mm, max |τ| {r.max_torque:.3f} N m",
                "", f"![{name}]({name}.png)", ""]
-    md += models_section(out, backend, runs)
-    md += skid_section(out, backend)
-    atomic_write_text(out / "report.md", "\n".join(md))
+    md += models_section(rep.path, backend, runs)
+    md += skid_section(rep.path, backend)
+    rep.write_text(REPORT, "\n".join(md))
     return rows
 
 
@@ -137,7 +157,7 @@ def _bias_coefficient(F, p: np.ndarray) -> float:
     return float(n[0] / (x[5] * (x[4] - x[5])))
 
 
-def models_section(out: Path, backend: str = "c", done: dict[str, SimResult] | None = None) -> list[str]:
+def models_section(out: Path | Callable[[str], Path], backend: str = "c", done: dict[str, SimResult] | None = None) -> list[str]:
     """The paper's lumped model (39) against the rigid-body model: inertia, bias, torques, tracking.
 
     ``done`` holds runs already simulated (by name), which are not simulated again."""
@@ -153,7 +173,7 @@ def models_section(out: Path, backend: str = "c", done: dict[str, SimResult] | N
         half = r.t >= r.t[-1] / 2
         return f"{np.abs(r.tau).max():.4f} N m max, {np.sqrt(np.mean(r.tau[half] ** 2)):.4f} N m RMS (second half)"
 
-    plot_models(runs, out / "models.png")
+    plot_models(runs, _where(out)("models.png"))
     md = ["## The paper's lumped model (39) and the rigid-body model", "",
           "The rigid-body model assembles K from the platform, the four wheels at (±a, ±l) and the arm mass at F",
           "(`derive/models.py`); the controller is built on the model it is given. Plant and controller parameters:",
@@ -205,7 +225,7 @@ def plot_models(runs: dict[str, SimResult], path: Path) -> None:
 SKID_RUNS = (("test2-skid", "paper"), ("test2-skid-rigid", "rigid_body"), ("test2-skid-ctrl", "skid_steer"))
 
 
-def skid_section(out: Path, backend: str = "c") -> list[str]:
+def skid_section(out: Path | Callable[[str], Path], backend: str = "c") -> list[str]:
     """The robot as it is: the skid-steer plant (mu = 0.6) under each controller on Test 2."""
     runs = {ctrl: simulate(name, backend=backend) for name, ctrl in SKID_RUNS}
     fig, axes = new_figure(1, 3, figsize=(16, 4.6))
@@ -230,7 +250,7 @@ def skid_section(out: Path, backend: str = "c") -> list[str]:
     for a in axes:
         a.grid(alpha=0.3, which="both")
         a.legend(fontsize=7)
-    save_figure(fig, out / "skid_steer.png")
+    save_figure(fig, _where(out)("skid_steer.png"))
     md = ["## The robot as it is: the skid-steer plant", "",
           f"The same ellipse (Test 2 gains) on the `skid_steer` model (wheel-ground friction, mu = {MU_ESTIMATE:g}) under the",
           f"paper's controller, the rigid-body law and the skid-steer controller (its friction estimate {MU_ESTIMATE:g}).",

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -29,7 +30,7 @@ from ..checks import friction
 from ..contract import MU_ESTIMATE
 from ..control import CONTROLLERS, make_controller
 from ..errors import InputError
-from ..iohelpers import atomic_write_text, prepare_folder
+from ..iohelpers import ReportFolder
 from ..manipulator import ManipulatorControllerParams, ManipulatorParams, run_sampled
 from ..mujoco_plant import TIMESTEP, ModelRobot, MujocoRobot
 from ..params import Params, RigidBodyParams, SkidControllerParams, SkidSteerParams
@@ -313,7 +314,16 @@ def report_markdown(v: Validation, figures: dict[str, str]) -> str:
     return "\n".join(L)
 
 
-def plot_validation(v: Validation, out: Path) -> dict[str, str]:
+def figure_names(scenarios=TRACKS) -> dict[str, str]:
+    """The figures of the validation report by key: the yaw steps, the paths on each scenario, the errors."""
+    return {"yaw": "validate_yaw.png", **{f"paths_{scn}": f"validate_paths_{scn}.png" for scn in scenarios},
+            "errors": "validate_errors.png"}
+
+
+def plot_validation(v: Validation, out: Path | Callable[[str], Path]) -> dict[str, str]:
+    """Draw the figures into the folder ``out`` (or where ``out(name)`` says); their names by key."""
+    where = out if callable(out) else (lambda name: Path(out) / name)
+    names = figure_names(tuple(dict.fromkeys(tr.scenario for tr in v.tracks)))
     figs = {}
     fig, axes = new_figure(1, len(v.mus), figsize=(4.2 * len(v.mus), 3.4))
     for ax, mu in zip(np.atleast_1d(axes), v.mus):
@@ -324,11 +334,11 @@ def plot_validation(v: Validation, out: Path) -> dict[str, str]:
         ax.set_xlabel("t [s]")
         ax.set_ylabel("yaw rate [rad/s]")
         ax.legend(fontsize=7)
-    figs["yaw"] = save_figure(fig, out / "validate_yaw.png")
+    figs["yaw"] = save_figure(fig, where(names["yaw"]))
     ctrls = list(dict.fromkeys(tr.controller for tr in v.tracks))
     for scn in dict.fromkeys(tr.scenario for tr in v.tracks):
         figs[f"paths_{scn}"] = _plot_paths(v, [tr for tr in v.tracks if tr.scenario == scn], ctrls, scn,
-                                           out / f"validate_paths_{scn}.png")
+                                           where(names[f"paths_{scn}"]))
     fig, axes = new_figure(2, len(ctrls), figsize=(5.0 * len(ctrls), 6.4), squeeze=False)
     for j, c in enumerate(ctrls):
         for tr in (tr for tr in v.tracks if tr.controller == c and tr.scenario == v.tracks[0].scenario):
@@ -342,7 +352,7 @@ def plot_validation(v: Validation, out: Path) -> dict[str, str]:
         axes[1][j].set_xlabel("t [s]")
         for ax in (axes[0][j], axes[1][j]):
             ax.legend(fontsize=6)
-    figs["errors"] = save_figure(fig, out / "validate_errors.png")
+    figs["errors"] = save_figure(fig, where(names["errors"]))
     return {k: Path(p).name for k, p in figs.items()}
 
 
@@ -363,10 +373,17 @@ def _plot_paths(v: Validation, tracks: list, ctrls: list, scn: str, path: Path) 
     return save_figure(fig, path)
 
 
+#: the report of ``a4wd1 validate``
+REPORT = "validate.md"
+
+
 def write_validation(out: str | Path, mus=MUS, duration: float | None = None, progress: bool = False) -> Validation:
-    """Run the validation and write ``validate.md`` with its figures into ``out``."""
-    out = prepare_folder(out)
-    v = run_validation(mus, duration, progress=progress)
-    figs = plot_validation(v, out)
-    atomic_write_text(out / "validate.md", report_markdown(v, figs))
+    """Run the validation and write ``validate.md`` with its figures into ``out``, as one set; the
+    folder and every name in it are checked before the first run
+    (:class:`~a4wd1_codegen.iohelpers.ReportFolder`)."""
+    with ReportFolder(out, (*figure_names().values(), REPORT)) as rep:
+        v = run_validation(mus, duration, progress=progress)
+        figs = plot_validation(v, rep.path)
+        rep.write_text(REPORT, report_markdown(v, figs))
+        rep.commit()
     return v
