@@ -22,7 +22,7 @@ from typing import Any
 
 import casadi as ca
 
-from . import c_code, loops
+from . import c_code, contract, loops
 from .errors import InputError, StaleArtifactError
 
 BACKENDS = ("casadi", "c")
@@ -102,6 +102,8 @@ def model_entry(model: str, folder: Path | None = None) -> dict[str, Any]:
     try:
         return man["models"][model] if model in man["models"] else comps[model]
     except (KeyError, TypeError):
+        if isinstance(model, str) and model in contract.MODELS:  # a model the runtime has: the manifest lacks it
+            raise StaleArtifactError(f"the generated manifest has no entry for the model {model!r}: {REGENERATE}") from None
         raise InputError(
             f"unknown model {model!r}: expected one of {', '.join(sorted([*man['models'], *comps]))}"
         ) from None
@@ -424,7 +426,12 @@ def _load(backend: str, model: str, folder: str, derivatives: bool = False) -> F
     if not library_ok(lib):
         raise StaleArtifactError(f"the compiled library {lib} does not match its recorded hash; delete it")
     for name in entry["functions"]:
-        funcs[name] = ca.external(c_symbol(model, name, root), str(lib))
+        symbol = c_symbol(model, name, root)
+        try:
+            funcs[name] = ca.external(symbol, str(lib))
+        except RuntimeError:
+            raise StaleArtifactError(f"the compiled library {lib} has no function {symbol!r}, which the generated "
+                                     f"manifest names for {model}.{name}: {REGENERATE}") from None
     return Functions(funcs, backend, model, entry)
 
 
@@ -436,8 +443,10 @@ def load(backend: str = "casadi", model: str = "paper", derivatives: bool = Fals
     library that also holds the generated derivatives (exact Jacobians and directional
     derivatives through ``casadi.external``; built once, in about half a minute); without it the
     C functions evaluate but cannot be differentiated."""
-    if backend not in BACKENDS:
+    if not isinstance(backend, str) or backend not in BACKENDS:
         raise InputError(f"unknown backend {backend!r}: expected one of {', '.join(BACKENDS)}")
+    if not isinstance(model, str):
+        raise InputError(f"model = {model!r}: expected a model name, one of {', '.join(contract.MODELS)}")
     if not isinstance(derivatives, bool):
         raise InputError(f"derivatives must be True or False, got {derivatives!r}")
     return _load(backend, model, str(generated_dir()), derivatives and backend == "c")

@@ -140,7 +140,9 @@ class MonteCarloResult:
                  f"final |e|: median {q[0] * 1e3:.2f} mm, 95 % {q[1] * 1e3:.2f} mm, max {q[2] * 1e3:.2f} mm; "
                  f"max |e| over the runs {self.max_error[ok].max() * 1e3:.1f} mm; max |tau| {self.max_torque[ok].max():.3f} N m",
                  f"max |e| after {AFTER:g} s: median {np.median(self.max_error_after[ok]) * 1e3:.2f} mm, "
-                 f"95 % {np.quantile(self.max_error_after[ok], 0.95) * 1e3:.2f} mm, max {self.max_error_after[ok].max() * 1e3:.2f} mm"]
+                 f"95 % {np.quantile(self.max_error_after[ok], 0.95) * 1e3:.2f} mm, max {self.max_error_after[ok].max() * 1e3:.2f} mm"
+                 if np.isfinite(self.max_error_after[ok]).all() else
+                 f"max |e| after {AFTER:g} s: none, the runs end at {self.duration:g} s (run at least {AFTER:g} s for it)"]
         if bad:
             lines.append(f"{bad} of {self.runs} runs diverged (non-finite state or torque) and are left out of these statistics")
         return "\n".join(lines)
