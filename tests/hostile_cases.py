@@ -1,5 +1,7 @@
 """A hostile user's session: bad arguments, parameter files, paths and environments, each run
-through the command line in-process, with what must come out of it.
+through the command line (in-process, or as its own process where the case needs a real
+process: an environment read at start-up, a closed pipe, a signal, a bound on memory), with what
+must come out of it.
 
 Used by ``tests/test_hostile.py`` (every case is asserted) and by
 ``python tests/hostile_cases.py --markdown docs/robustness.md`` (the table in the docs).
@@ -9,8 +11,14 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 import os
+import resource
+import shutil
+import signal
+import socket
 import stat
+import subprocess
 import sys
 import tempfile
 import time
@@ -31,6 +39,16 @@ class Case:
     setup: Setup | None = None
     check: Callable[[Path, str], str | None] | None = None  # returns a problem, or None
     env: tuple[tuple[str, str], ...] = ()
+    #: run ``python -m a4wd1_codegen`` as its own process (with ``env``, in the case's folder)
+    process: bool = False
+    #: (signal, seconds): send the process this signal after that long
+    interrupt: tuple[int, float] | None = None
+    #: the process's stdout is a pipe whose reader has already gone
+    closed_stdout: bool = False
+    #: the process's address-space limit [bytes]: a case that would read without bound fails, not the machine
+    memory: int | None = None
+    #: instead of the command line, call this (the API): InputError is exit 2, a failed run or broken artifacts 1
+    call: Callable[[], object] | None = None
 
 
 def _file(name: str, content: bytes | str, mode: int | None = None) -> Setup:
@@ -83,6 +101,120 @@ def _mode(name: str, want: int):
         got = stat.S_IMODE(os.stat(d / name).st_mode)
         return None if got == want else f"{name} has mode {oct(got)}, expected {oct(want)}"
     return check
+
+
+def _planted(folder: str, kind: str, name: str) -> Setup:
+    """``folder/name`` made a symlink to a file outside the folder, a FIFO, a read-only file or a folder."""
+    def setup(d: Path) -> dict:
+        f = d / folder
+        f.mkdir(parents=True, exist_ok=True)
+        if kind == "symlink":
+            (d / "victim.txt").write_text("victim\n")
+            os.symlink(d / "victim.txt", f / name)
+        elif kind == "fifo":
+            os.mkfifo(f / name)
+        elif kind == "read-only":
+            (f / name).write_text("old\n")
+            os.chmod(f / name, 0o444)
+        elif kind == "folder":
+            (f / name).mkdir()
+        return {}
+    return setup
+
+
+def _kept(folder: str, kind: str, name: str):
+    """What :func:`_planted` made is as it was, and no temporary name is left in the folder."""
+    def check(d: Path, err: str) -> str | None:
+        p = d / folder / name
+        if kind == "symlink" and ((d / "victim.txt").read_text() != "victim\n" or not p.is_symlink()):
+            return "the symlink or the file it points to was changed"
+        if kind == "fifo" and not stat.S_ISFIFO(os.lstat(p).st_mode):
+            return f"{name} is no longer a FIFO"
+        if kind == "read-only" and (p.read_text() != "old\n" or stat.S_IMODE(os.stat(p).st_mode) != 0o444):
+            return f"{name} was changed"
+        if kind == "folder" and not p.is_dir():
+            return f"{name} is no longer a folder"
+        stray = [q.name for q in (d / folder).iterdir() if q.name.startswith(".a4wd1-")]
+        return f"temporary names left in {folder}: {stray}" if stray else None
+    return check
+
+
+def _socket(name: str) -> Setup:
+    def setup(d: Path) -> dict:
+        s = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        s.bind(str(d / name))
+        s.close()
+        return {}
+    return setup
+
+
+def _endless_device(name: str) -> Setup:
+    """A character device that never ends (/dev/zero's numbers), made in the folder (the case runs
+    under a memory bound); without the right to make one, a FIFO, which never ends either."""
+    def setup(d: Path) -> dict:
+        try:
+            os.mknod(d / name, stat.S_IFCHR | 0o444, os.makedev(1, 5))
+        except (PermissionError, AttributeError):
+            os.mkfifo(d / name)
+        return {}
+    return setup
+
+
+def _sparse(name: str, size: int) -> Setup:
+    def setup(d: Path) -> dict:
+        with open(d / name, "wb") as fh:
+            fh.truncate(size)
+        return {}
+    return setup
+
+
+def _manifest(edit: Callable[[dict], None]) -> Setup:
+    """A copy of the generated folder in ``gen`` whose manifest ``edit`` changed."""
+    def setup(d: Path) -> dict:
+        from a4wd1_codegen.artifacts import generated_dir
+
+        shutil.copytree(generated_dir(), d / "gen")
+        m = json.loads((d / "gen" / "manifest.json").read_text())
+        edit(m)
+        (d / "gen" / "manifest.json").write_text(json.dumps(m))
+        return {}
+    return setup
+
+
+def _short_error(limit: int = 200):
+    def check(d: Path, err: str) -> str | None:
+        first = err.splitlines()[0] if err else ""
+        return None if len(first) <= limit else f"the error line is {len(first)} characters (limit {limit})"
+    return check
+
+
+def _says(*words: str):
+    def check(d: Path, err: str) -> str | None:
+        missing = [w for w in words if w not in err]
+        return f"the output does not say {missing}" if missing else None
+    return check
+
+
+def _load_model_list():
+    from a4wd1_codegen import load
+
+    return load("c", model=["paper"])
+
+
+def _del(path: tuple[str, ...]) -> Callable[[dict], None]:
+    def edit(m: dict) -> None:
+        for k in path[:-1]:
+            m = m[k]
+        del m[path[-1]]
+    return edit
+
+
+def _set(path: tuple[str, ...], value) -> Callable[[dict], None]:
+    def edit(m: dict) -> None:
+        for k in path[:-1]:
+            m = m[k]
+        m[path[-1]] = value
+    return edit
 
 
 SIM = ("simulate", "--scenario", "test2", "--duration", "0.5")
@@ -225,6 +357,76 @@ def cases() -> list[Case]:
         add(Case("manipulator", f"manipulator --duration {v}", ("manipulator", "--out", "m", "--duration", v), (2,)))
     for flag, v in (("--reach", "0.6"), ("--mu", "0"), ("--mu", "nan"), ("--period", "0"), ("--height", "inf")):
         add(Case("manipulator", f"manipulator {flag} {v}", ("manipulator", "--out", "m", flag, v), (2,)))
+    # --- files to read: one door (a regular file, its size bounded before the read) ---------------
+    add(Case("parameter files", "--params is a FIFO (nothing ever writes it)", P, (2,), _fifo("p.toml"), _is_fifo("p.toml"),
+             process=True))
+    add(Case("parameter files", "--params is an endless character device (like /dev/zero)", P, (2,),
+             _endless_device("p.toml"), process=True, memory=2 << 30))
+    add(Case("parameter files", "--params is a sparse 3 GB file", P, (2,), _sparse("p.toml", 3 << 30), process=True,
+             memory=2 << 30))
+    add(Case("parameter files", "--params is a socket", P, (2,), _socket("p.toml")))
+    add(Case("parameter files", "--params ''", SIM + ("--params", ""), (2,)))
+    add(Case("parameter files", "an array nested 2000 deep", P, (2,),
+             _file("p.toml", "[robot]\nr = " + "[" * 2000 + "]" * 2000 + "\n"), _short_error()))
+    add(Case("parameter files", "60000 unknown names", P, (2,),
+             _file("p.toml", "[robot]\n" + "".join(f"k{i} = {i}\n" for i in range(60000))), _short_error(300)))
+    # --- a report's folder: every name checked before the work, the files written as a set --------
+    MAN = ("manipulator", "--out", "o", "--no-mujoco", "--duration", "6")
+    REPORTS = (("manipulator", MAN, "manipulator.md"), ("manipulator", MAN, "manipulator_strip.png"),
+               ("tune", ("tune", "--out", "o", "--evals", "1"), "tune.md"),
+               ("validate", ("validate", "--out", "o", "--quiet", "--mu", "0.6", "--duration", "3.5"), "validate_yaw.png"),
+               ("report", ("report", "--out", "o"), "report.md"))
+    for command, argv, name in REPORTS:
+        for kind in ("symlink", "fifo", "read-only", "folder"):
+            add(Case("outputs", f"{command}: {name} in --out is a {kind}{' file' if kind == 'read-only' else ''}", argv, (2,), _planted("o", kind, name),
+                     _kept("o", kind, name)))
+    add(Case("outputs", "tune: a read-only tune.md with --force", ("tune", "--out", "o", "--evals", "1", "--force"), (0,),
+             _planted("o", "read-only", "tune.md"), _mode("o/tune.md", 0o444)))
+    add(Case("outputs", "--csv and --plot name the same file", SIM + ("--csv", "same.png", "--plot", "same.png"), (2,)))
+    add(Case("outputs", "--csv and --plot: two names of one file (a hard link)", SIM + ("--csv", "a.png", "--plot", "b.png"),
+             (2,), lambda d: (d.joinpath("a.png").write_text("x"), os.link(d / "a.png", d / "b.png"), {})[-1]))
+    for flag in ("--csv", "--plot"):
+        add(Case("outputs", f"{flag} ''", SIM + (flag, ""), (2,)))
+    add(Case("outputs", "montecarlo --csv ''", MC + ("--csv", ""), (2,)))
+    for command in ("manipulator", "tune", "validate", "report"):
+        add(Case("outputs", f"{command} --out ''", (command, "--out", ""), (2,)))
+    add(Case("outputs", "manipulator --out with a 300-character name", ("manipulator", "--out", "d" * 300, "--no-mujoco"),
+             (2,), check=_short_error()))
+    add(Case("outputs", "--plot under a file (afile/x.png)", SIM + ("--plot", "afile/x.png"), (2,), _file("afile", "x\n"),
+             _says("'afile' is a file")))
+    add(Case("outputs", "tune --out is a dangling symlink", ("tune", "--evals", "1", "--out", "dangling"), (2,),
+             lambda d: (os.symlink(d / "none" / "x", d / "dangling"), {})[-1], _says("symlink", "does not exist")))
+    # --- the command line's behaviour ---------------------------------------------------------------
+    add(Case("environment", "MPLBACKEND=nonsense (the figures are drawn with Agg)", SIM + ("--plot", "e.png"), (0,),
+             env=(("MPLBACKEND", "nonsense"),), process=True))
+    add(Case("environment", "PYTHONIOENCODING=ascii: the report printed with escapes", MAN, (0,),
+             env=(("PYTHONIOENCODING", "ascii"),), process=True, check=_says("report written to")))
+    add(Case("environment", "a4wd1 list | true (the reader is gone): exits quietly", ("list",), (141,), process=True,
+             closed_stdout=True))
+    add(Case("signals", "Ctrl-C during a CVODES run", ("simulate", "--method", "cvodes", "--duration", "3000"), (130,),
+             process=True, interrupt=(signal.SIGINT, 8.0), check=_says("a4wd1: interrupted")))
+    add(Case("signals", "SIGTERM during a CVODES run", ("simulate", "--method", "cvodes", "--duration", "3000"), (143,),
+             process=True, interrupt=(signal.SIGTERM, 8.0), check=_says("a4wd1: terminated")))
+    add(Case("arguments", "--duration -inf (a negative number, not an option)", SIM[:3] + ("--duration", "-inf"), (2,),
+             check=_says("duration = -inf")))
+    add(Case("arguments", "--dt -1e-3", SIM + ("--dt", "-1e-3"), (2,), check=_says("dt = -0.001")))
+    add(Case("arguments", "--mu 1e6 on the skid plant names mu's range", SKID + ("--mu", "1e6"), (2,),
+             check=_says("--mu", "(0, 10]")))
+    add(Case("montecarlo", "--mu-range 0.3,11 names --mu-range", ("montecarlo", "--scenario", "test2-skid-ctrl", "--quiet",
+             "--duration", "0.5", "--runs", "2", "--mu-range", "0.3,11"), (2,), check=_says("--mu-range")))
+    for address in ("tcp://[::1", "host:99999", "tcp://[nope]:8786", "ftp://host:8786", "ho st:8786", ""):
+        add(Case("montecarlo", f"--dask {address!r} (refused before connecting)",
+                 MC + ("--scenario", "test2-skid-ctrl", "--dask", address), (2,)))
+    add(Case("montecarlo", "--duration 1: no 'after 3 s' window, and no nan", ("montecarlo", "--quiet", "--runs", "300",
+             "--duration", "1"), (0,), check=lambda d, out: "printed a NaN statistic" if "nan" in out.lower() else None))
+    add(Case("API", "load('c', model=['paper'])", (), (2,), call=_load_model_list))
+    GEN = (("A4WD1_GENERATED", "{d}/gen"),)
+    MM = ("manipulator", "--out", "w", "--no-mujoco", "--duration", "6")
+    add(Case("environment", "the whole-body model's C symbol is not in the library", MM, (1,),
+             _manifest(_set(("models", "mobile_manipulator", "functions", "control", "c_symbol"), "a4wd1_x")), env=GEN))
+    add(Case("environment", "the manifest has no components (the arm)", MM, (1,), _manifest(_del(("components",))), env=GEN))
+    add(Case("environment", "the manifest has no file for the gripper's pose", MM, (1,),
+             _manifest(_del(("models", "mobile_manipulator", "functions", "gripper_pose", "file"))), env=GEN))
     return C
 
 
@@ -250,6 +452,60 @@ def _truncated_library(d: Path) -> dict:
 
 def _foreign_library(d: Path) -> dict:
     return _cached_library(d, lambda lib: lib.write_bytes(b"\x7fELF" + os.urandom(4000)))
+
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _call(fn: Callable[[], object]) -> int:
+    """An API call judged like the command line: its error as the CLI would print it, and the code."""
+    from a4wd1_codegen.cli import _one_line
+    from a4wd1_codegen.errors import InputError, SimulationError, StaleArtifactError
+
+    try:
+        fn()
+    except InputError as exc:
+        print(f"a4wd1: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except (SimulationError, StaleArtifactError) as exc:
+        print(f"a4wd1: failed: {_one_line(exc)}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _run_process(case: Case, d: Path, out: io.StringIO, err: io.StringIO) -> int:
+    """``python -m a4wd1_codegen ARGV`` in the folder ``d``: its exit code, its output into ``out`` and ``err``."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    env.update({k: v.format(d=d) for k, v in case.env})
+
+    def limits() -> None:
+        if case.memory is not None:
+            resource.setrlimit(resource.RLIMIT_AS, (case.memory, case.memory))
+
+    stdout: int = subprocess.PIPE
+    if case.closed_stdout:
+        r, w = os.pipe()
+        os.close(r)  # the reader is gone before the first line
+        stdout = w
+    proc = subprocess.Popen([sys.executable, "-m", "a4wd1_codegen", *case.argv], cwd=d, env=env, stdout=stdout,
+                            stderr=subprocess.PIPE, text=True, preexec_fn=limits)
+    if case.closed_stdout:
+        os.close(stdout)
+    try:
+        if case.interrupt is not None:
+            sig, after = case.interrupt
+            try:
+                proc.wait(timeout=after)
+            except subprocess.TimeoutExpired:
+                proc.send_signal(sig)
+        o, e = proc.communicate(timeout=300)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        o, e = proc.communicate()
+        e += "\n(killed: no answer in 300 s)"
+    out.write(o or "")
+    err.write(e or "")
+    return proc.returncode
 
 
 @dataclass
@@ -285,14 +541,17 @@ def run_case(case: Case) -> Outcome:
                 native.native_library.cache_clear()
                 native.native_function.cache_clear()
             os.chdir(d)
-            with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
-                try:
-                    code = main(list(case.argv))
-                except SystemExit as exc:
-                    code = int(exc.code) if isinstance(exc.code, int) else 2
-                except BaseException as exc:  # a traceback is what this session hunts
-                    code = -1
-                    problems.append(f"traceback: {type(exc).__name__}: {exc}")
+            if case.process:
+                code = _run_process(case, d, out, err)
+            else:
+                with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+                    try:
+                        code = main(list(case.argv)) if case.call is None else _call(case.call)
+                    except SystemExit as exc:
+                        code = int(exc.code) if isinstance(exc.code, int) else 2
+                    except BaseException as exc:  # a traceback is what this session hunts
+                        code = -1
+                        problems.append(f"traceback: {type(exc).__name__}: {exc}")
         finally:
             os.chdir(cwd)
             for k, v in saved.items():
@@ -310,7 +569,9 @@ def run_case(case: Case) -> Outcome:
         lines = [ln for ln in text.splitlines() if ln.strip()]
         if code not in case.codes:
             problems.append(f"exit {code}, expected {' or '.join(map(str, case.codes))}")
-        if code != 0 and len(lines) != 1:
+        if case.closed_stdout and lines:
+            problems.append(f"{len(lines)} lines on stderr, expected none (nobody reads them)")
+        elif code != 0 and not case.closed_stdout and len(lines) != 1:
             problems.append(f"{len(lines)} lines on stderr, expected one")
         if "Traceback" in text:
             problems.append("a traceback on stderr")
@@ -332,9 +593,12 @@ def markdown(rows: list[tuple[Case, Outcome]]) -> str:
     head = ["# A hostile session", "",
             "Written by `python tests/hostile_cases.py --markdown docs/robustness.md`; `tests/test_hostile.py` asserts "
             "every row. Each case runs the command line in a fresh folder and is judged on: the exit code (0 success, "
-            "1 a failed run or broken artifacts, 2 bad input, 130 interrupted), one line on stderr starting with "
-            "`a4wd1: `, no traceback, no temporary file left, and the case's own check (a FIFO still a FIFO, a mode "
-            "kept, a symlink followed, ...). Ctrl-C and SIGTERM are tested with real signals in `tests/test_hostile.py`.", "",
+            "1 a failed run or broken artifacts, 2 bad input, 130 Ctrl-C, 141 the output's reader gone, 143 SIGTERM), one "
+            "line on stderr starting with `a4wd1: ` (none when the reader is gone), no traceback, no temporary file "
+            "left, and the case's own check (a FIFO still a FIFO, a mode kept, a symlink followed, a planted link's "
+            "target untouched, ...). Most cases run in-process; those that need a process of their own (an environment "
+            "read at start-up, a closed pipe, a real signal, a memory bound) run `python -m a4wd1_codegen`. "
+            "`tests/test_hostile.py` also sends Ctrl-C and SIGTERM to long runs.", "",
             f"**{ok} of {len(rows)} cases as expected.**", "",
             "| # | class | case | exit | stderr (first line) | verdict |", "|---|---|---|---|---|---|"]
     for i, (c, o) in enumerate(rows, 1):
