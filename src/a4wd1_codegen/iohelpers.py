@@ -53,12 +53,14 @@ FIGURE_FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
 TEMP_PREFIX = ".a4wd1-"
 
 
-def show(path: str | os.PathLike, width: int = 80) -> str:
-    """``path`` quoted for a message, its middle elided when it is longer than ``width``."""
+def show(path: str | os.PathLike, width: int = 120) -> str:
+    """``path`` quoted for a message, its middle elided when it is longer than ``width`` (the
+    file's own name kept whole when it is short enough)."""
     text = os.fspath(path) if isinstance(path, (str, os.PathLike)) else str(path)
     text = text if isinstance(text, str) else os.fsdecode(text)
     if len(text) > width:
-        text = f"{text[: width - 25]}...{text[-20:]} ({len(text)} characters)"
+        tail = max(20, min(len(os.path.basename(text)) + 1, width // 2))
+        text = f"{text[: width - tail - 5]}...{text[-tail:]} ({len(text)} characters)"
     return repr(text)
 
 
