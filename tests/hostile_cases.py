@@ -391,7 +391,7 @@ def cases() -> list[Case]:
     for command in ("manipulator", "tune", "validate", "report"):
         add(Case("outputs", f"{command} --out ''", (command, "--out", ""), (2,)))
     add(Case("outputs", "manipulator --out with a 300-character name", ("manipulator", "--out", "d" * 300, "--no-mujoco"),
-             (2,), check=_short_error()))
+             (2,), check=_short_error(250)))
     add(Case("outputs", "--plot under a file (afile/x.png)", SIM + ("--plot", "afile/x.png"), (2,), _file("afile", "x\n"),
              _says("'afile' is a file")))
     add(Case("outputs", "tune --out is a dangling symlink", ("tune", "--evals", "1", "--out", "dangling"), (2,),

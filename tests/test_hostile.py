@@ -98,3 +98,9 @@ def test_fuzz_the_command_line(scenario, duration, dt, plant, params, csv, plot)
     case = Case("fuzz", " ".join(argv), tuple(argv), (0, 1, 2), setup, only_named)
     out = run_case(case)
     assert not out.problems, f"{argv}: {out.problems}"
+
+
+def test_the_docs_list_every_case():
+    """docs/robustness.md is the session's table as it stands, and the run-time checks page counts it."""
+    assert f"of {len(CASES)} cases as expected.**" in (ROOT / "docs" / "robustness.md").read_text()
+    assert f"the {len(CASES)} hostile cases" in (ROOT / "docs" / "checks.md").read_text()
