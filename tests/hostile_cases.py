@@ -378,7 +378,8 @@ def cases() -> list[Case]:
                ("report", ("report", "--out", "o"), "report.md"))
     for command, argv, name in REPORTS:
         for kind in ("symlink", "fifo", "read-only", "folder"):
-            add(Case("outputs", f"{command}: {name} in --out is a {kind}{' file' if kind == 'read-only' else ''}", argv, (2,), _planted("o", kind, name),
+            what = "a read-only file" if kind == "read-only" else f"a {kind}"
+            add(Case("outputs", f"{command}: {name} in --out is {what}", argv, (2,), _planted("o", kind, name),
                      _kept("o", kind, name)))
     add(Case("outputs", "tune: a read-only tune.md with --force", ("tune", "--out", "o", "--evals", "1", "--force"), (0,),
              _planted("o", "read-only", "tune.md"), _mode("o/tune.md", 0o444)))
@@ -427,6 +428,9 @@ def cases() -> list[Case]:
     add(Case("environment", "the manifest has no components (the arm)", MM, (1,), _manifest(_del(("components",))), env=GEN))
     add(Case("environment", "the manifest has no file for the gripper's pose", MM, (1,),
              _manifest(_del(("models", "mobile_manipulator", "functions", "gripper_pose", "file"))), env=GEN))
+    add(Case("arguments", "validate --mu 0.6,0.6 (a floor twice)", ("validate", "--out", "v", "--mu", "0.6,0.6"), (2,)))
+    add(Case("bounded work", "validate --mu with 700 floors", ("validate", "--out", "v", "--mu",
+             ",".join(f"{0.3 + i * 0.001:g}" for i in range(700))), (2,), check=_short_error(250)))
     return C
 
 

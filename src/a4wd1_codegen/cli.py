@@ -45,6 +45,8 @@ from .studies.validate import BREAKAWAY_TOL, STRAIGHT_TOL, write_validation
 
 #: the report ``a4wd1 tune`` writes into its folder
 TUNE_REPORT = "tune.md"
+#: the most floors one ``a4wd1 validate`` takes
+MAX_VALIDATE_MUS = 8
 #: what argparse takes for a negative number rather than an option
 NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)(e[+-]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE)
 
@@ -188,6 +190,12 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
 
 def _cmd_validate(args: argparse.Namespace) -> int:
     mus = frictions(args.mu)
+    twice = sorted({m for m in mus if mus.count(m) > 1})
+    if twice:
+        raise InputError(f"--mu {show(args.mu)}: {', '.join(f'{m:g}' for m in twice)} given more than once; "
+                         "each floor is validated once")
+    if len(mus) > MAX_VALIDATE_MUS:
+        raise InputError(f"--mu: {len(mus)} floors; at most {MAX_VALIDATE_MUS} (each takes minutes of MuJoCo runs)")
     duration = None if args.duration is None else in_range(args.duration, "--duration", 3.0, 600.0, unit="s")
     v = write_validation(args.out, mus, duration, progress=not args.quiet)  # checks the folder before any run
     for mu, ex, eb in v.model_errors():
@@ -389,7 +397,11 @@ def main(argv: list[str] | None = None) -> int:
 
     _safe_text_streams()
     try:
-        args = build_parser().parse_args(argv)
+        try:
+            args = build_parser().parse_args(argv)
+        except SystemExit:  # --help, or a usage error: what went to stdout must reach its reader now
+            sys.stdout.flush()
+            raise
     except BrokenPipeError:  # --help into a closed pipe
         _drop_stdout()
         return BROKEN_PIPE

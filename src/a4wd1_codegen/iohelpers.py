@@ -38,8 +38,8 @@ import shutil
 import signal
 import stat
 import tempfile
+from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Callable, Iterable
 
 from .errors import InputError
 
@@ -339,7 +339,7 @@ class ReportFolder:
             shutil.rmtree(self._stage, ignore_errors=True)
             self._stage = None
 
-    def __enter__(self) -> "ReportFolder":
+    def __enter__(self) -> ReportFolder:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -346,8 +346,8 @@ def interruptible(call: Callable[[], Any]) -> Any:
                     raise
                 out = None
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        for number, handler in previous.items():
+            signal.signal(number, handler)
         if not caught:
             sys.stderr.write(held.getvalue())
     if caught:
