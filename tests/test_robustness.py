@@ -102,10 +102,15 @@ def test_runaway_torque_reported():
         a4.simulate("test4", duration=1.0, tau_limit=1e-3)
 
 
-def test_cli_failed_run_exits_1_without_traceback():
+def test_cli_failed_run_exits_1_without_traceback(tmp_path):
+    empty = tmp_path / "empty.toml"
+    empty.write_text("")
     res = subprocess.run([sys.executable, "-m", "a4wd1_codegen", "simulate", "--scenario", "test4", "--duration", "1",
-                          "--params", os.devnull], capture_output=True, text=True)
+                          "--params", str(empty)], capture_output=True, text=True)
     assert res.returncode == 2 and "needs a [robot] table" in res.stderr and "Traceback" not in res.stderr
+    res = subprocess.run([sys.executable, "-m", "a4wd1_codegen", "simulate", "--params", os.devnull],
+                         capture_output=True, text=True)  # a device is not a parameter file, even an empty one
+    assert res.returncode == 2 and "a character device, not a regular file" in res.stderr
 
 
 def test_no_half_written_files(tmp_path):
