@@ -337,17 +337,23 @@ def interruptible(call: Callable[[], Any]) -> Any:
         except ValueError:  # not the main thread: signals are the main thread's
             pass
     held = io.StringIO()
+    out = None
     try:
         with contextlib.redirect_stderr(held):
             try:
                 out = call()
-            except (RuntimeError, KeyboardInterrupt):  # in CasADi, or in Python around it
+            except RuntimeError:  # CasADi's failed call
                 if not caught:
                     raise
-                out = None
+    except KeyboardInterrupt:  # the note raised in Python, around or after CasADi's call
+        if not caught:
+            raise
     finally:
-        for number, handler in previous.items():
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, previous) if previous else None
+        for number, handler in previous.items():  # a signal from here on waits for its own handler
             signal.signal(number, handler)
+        if mask is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
         if not caught:
             sys.stderr.write(held.getvalue())
     if caught:
