@@ -39,7 +39,7 @@ MOTOR_STALL_TORQUE = 0.75  # N m
 #: mass [kg] and principal inertias [kg m^2] of a massless link that moves (the planar base's
 #: slides): MuJoCo refuses a moving body whose mass or inertia is below its mjMINVAL (1e-15); a
 #: slide only translates, so its inertia never enters M and its mass adds 1e-13 kg to the x and y
-#: entries (2e-13 at most: y's slide rides on x's), far under the 1e-10 to which tests/test_urdf.py
+#: entries (2e-13 at most: y's slide rides on x's), far under the 1e-10 to which tests/models/mobile_manipulator/test_urdf.py
 #: compares the tools' M with the model's. Links that never move (the floor, the tool frame on its fixed joint) carry
 #: explicit zeros.
 MASSLESS = 1e-13

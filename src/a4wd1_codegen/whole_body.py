@@ -59,7 +59,7 @@ class ManipulatorParams(ParamSet):
         link at the gripper point (``gripper_pose``) on a fixed joint. The wheels of a side are two
         joints here (the model's one coordinate per side turns both). What an independent
         rigid-body library loads to check the whole-body dynamics; MuJoCo, Pinocchio, yourdfpy and
-        PyBullet load it (tests/test_urdf.py).
+        PyBullet load it (tests/models/mobile_manipulator/test_urdf.py).
 
         * Inertials: every link has one. The planar base's two slides have no mass in the model;
           they carry :data:`~a4wd1_codegen.arm.MASSLESS` (1e-13 kg and kg m^2: MuJoCo refuses a

@@ -5,7 +5,7 @@ generated model's ``mass_matrix`` (``mobile_manipulator``), and its frame ``tool
 
 The URDF's planar base (x_G, y_G, theta) and its four wheel joints map to the model's nine
 coordinates by T (each side's two wheels turn together): M = T^T M_tool T, as in
-tests/test_manipulator.py. yourdfpy has no dynamics: its M is assembled here from its own parse
+tests/models/mobile_manipulator/test_manipulator.py. yourdfpy has no dynamics: its M is assembled here from its own parse
 (the links' inertials, the joints' axes and types) and its forward kinematics, by the geometric
 Jacobians (M = sum over the links of m Jv^T Jv + Jw^T I Jw)."""
 
