@@ -37,10 +37,17 @@ def test_signal_mid_run_exits_cleanly(tmp_path, sig, code, word):
     env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
     proc = subprocess.Popen([sys.executable, "-m", "a4wd1_codegen", "simulate", "--scenario", "test2",
                              "--duration", "2000", "--csv", "out.csv"], cwd=tmp_path, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(3.0)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert proc.stderr is not None
+    seen = b""
+    while b"test2 rk4 [" not in seen:  # mid-run: the progress bar has started (however busy the machine)
+        byte = proc.stderr.read(1)
+        assert byte, f"the run ended before its progress bar: {seen!r}"
+        seen += byte
+    time.sleep(0.5)
     proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
+    rest, rest_err = proc.communicate(timeout=60)
+    err = (seen + rest_err).decode()
     assert proc.returncode == code, err
     lines = [ln for ln in err.splitlines() if ln.strip()]
     # the progress bar (shown for long runs) redraws one line; the message then stands on its own
