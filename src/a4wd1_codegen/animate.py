@@ -26,6 +26,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from types import SimpleNamespace
@@ -184,8 +185,21 @@ def track_of(run: Any, robot: Any = None) -> Track:
 # --- the output ------------------------------------------------------------------------------------
 
 def ffmpeg_available() -> bool:
+    """An ffmpeg for the MP4 writer: ``$A4WD1_FFMPEG`` if set, else one on the PATH, else the one
+    the ``imageio-ffmpeg`` package ships (installed with the dev extras)."""
+    import matplotlib
     from matplotlib import animation
 
+    given = os.environ.get("A4WD1_FFMPEG")
+    if given:
+        matplotlib.rcParams["animation.ffmpeg_path"] = given
+    elif not shutil.which(str(matplotlib.rcParams["animation.ffmpeg_path"])):
+        try:  # optional: a static ffmpeg in a wheel
+            import imageio_ffmpeg
+
+            matplotlib.rcParams["animation.ffmpeg_path"] = imageio_ffmpeg.get_ffmpeg_exe()
+        except (ImportError, RuntimeError):
+            pass
     return bool(animation.writers.is_available("ffmpeg"))
 
 

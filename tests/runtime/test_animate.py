@@ -9,7 +9,6 @@ import csv
 import os
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -136,12 +135,11 @@ def test_mp4_without_ffmpeg_is_one_line_before_any_work(tmp_path, monkeypatch, p
     with pytest.raises(InputError, match=r"MP4 needs ffmpeg, which is not installed"):
         an.animate(tmp_path / "missing.csv", tmp_path / "run.mp4")  # the output is checked first
     # the command line, with no ffmpeg on the PATH: exit 2, one line, nothing simulated or written
-    env = {**os.environ, "PATH": str(tmp_path)}
-    t0 = time.monotonic()
+    env = {**os.environ, "A4WD1_FFMPEG": str(tmp_path / "no-ffmpeg")}
     r = cli("simulate", "--scenario", "test2", "--csv", str(tmp_path / "x.csv"), "--animate", str(tmp_path / "run.mp4"),
             env=env)
     assert r.returncode == 2 and "ffmpeg" in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
-    assert not (tmp_path / "x.csv").exists() and time.monotonic() - t0 < 60
+    assert not (tmp_path / "x.csv").exists()
     r = cli("animate", str(paper_csv), "--out", str(tmp_path / "run.mp4"), env=env)
     assert r.returncode == 2 and r.stderr.startswith("a4wd1: error: cannot write") and "ffmpeg" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "run.mp4").exists()
@@ -181,7 +179,6 @@ def test_other_file_types_are_refused(paper_csv, tmp_path):
         an.animate(42, tmp_path / "x.gif")
 
 
-@pytest.mark.skipif(not an.ffmpeg_available(), reason="ffmpeg is not installed: the MP4 writer cannot run here")
 def test_mp4_where_ffmpeg_is_installed(skid_run, tmp_path):
     a = an.animate(skid_run, tmp_path / "run.mp4", fps=10)
     assert a.path.stat().st_size > 1000 and a.frames == an.frame_count(DURATION, 10, 1.0)
