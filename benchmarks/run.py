@@ -92,7 +92,8 @@ def bench_derivation(reps: int) -> list[tuple[str, float, str]]:
         lm.form_lagranges_equations()
         lm.rhs()
 
-    return [("this pipeline: K → M, C, A, S, SᵀMS, Φ, Φ̇, torque law (`derive.core.constrained.derive_constrained`)", median_time(ours, reps), f"{reps}"),
+    return [("this pipeline: K → M, C, A, S, SᵀMS, Φ, Φ̇, torque law (`derive.core.constrained.derive_constrained`)",
+             median_time(ours, reps), f"{reps}"),
             ("sympy.physics.mechanics LagrangesMethod: equations + `rhs()` (accelerations and λ)", median_time(lagranges, reps), f"{reps}")]
 
 

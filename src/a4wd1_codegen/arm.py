@@ -210,7 +210,7 @@ class ArmParams(ParamSet):
         return self.as_vector()[4:].reshape(4, 2)
 
     @classmethod
-    def preset(cls, platform: Params | None = None) -> "ArmParams":
+    def preset(cls, platform: Params | None = None) -> ArmParams:
         """The documented assumption (module doc); its masses add up to the platform's m_m
         (the paper's 0.595 kg by default)."""
         m_m = (platform or Params.paper()).m_m

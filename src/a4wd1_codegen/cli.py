@@ -293,7 +293,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--mu", type=float, help=f"floor friction coefficient of a skid_steer plant (default {MU_ESTIMATE:g})")
     s.add_argument("--csv", type=FILE, help="write the samples to this CSV file")
     s.add_argument("--plot", type=FILE, help="write the figure to this PNG file")
-    s.add_argument("--animate", type=FILE, metavar="FILE", help="write the run's animation to this .gif (or .mp4 where ffmpeg is installed)")
+    s.add_argument("--animate", type=FILE, metavar="FILE",
+                   help="write the run's animation to this .gif (or .mp4 where ffmpeg is installed)")
     s.add_argument("--progress", action="store_true", help="show a progress bar")
     s.add_argument("--force", action="store_true", help="replace read-only output files")
     s.set_defaults(func=_cmd_simulate)
@@ -362,7 +363,8 @@ def build_parser() -> argparse.ArgumentParser:
     mm.add_argument("--out", default="out/manipulator", type=FOLDER)
     mm.add_argument("--duration", default=20.0, type=float, help="each run [s]")
     mm.add_argument("--no-mujoco", action="store_true", help="only the generated model's runs")
-    mm.add_argument("--mu", type=float, help=f"the floor's friction coefficient (default {MU_ESTIMATE:g}; the controller's estimate stays {MU_ESTIMATE:g})")
+    mm.add_argument("--mu", type=float, help=f"the floor's friction coefficient (default {MU_ESTIMATE:g}; "
+                    f"the controller's estimate stays {MU_ESTIMATE:g})")
 
     g0 = GripperTask()  # the flags' defaults are the task's
     mm.add_argument("--reach", type=float, default=g0.reach, help="the circle's centre ahead of F [m]")
@@ -382,7 +384,7 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _one_line(text: str) -> str:
+def _one_line(text: object) -> str:
     return " ".join(str(text).split()) or "(no message)"
 
 

@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import math
 import sys
+from collections.abc import Callable
 from functools import lru_cache
-from typing import Callable
 
 import casadi as ca
 import numpy as np

@@ -178,7 +178,7 @@ def check_output(path: str | os.PathLike, overwrite: bool | None = None, suffixe
     return p
 
 
-def atomic_write(path: str | os.PathLike, write: Callable[[str], None], overwrite: bool | None = None) -> None:
+def atomic_write(path: str | os.PathLike, write: Callable[[str], object], overwrite: bool | None = None) -> None:
     """Call ``write(tmp_path)`` on a temporary file beside the target, then rename it into place."""
     p = check_output(path, overwrite)
     try:

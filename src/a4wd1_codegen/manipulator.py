@@ -73,7 +73,7 @@ class GripperTask(ParamSet):
     NAMES: ClassVar[tuple[str, ...]] = contract.names(GRIPPER_TASK)
     WHAT: ClassVar[str] = "gripper task"
 
-    def still(self) -> "GripperTask":
+    def still(self) -> GripperTask:
         """The same task with the arm held in one pose relative to the path."""
         return replace(self, radius=0.0, sweep=0.0)
 

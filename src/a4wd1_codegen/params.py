@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import math
 import tomllib
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, ClassVar, Mapping
+from typing import Any, ClassVar
 
 from . import contract
 from .contract import (  # noqa: F401 - the contract's names, re-exported where callers find them
@@ -135,7 +136,7 @@ class Params(ParamSet):
         return yaw + spin / (2.0 * self.c**2) - cross**2 / self.m
 
     @classmethod
-    def paper(cls) -> "Params":
+    def paper(cls) -> Params:
         """The paper's Table 1, converted to SI here and nowhere else.
 
         The OCR lost the parameter column of Table 1; the values and units survive in order:
@@ -204,7 +205,7 @@ class RigidBodyParams(Params):
         return self.yaw_inertia, 2 * self.I_w, self.m_c * self.d + self.m_m * self.f_G
 
     @classmethod
-    def paper(cls) -> "RigidBodyParams":
+    def paper(cls) -> RigidBodyParams:
         """The paper preset, plus the two bodies' dimensions the paper does not give (assumptions):
         a = 0.095 m (a 19 cm wheelbase), and the yaw inertia of a 0.332 kg wheel of radius 6 cm
         and width 6 cm as a solid cylinder, m (3 r^2 + w^2)/12 = 3.98e-4 kg m^2."""
@@ -258,7 +259,7 @@ class SkidSteerParams(RigidBodyParams):
         return G0 * (self.m * self.a + mom) / (4 * self.a), G0 * (self.m * self.a - mom) / (4 * self.a)
 
     @classmethod
-    def paper(cls) -> "SkidSteerParams":
+    def paper(cls) -> SkidSteerParams:
         """The rigid-body preset plus mu = ``contract.MU_ESTIMATE`` (rubber on a typical indoor floor) and v_s = 0.003 m/s
         (assumptions; tests/models/skid_steer/test_skid_steer.py shows the results converge as v_s shrinks)."""
         return cls(**RigidBodyParams.paper().as_dict(), mu=MU_ESTIMATE, v_s=0.003)
@@ -307,7 +308,7 @@ class SkidControllerParams(ParamSet):
                              f"({self.model.mass_centre_offset:.4g} m), where a skid-steer robot turns about")
 
     @classmethod
-    def paper(cls) -> "SkidControllerParams":
+    def paper(cls) -> SkidControllerParams:
         """The recommended controller: the skid-steer preset as its model (its mu the estimate
         ``contract.MU_ESTIMATE``), the limits above."""
         return cls(SkidSteerParams.paper())
@@ -326,7 +327,7 @@ def listed(names: list[str] | tuple[str, ...], limit: int = LISTED_NAMES) -> str
     return ", ".join(shown) + (f" and {more} more" if more > 0 else "")
 
 
-def params_from_mapping(table: Mapping[str, Any], base: Params | None = None, where: str = "[robot]") -> Params:
+def params_from_mapping(table: Mapping[str, Any], base: Any = None, where: str = "[robot]") -> Any:
     """Override ``base`` (default: the paper preset) with the entries of ``table``."""
     base = Params.paper() if base is None else base
     unknown = sorted(set(table) - set(base.NAMES))
@@ -338,7 +339,7 @@ def params_from_mapping(table: Mapping[str, Any], base: Params | None = None, wh
     return base.replace(**dict(table))
 
 
-def load_params(path: str | Path, base: Params | None = None) -> Params:
+def load_params(path: str | Path, base: Any = None) -> Any:
     """Read a TOML file whose ``[robot]`` table overrides the paper preset (SI units).
 
     The file goes through :func:`~a4wd1_codegen.iohelpers.read_input`: a regular file of at most

@@ -4,7 +4,8 @@
 from __future__ import annotations
 
 import math
-from typing import ClassVar, Mapping
+from collections.abc import Mapping
+from typing import ClassVar
 
 import numpy as np
 
@@ -106,7 +107,7 @@ class ManipulatorParams(ParamSet):
         return "\n".join(parts) + "\n"
 
     @classmethod
-    def paper(cls) -> "ManipulatorParams":
+    def paper(cls) -> ManipulatorParams:
         """The skid-steer preset and the arm's documented assumption (``ArmParams.preset``)."""
         platform = SkidSteerParams.paper()
         return cls(platform, ArmParams.preset(platform))
@@ -157,7 +158,7 @@ class ManipulatorControllerParams(ParamSet):
         return np.concatenate([self.platform.as_vector(), [getattr(self.arm, n) for n in ARM_IN_P], rest])
 
     @classmethod
-    def paper(cls, robot: ManipulatorParams | None = None) -> "ManipulatorControllerParams":
+    def paper(cls, robot: ManipulatorParams | None = None) -> ManipulatorControllerParams:
         """The recommended controller, its model the robot's preset (or ``robot``)."""
         robot = ManipulatorParams.paper() if robot is None else robot
         return cls(SkidControllerParams(robot.platform), robot.arm)

@@ -26,7 +26,7 @@ def test_every_header_has_a_guard_and_documents_every_function():
         header = (generated_dir() / group["c_header"]).read_text()
         guard = re.search(r"#ifndef (\w+)\n#define \1\n", header)
         assert guard and header.rstrip().endswith(f"#endif /* {guard.group(1)} */")
-        for name, meta in group["functions"].items():
+        for meta in group["functions"].values():
             symbol = meta["c_symbol"]
             doc = header[:header.index(f"int {symbol}(const casadi_real** arg")].rsplit("/*", 1)[1]
             assert doc.lstrip(" \n*").startswith(f"{symbol}: ")

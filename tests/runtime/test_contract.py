@@ -174,7 +174,8 @@ def test_numpy_real_scalars_and_0d_arrays_pass_the_door_as_floats(value):
     ("1.0", "k = '1.0': must be a real number [m], not str"), (None, "k = None: must be a real number"),
     (float("nan"), "k = nan: must be finite [m]"), (np.float32("inf"), "k = inf: must be finite"),
     (-1.0, "k = -1.0: must be > 0 [m]"), (10**400, "too large for a float"),
-    (np.longdouble("1e400") if np.finfo(np.longdouble).maxexp > 1024 else 10**400, "too large for a float"), (np.array([1.0]), "not ndarray"),
+    (np.longdouble("1e400") if np.finfo(np.longdouble).maxexp > 1024 else 10**400, "too large for a float"),
+    (np.array([1.0]), "not ndarray"),
     (1e7, "outside the physical range"), (1e-12, "outside the physical range"),
 ])
 def test_the_door_refuses_with_one_line_naming_value_and_rule(value, words):
@@ -235,7 +236,8 @@ def test_every_class_refuses_non_numbers_with_the_same_message(cls, name, q, wha
     assert re.fullmatch(rf"{re.escape(what)} {re.escape(name)} = {re.escape(shown)}: {rule} \[{re.escape(q.unit)}\].*", msg), msg
 
 
-@pytest.mark.parametrize("cls, name, q, what", [f for f in REAL_FIELDS if f[2].rule], ids=[i for f, i in zip(REAL_FIELDS, REAL_IDS) if f[2].rule])
+@pytest.mark.parametrize("cls, name, q, what", [f for f in REAL_FIELDS if f[2].rule],
+                         ids=[i for f, i in zip(REAL_FIELDS, REAL_IDS) if f[2].rule])
 def test_every_sign_rule_is_named_with_its_unit(cls, name, q, what):
     bad = -1.0 if q.rule == ">= 0" else 0.0
     with pytest.raises(InputError) as exc:

@@ -402,7 +402,7 @@ def test_fmu_command_honours_cc_and_a_tmpdir_with_a_space(tmp_path, monkeypatch,
     assert md.coSimulation is not None and md.modelExchange is None
     res = fmpy.simulate_fmu(str(path), stop_time=0.1, output_interval=0.01, output=["x_F"])
     assert len(res) == 11
-    with pytest.raises(Exception):
+    with pytest.raises(Exception):  # noqa: B017 - FMPy raises a plain Exception for a kind the FMU lacks
         fmpy.simulate_fmu(str(path), fmi_type="ModelExchange", stop_time=0.1)
 
 
@@ -410,11 +410,10 @@ def test_fmu_command_honours_cc_and_a_tmpdir_with_a_space(tmp_path, monkeypatch,
 def test_fmu_compliance_checker_finds_no_problem(fmus, tmp_path):
     """FMU Manipulation Toolbox's checker (``fmutool -check``), where it is installed."""
     tool = shutil.which("fmutool") or (os.path.join(os.path.dirname(sys.executable), "fmutool"))
-    if not os.path.exists(tool):
-        pytest.skip("fmu-manipulation-toolbox is not installed (pip install fmu-manipulation-toolbox)")
+    assert os.path.exists(tool), "fmu-manipulation-toolbox is not installed (it is a dev extra)"
     import subprocess
 
-    for (name, version), path in fmus.items():
+    for (_name, version), path in fmus.items():
         res = subprocess.run([tool, "-input", str(path), "-check"], capture_output=True, text=True, timeout=300,
                              cwd=tmp_path)
         text = res.stdout + res.stderr

@@ -6,7 +6,8 @@
 The ``.casadi`` files must be refused with an error that names both versions and the way out,
 and the compiled C must load through ``casadi.external``, evaluate, give exact Jacobians and run
 a simulation (the derivatives' C is generated on first use with the pinned CasADi, which
-``tests/runtime/test_c_artifacts.py`` has done in the same cache before it runs this). Prints one JSON line of values that ``tests/runtime/test_c_artifacts.py`` compares with
+``tests/runtime/test_c_artifacts.py`` has done in the same cache before it runs this). Prints one JSON
+line of values that ``tests/runtime/test_c_artifacts.py`` compares with
 the pinned CasADi's; exits 1 with a message when anything is off.
 """
 

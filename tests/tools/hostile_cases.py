@@ -22,9 +22,9 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 #: a case: what the user typed, how the folder was prepared, the exit codes that are right
 Setup = Callable[[Path], dict]
@@ -330,7 +330,8 @@ def cases() -> list[Case]:
     # --- gains ----------------------------------------------------------------------------------------
     for v in ("nan", "inf", "abc", "1e308"):
         add(Case("gains", f"gains --kp {v}", ("gains", "--kp", v, "--kd", "1", "--ki", "1", "--gamma", "1"), (2,)))
-    add(Case("gains", "gains with k_d = 0 (unstable, still an answer)", ("gains", "--kp", "1", "--kd", "0", "--ki", "1", "--gamma", "1"), (0,)))
+    add(Case("gains", "gains with k_d = 0 (unstable, still an answer)",
+             ("gains", "--kp", "1", "--kd", "0", "--ki", "1", "--gamma", "1"), (0,)))
     # --- environment -------------------------------------------------------------------------------------
     add(Case("environment", "A4WD1_GENERATED is a file", SIM + ("--backend", "casadi"), (1,), _file("f.txt", "x"),
              env=(("A4WD1_GENERATED", "{d}/f.txt"),)))

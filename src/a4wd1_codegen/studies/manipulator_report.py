@@ -209,8 +209,9 @@ def report_markdown(runs: dict[str, ManipulatorResult], figs: dict[str, str], du
 
 The platform (skid-steer model, floor mu = {mu:g}, the controller's estimate {MU_ESTIMATE:g}) tracks the paper's
 ellipse (1 m x 0.6 m, 20 s) under the skid-steer controller; the gripper follows a world path
-carried along the platform's desired path: {task.describe()} (the base yaw follows the sweep). The arm: closed-loop inverse kinematics on a joint reference and computed torque on
-the whole-body model's arm rows. "Compensated": the platform's controller knows where the arm
+carried along the platform's desired path: {task.describe()} (the base yaw follows the sweep).
+The arm: closed-loop inverse kinematics on a joint reference and computed torque on the
+whole-body model's arm rows. "Compensated": the platform's controller knows where the arm
 is (mass centre, yaw inertia) and feeds its reaction forward. Errors after the first 5 s of {duration:g} s.
 
 {table(runs)}

@@ -179,12 +179,14 @@ def models_section(out: Path | Callable[[str], Path], backend: str = "c", done: 
           "(`derive/models/`); the controller is built on the model it is given. Plant and controller parameters:",
           f"the paper preset, with a = {pr.a} m and I_wz = {pr.I_wz:.4g} kg m² for the rigid body.", "",
           "| | lumped (39) | rigid body |", "|---|---|---|",
-          f"| yaw inertia about G [kg m²] | I = I_c + 4 I_w = {pp.I:.4g} | I_c + 4 m_w (a² + l²) + 4 I_wz + m_m f_G² = {pr.yaw_inertia:.4g} ({pr.yaw_inertia / pp.I:.1f}×) |",
+          f"| yaw inertia about G [kg m²] | I = I_c + 4 I_w = {pp.I:.4g} | "
+          f"I_c + 4 m_w (a² + l²) + 4 I_wz + m_m f_G² = {pr.yaw_inertia:.4g} ({pr.yaw_inertia / pp.I:.1f}×) |",
           f"| SᵀMS [kg m²] | [[{Sp[0, 0]:.4g}, {Sp[0, 1]:.4g}], [{Sp[1, 0]:.4g}, {Sp[1, 1]:.4g}]] | "
           f"[[{Sr[0, 0]:.4g}, {Sr[0, 1]:.4g}], [{Sr[1, 0]:.4g}, {Sr[1, 1]:.4g}]] |",
           f"| bias n = κ [φ̇_L(φ̇_R − φ̇_L), φ̇_R(φ̇_L − φ̇_R)], κ [kg m²] | m_c d r³/L² = {_bias_coefficient(Fp, pp.as_vector()):.4g} | "
           f"(m_c d + m_m f_G) r³/L² = {_bias_coefficient(Fr, pr.as_vector()):.4g} |",
-          f"| torque for the ellipse, Test 2 gains, matched controller | {tau_stats(runs['test2'])} | {tau_stats(runs['test2-rigid-matched'])} |",
+          f"| torque for the ellipse, Test 2 gains, matched controller | {tau_stats(runs['test2'])} | "
+          f"{tau_stats(runs['test2-rigid-matched'])} |",
           "", "Tracking when the paper's lumped controller drives the rigid-body plant (model mismatch):", "",
           "| scenario | max \\|e\\| | final \\|e\\| | max \\|τ\\| |", "|---|---|---|---|"]
     for name in ("test2", "test2-rigid", "test3", "test3-rigid"):
