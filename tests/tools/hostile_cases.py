@@ -625,7 +625,7 @@ def markdown(rows: list[tuple[Case, Outcome]]) -> str:
             f"**{ok} of {len(rows)} cases as expected.**", "",
             "| # | class | case | exit | stderr (first line) | verdict |", "|---|---|---|---|---|---|"]
     for i, (c, o) in enumerate(rows, 1):
-        msg = o.stderr.replace("|", "\\|")
+        msg = o.stderr.replace("|", "\\|").replace("[", "\\[")
         if len(msg) > 140:
             msg = msg[:137] + "..."
         verdict = "ok" if not o.problems else "**" + "; ".join(o.problems).replace("|", "\\|") + "**"
