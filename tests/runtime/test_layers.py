@@ -97,9 +97,13 @@ def test_no_import_cycles():
     assert not cycles, "\n".join(cycles)
 
 
+#: the entry point, which loads the CLI only after it has put handlers on Ctrl-C and SIGTERM
+ENTRY = "__main__"
+
+
 def test_no_import_of_the_package_inside_a_function():
     hidden = [f"{mod} imports {dst} inside a function (line {line})"
-              for mod, deps in _graph().items() for dst, at_top, line in deps if not at_top]
+              for mod, deps in _graph().items() if mod != ENTRY for dst, at_top, line in deps if not at_top]
     assert not hidden, "\n".join(hidden)
 
 
