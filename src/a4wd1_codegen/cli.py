@@ -24,7 +24,7 @@ from .iohelpers import (
     check_output,
     prepare_folder,
 )
-from .manipulator import GripperTask
+from .manipulator import STEP, GripperTask, ManipulatorParams, whole_body_step
 from .plan import plan_run
 from .plots import plot_run
 from .scenarios import SCENARIOS
@@ -160,7 +160,15 @@ def _cmd_manipulator(args: argparse.Namespace) -> int:
 
     task = GripperTask(**{k: getattr(args, k) for k in ("reach", "height", "radius", "sweep", "period", "pitch")})
     mu = None if args.mu is None else friction(args.mu, "--mu")
-    runs = write_report(args.out, duration, mujoco=not args.no_mujoco, task=task, mu=mu)
+    robot = ManipulatorParams.paper() if mu is None else ManipulatorParams.paper().replace(mu=mu)
+    dt = whole_body_step(robot, args.dt)  # a step beyond RK4's limit on this floor: refused before any work
+    print(f"whole-body model: RK4 step {dt:g} s" + ("" if args.dt is not None else
+          f" (the default on a floor of mu = {robot.platform.mu:g}: h |lambda| <= 2 on the friction's fastest mode)"))
+    token = STEP.set(dt)
+    try:
+        runs = write_report(args.out, duration, mujoco=not args.no_mujoco, task=task, mu=mu)
+    finally:
+        STEP.reset(token)
     for name, r in runs.items():
         m = r.metrics()
         print(f"{r.label or name}: " + ", ".join(f"{h} {m[k]:.2f}" for k, h in METRIC_NAMES[:4]))
@@ -256,6 +264,8 @@ def build_parser() -> argparse.ArgumentParser:
     mm.add_argument("--duration", default=20.0, type=float, help="each run [s]")
     mm.add_argument("--no-mujoco", action="store_true", help="only the generated model's runs")
     mm.add_argument("--mu", type=float, help=f"the floor's friction coefficient (default {MU_ESTIMATE:g}; the controller's estimate stays {MU_ESTIMATE:g})")
+    mm.add_argument("--dt", type=float, help="RK4 step of the whole-body model's runs [s] (default 0.001, or smaller "
+                    "where the floor's friction needs it; a step beyond RK4's stability limit is refused)")
 
     g0 = GripperTask()  # the flags' defaults are the task's
     mm.add_argument("--reach", type=float, default=g0.reach, help="the circle's centre ahead of F [m]")

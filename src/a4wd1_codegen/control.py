@@ -17,13 +17,14 @@ of F, the torque law of eq. (60) on the measured heading and wheel rates.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
 from .artifacts import load
-from .errors import InputError
+from .checks import positive, real_number, real_vector
+from .contract import MAX_MAGNITUDE
+from .errors import InputError, SimulationError
 from .gains import Gains
 from .native import native_function
 from .params import Params
@@ -42,17 +43,15 @@ STATE = ("x_G", "y_G", "theta", "phi_R", "phi_L", "dx_G", "dy_G", "dtheta", "dph
 
 
 def _vector(name: str, value: Any, n: int) -> np.ndarray:
-    if isinstance(value, (str, bytes)) or value is None:
-        raise InputError(f"{name} = {value!r}: expected {n} real numbers")
-    try:
-        arr = np.ascontiguousarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} = {value!r}: expected {n} real numbers") from None
-    if arr.shape != (n,):
-        raise InputError(f"{name} has shape {arr.shape}: expected ({n},)")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{name} = {arr.tolist()}: must be finite")
-    return arr
+    """``value`` as ``n`` real finite numbers (:func:`checks.real_vector`), each within the range the
+    models are checked for (+-:data:`~a4wd1_codegen.contract.MAX_MAGNITUDE`, SI)."""
+    arr = real_vector(value, name, n)
+    big = np.abs(arr) > MAX_MAGNITUDE
+    if big.any():
+        k = int(np.argmax(big))
+        raise InputError(f"{name}[{k}] = {arr[k]:g}: outside the range +-{MAX_MAGNITUDE:g} (SI) that the "
+                         "models are checked for")
+    return np.ascontiguousarray(arr)
 
 
 class Controller:
@@ -115,9 +114,11 @@ class Controller:
         """The torques ``[tau_R, tau_L]`` [N m] for the measured state ``x`` and ``ref = [y_d; dy_d; ddy_d]``
         (the mobile manipulator's: the whole-body state, the reference with the gripper's path, and
         the servos' torques after the sides'); the controller's state advances by ``dt``."""
+        t = real_number(t, "t", unit="s", what="", magnitude=None)
         tau, zd = self.evaluate(x, ref)
         if not np.all(np.isfinite(tau)):
-            raise InputError(f"controller {self.name}: non-finite torque {tau.tolist()} at t = {t} s")
+            raise SimulationError(f"controller {self.name} at t = {t:g} s: non-finite torque {tau.tolist()} "
+                                  "from a finite state and reference")
         self.z = self.z + self.dt * zd
         return tau
 
@@ -138,6 +139,5 @@ def make_controller(name: str, params: Params | None = None, gains: Gains | None
     gains = DEFAULT_GAINS if gains is None else gains
     if not isinstance(gains, Gains):
         raise InputError(f"gains = {gains!r}: expected a Gains")
-    if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) or dt <= 0:
-        raise InputError(f"dt = {dt!r}: must be a finite number > 0 [s]")
-    return Controller(name, params, gains, float(dt), backend)
+    dt = positive(dt, "dt")
+    return Controller(name, params, gains, dt, backend)

@@ -30,7 +30,9 @@ RK4_MARGIN = 2.0
 def fastest_rate(plant: Params) -> float:
     """|lambda|_max [1/s] of the plant's open-loop dynamics at rest with the wheels not slipping,
     where the friction law is steepest (mu N / v_s): the mode that bounds an explicit step.
-    Zero for the constrained models (no friction)."""
+    Zero for the constrained models (no friction). ``plant``: any unconstrained model's
+    parameters (``SkidSteerParams``, ``ManipulatorParams``); the whole body is taken at its
+    coordinates' zero, the arm stretched out ahead, where the front wheels carry the most load."""
     if plant.CONSTRAINED:
         return 0.0
     return _fastest_rate(plant.MODEL, tuple(plant.as_vector().tolist()))
@@ -42,7 +44,7 @@ def _jacobian_at_rest(model: str) -> ca.Function:
     fd = load("casadi", model=model)["forward_dynamics"]
     x = ca.MX.sym("x", fd.size1_in(0))
     p = ca.MX.sym("p", fd.size1_in(2))
-    J = ca.jacobian(fd(x, ca.DM.zeros(2), p), x)
+    J = ca.jacobian(fd(x, ca.DM.zeros(fd.size1_in(1)), p), x)
     return ca.Function("J", [p], [ca.substitute(J, x, ca.DM.zeros(fd.size1_in(0)))])
 
 
@@ -66,8 +68,14 @@ def default_step(scn: Scenario, plant: Params, lam: float | None = None) -> floa
     friction needs it for RK4 (h |lambda| <= 2); ``lam``: the fastest rate to use instead of the
     plant's (the worst of a Monte Carlo's plants)."""
     lam = fastest_rate(plant) if lam is None else lam
-    if lam == 0.0 or scn.dt * lam <= RK4_MARGIN:
-        return scn.dt
+    return stable_step(scn.dt, lam)
+
+
+def stable_step(nominal: float, lam: float) -> float:
+    """``nominal``, or a smaller round step (1, 2 or 5 x 10^k s) where the fastest mode ``lam``
+    [1/s] needs it for RK4 (h |lambda| <= :data:`RK4_MARGIN`)."""
+    if lam == 0.0 or nominal * lam <= RK4_MARGIN:
+        return nominal
     return round_step(RK4_MARGIN / lam)
 
 
@@ -95,13 +103,14 @@ def time_grid(T: float, h: float) -> tuple[int, float]:
     return n, (h if abs(n * h - T) <= 1e-9 * T else T / n)
 
 
-def check_rk4_step(h: float, lam: float, what: str, default: float | None = None) -> None:
-    """Refuse an RK4 step beyond the stability limit of the fastest mode ``lam`` [1/s] of ``what``."""
+def check_rk4_step(h: float, lam: float, what: str, default: float | None = None,
+                   fix: str = "use a smaller --dt or --method cvodes", name: str = "dt") -> None:
+    """Refuse an RK4 step beyond the stability limit of the fastest mode ``lam`` [1/s] of ``what``;
+    the message names the step as ``name`` and ends with ``fix``."""
     if h * lam > RK4_LIMIT:
         hint = f" (default {default:g} s)" if default is not None else ""
-        raise InputError(f"dt = {h:g} s is too large for RK4 on {what}: its friction's fastest mode is "
-                         f"{lam:.4g} 1/s, so RK4 needs dt < {RK4_LIMIT / lam:.3g} s{hint}; "
-                         "use a smaller --dt or --method cvodes")
+        raise InputError(f"{name} = {h:g} s is too large for RK4 on {what}: its friction's fastest mode is "
+                         f"{lam:.4g} 1/s, so RK4 needs {name} < {RK4_LIMIT / lam:.3g} s{hint}; {fix}")
 
 
 #: requests below this many bytes are not checked against the available memory

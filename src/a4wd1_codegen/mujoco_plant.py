@@ -21,6 +21,15 @@ The robot:
 Solver settings (the reasons are in the README's validation section): elliptic friction cone,
 ``impratio`` 10 (stiffer friction, less creep below breakaway), Newton solver, the
 ``implicitfast`` integrator, contact ``solref`` (0.004 s, damping ratio 1), time step 0.25 ms.
+
+Both robots check what they are given, the same way (:func:`plant_torques`, :func:`plant_pose`):
+the torques a real vector of the plant's size, finite and within :data:`MAX_TORQUE` (otherwise a
+:class:`SimulationError` at the robot's time, before the physics sees them: MuJoCo would replace
+a bad torque by zero); a step's duration a finite number > 0; a pose finite and within the
+models' range; the integrator's step within what the physics integrates (MuJoCo's time step in
+[:data:`MIN_TIMESTEP`, :data:`MAX_TIMESTEP`], the models' RK4 substep within RK4's stability
+limit on the friction's fastest mode). A run that MuJoCo finds unstable, or whose model state
+leaves the finite numbers, stops with a :class:`SimulationError` naming the time.
 """
 
 from __future__ import annotations
@@ -33,8 +42,12 @@ import casadi as ca
 import numpy as np
 
 from .arm import JOINTS as ARM_JOINTS
+from .arm import ArmParams
 from .artifacts import load
-from .errors import InputError
+from .checks import positive, real_vector
+from .contract import MAX_MAGNITUDE
+from .engine import check_rk4_step, fastest_rate, stable_step
+from .errors import InputError, SimulationError
 from .params import Params, SkidSteerParams
 from .whole_body import ManipulatorParams
 
@@ -42,7 +55,53 @@ from .whole_body import ManipulatorParams
 TIMESTEP = 2.5e-4
 #: contact time constant [s] and damping ratio
 SOLREF = (0.004, 1.0)
+#: MuJoCo's time steps [s]: above SOLREF[0] / 2 MuJoCo softens the contacts to two steps per time
+#: constant (another contact model); below 1 us the 0.2 s settling of ``reset`` alone takes 2e5 steps
+MIN_TIMESTEP, MAX_TIMESTEP = 1e-6, SOLREF[0] / 2
+#: the models' RK4 substep [s] by default, or a smaller round one where the friction needs it
+SUBSTEP = 2e-4
+#: the most RK4 substeps one ``ModelRobot.step`` takes
+MAX_SUBSTEPS = 10**6
+#: bound on any torque a plant takes [N m]: no motor of a robot in the models' range comes near it,
+#: so a larger one is a controller's fault (the validation stops a run there too)
+MAX_TORQUE = 1e3
 WHEELS = (("R", "front"), ("R", "rear"), ("L", "front"), ("L", "rear"))
+
+
+def plant_torques(tau, size: int, t: float, who: str) -> np.ndarray:
+    """``tau`` as ``size`` floats for a plant at time ``t``: not ``size`` real numbers, an
+    :class:`InputError`; not finite or beyond :data:`MAX_TORQUE`, a :class:`SimulationError`
+    naming the time (the plant never sees it)."""
+    try:
+        arr = np.asarray(tau)
+    except (ValueError, TypeError) as exc:
+        raise InputError(f"{who}: tau is not an array of numbers ({exc})") from None
+    if arr.size != size or sum(n != 1 for n in arr.shape) > 1:
+        raise InputError(f"{who}: tau has shape {arr.shape}, expected ({size},): "
+                         + ("[tau_R, tau_L]" if size == 2 else "[tau_R, tau_L, tau_psi, tau_alpha, tau_beta, tau_gamma]"))
+    if arr.dtype.kind not in "iuf":
+        raise InputError(f"{who}: tau = {arr.reshape(-1).tolist()!r:.60}: must be real numbers, not {arr.dtype} entries")
+    arr = arr.astype(float).reshape(-1)
+    bad = ~np.isfinite(arr) | (np.abs(arr) > MAX_TORQUE)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise SimulationError(f"{who} at t = {t:.6g} s: torque tau[{k}] = {arr[k]:g} N m is "
+                              f"{'not finite' if not np.isfinite(arr[k]) else 'beyond the bound'}: a plant takes "
+                              f"finite torques within +-{MAX_TORQUE:g} N m (the controller's output is wrong)")
+    return arr
+
+
+def plant_pose(pose, who: str) -> tuple[float, float, float]:
+    """``(x_G, y_G, theta)``: three real finite numbers within the models' range (+-1e6, SI)."""
+    v = real_vector(pose, f"{who}: pose", 3, ("x_G", "y_G", "theta"))
+    if np.abs(v).max() > MAX_MAGNITUDE:
+        raise InputError(f"{who}: pose = {v.tolist()}: each entry must be within +-{MAX_MAGNITUDE:g} (m, rad)")
+    return float(v[0]), float(v[1]), float(v[2])
+
+
+def plant_step(duration, who: str) -> float:
+    """A step's duration [s]: a finite number > 0."""
+    return positive(duration, f"{who}: duration")
 
 
 def _mujoco():
@@ -163,10 +222,24 @@ class MujocoRobot:
     arm: Any = None
 
     def __post_init__(self) -> None:
+        if not isinstance(self.params, SkidSteerParams):
+            raise InputError(f"params = {type(self.params).__name__} object: the MuJoCo robot needs SkidSteerParams")
+        if self.arm is not None:
+            if not isinstance(self.arm, ArmParams):
+                raise InputError(f"arm = {type(self.arm).__name__} object: expected ArmParams or None")
+            ManipulatorParams(self.params, self.arm)  # the whole robot's rules: the arm's masses are m_m
+        ts = positive(self.timestep, "timestep")
+        if not MIN_TIMESTEP <= ts <= MAX_TIMESTEP:
+            raise InputError(f"timestep = {ts:g} s: MuJoCo's step must be in [{MIN_TIMESTEP:g}, {MAX_TIMESTEP:g}] s "
+                             f"(at most half the contacts' time constant {SOLREF[0]:g} s; default {TIMESTEP:g} s)")
+        self.timestep = ts
         mj = _mujoco()
         self._mj = mj
         self.model = mj.MjModel.from_xml_string(mjcf(self.params, self.timestep, arm=self.arm))
+        # an unstable step is reported (SimulationError), not silently restarted from the model's origin
+        self.model.opt.disableflags |= int(mj.mjtDisableBit.mjDSBL_AUTORESET)
         self.data = mj.MjData(self.model)
+        self._goal = 0.0
 
         def address(name: str) -> tuple[int, int]:
             j = mj.mj_name2id(self.model, mj.mjtObj.mjOBJ_JOINT, name)
@@ -181,18 +254,27 @@ class MujocoRobot:
     def reset(self, pose=(0.0, 0.0, 0.0), q_a=None) -> None:
         """Put G at (x, y) with heading theta, at rest, the wheels on the floor (settled for 0.2 s);
         with an arm, its joints at ``q_a`` (held while the contacts settle)."""
-        x, y, th = (float(v) for v in pose)
+        x, y, th = plant_pose(pose, "MujocoRobot.reset")
         mj = self._mj
-        qa = np.zeros(len(self._qa)) if q_a is None else np.asarray(q_a, dtype=float)
+        if q_a is not None and not self._qa:
+            raise InputError("MujocoRobot.reset: q_a given, but this MuJoCo robot has no arm")
+        qa = np.zeros(len(self._qa)) if q_a is None else real_vector(q_a, "MujocoRobot.reset: q_a", len(self._qa),
+                                                                         ARM_JOINTS)
+        if np.abs(qa).max(initial=0.0) > 2 * math.pi:
+            raise InputError(f"MujocoRobot.reset: q_a = {qa.tolist()}: each joint angle must be within +-2 pi rad")
         mj.mj_resetData(self.model, self.data)
         self.data.qpos[0:3] = [x, y, self.params.r]
         self.data.qpos[3:7] = [math.cos(th / 2), 0.0, 0.0, math.sin(th / 2)]
         self.data.ctrl[:] = 0.0
         n = int(round(0.2 / self.timestep))  # let the contacts settle under gravity
-        for _ in range(n):
-            self.data.qpos[self._qa] = qa
-            self.data.qvel[self._va] = 0.0
-            mj.mj_step(self.model, self.data)
+
+        def settle() -> None:
+            for _ in range(n):
+                self.data.qpos[self._qa] = qa
+                self.data.qvel[self._va] = 0.0
+                mj.mj_step(self.model, self.data)
+
+        self._guarded(settle, " while its wheels settle on the floor (reset)")
         z = float(self.data.qpos[2])
         mj.mj_resetData(self.model, self.data)
         self.data.qpos[0:3] = [x, y, z]
@@ -200,6 +282,27 @@ class MujocoRobot:
         self.data.qpos[7:] = 0.0  # the hinges
         self.data.qpos[self._qa] = qa
         mj.mj_forward(self.model, self.data)
+        self._goal = float(self.data.time)
+
+    def _guarded(self, steps, when: str) -> None:
+        """Run ``steps`` (MuJoCo steps) with MuJoCo's warnings caught: a warning that the
+        simulation is unstable (positions, velocities or accelerations not finite or huge), a
+        :class:`SimulationError` naming the time."""
+        mj = self._mj
+        said: list[str] = []
+        previous = mj.get_mju_user_warning()
+        mj.set_mju_user_warning(said.append)
+        try:
+            steps()
+        finally:
+            mj.set_mju_user_warning(previous)
+        bad = [w for w in (mj.mjtWarning.mjWARN_BADQPOS, mj.mjtWarning.mjWARN_BADQVEL, mj.mjtWarning.mjWARN_BADQACC,
+                           mj.mjtWarning.mjWARN_BADCTRL) if self.data.warning[int(w)].number > 0]
+        if bad or not np.all(np.isfinite(self.data.qpos)) or not np.all(np.isfinite(self.data.qvel)):
+            what = " ".join(said[0].split()) if said else "its state is not finite"
+            raise SimulationError(f"the MuJoCo robot became unstable{when} by t = {self.data.time:.6g} s "
+                                  f"(MuJoCo: {what}): the robot's parameters or the time step "
+                                  f"{self.timestep:g} s are beyond what MuJoCo integrates")
 
     @property
     def time(self) -> float:
@@ -220,13 +323,27 @@ class MujocoRobot:
 
     def step(self, tau, duration: float) -> None:
         """Hold the side torques ``tau = [tau_R, tau_L]`` [N m] for ``duration`` [s] (each wheel gets
-        half); with an arm, the servos' torques follow in ``tau``."""
-        tR, tL = float(tau[0]), float(tau[1])
+        half); with an arm, the servos' torques follow in ``tau``. ``duration``: at least one time
+        step; the robot's clock follows the requested times (whole time steps, the rounding not
+        accumulating)."""
+        who = "MujocoRobot.step"
+        duration = plant_step(duration, who)
+        if duration < self.timestep * (1 - 1e-9):
+            raise InputError(f"{who}: duration = {duration:g} s is shorter than the MuJoCo robot's time step "
+                             f"{self.timestep:g} s")
+        tau = plant_torques(tau, 2 + len(self._arm_act), self.time, "the MuJoCo robot")
+        tR, tL = tau[0], tau[1]
         self.data.ctrl[:4] = [tR / 2, tR / 2, tL / 2, tL / 2]
-        self.data.ctrl[self._arm_act] = np.asarray(tau, dtype=float)[2:2 + len(self._arm_act)]
-        n = max(1, int(round(duration / self.timestep)))
-        for _ in range(n):
-            self._mj.mj_step(self.model, self.data)
+        self.data.ctrl[self._arm_act] = tau[2:]
+        self._goal += duration
+        n = max(1, int(round((self._goal - self.data.time) / self.timestep)))
+        mj, model, data = self._mj, self.model, self.data
+
+        def steps() -> None:
+            for _ in range(n):
+                mj.mj_step(model, data)
+
+        self._guarded(steps, "")
 
     def tool_position(self) -> np.ndarray:
         """The arm's tool point in the world as MuJoCo places it (independent of the generated kinematics)."""
@@ -245,16 +362,30 @@ class ModelRobot:
     ``ManipulatorParams``: the whole body's 18 states and 6 torques, started by ``set_state``). The
     state is always given in the skid-steer layout; for the constrained models theta =
     c (phi_R - phi_L) and the pose rates follow from the wheel rates (eq. 12).
+
+    ``substep``: by default :data:`SUBSTEP`, or a smaller round step where the model's friction
+    needs it (``engine.stable_step``); a given one beyond RK4's stability limit on the friction's
+    fastest mode is refused (``engine.check_rk4_step``).
     """
 
-    def __init__(self, params, substep: float = 2e-4, backend: str = "casadi"):
+    def __init__(self, params, substep: float | None = None, backend: str = "casadi"):
         if not isinstance(params, (Params, ManipulatorParams)):
-            raise InputError(f"params = {params!r}: expected a Params object")
-        self.params, self.substep = params, float(substep)
+            raise InputError(f"params = {type(params).__name__} object: expected a Params object "
+                             "(SkidSteerParams, RigidBodyParams, Params or ManipulatorParams)")
+        lam = fastest_rate(params)
+        default = stable_step(SUBSTEP, lam)
+        if substep is None:
+            substep = default
+        else:
+            substep = positive(substep, "substep")
+            check_rk4_step(substep, lam, f"the {params.MODEL} model", default, fix="use a smaller substep",
+                           name="substep")
+        self.params, self.substep = params, substep
         F = load(backend, model=params.MODEL)
         fd = F["forward_dynamics"]
         n = params.n_state
-        x, tau, h = ca.MX.sym("x", n), ca.MX.sym("tau", fd.size1_in(1)), ca.MX.sym("h")
+        self._n_tau = fd.size1_in(1)
+        x, tau, h = ca.MX.sym("x", n), ca.MX.sym("tau", self._n_tau), ca.MX.sym("h")
         p = ca.DM(params.as_vector())
         k1 = fd(x, tau, p)
         k2 = fd(x + h / 2 * k1, tau, p)
@@ -267,7 +398,7 @@ class ModelRobot:
         self._t = 0.0
 
     def reset(self, pose=(0.0, 0.0, 0.0)) -> None:
-        x, y, th = (float(v) for v in pose)
+        x, y, th = plant_pose(pose, "ModelRobot.reset")
         self.x = np.zeros(self.params.n_state)
         if self.params.CONSTRAINED:
             half = th / (2 * self.params.c)
@@ -278,10 +409,11 @@ class ModelRobot:
 
     def set_state(self, x) -> None:
         """Start from the state ``x`` (the model's own layout), at t = 0."""
-        x = np.asarray(x, dtype=float).reshape(-1)
-        if x.shape != self.x.shape or not np.all(np.isfinite(x)):
-            raise InputError(f"state {x.tolist()}: expected {self.x.size} finite numbers")
-        self.x, self._t = x.copy(), 0.0
+        v = real_vector(x, "ModelRobot.set_state: x", self.x.size)
+        if np.abs(v).max() > MAX_MAGNITUDE:
+            raise InputError(f"ModelRobot.set_state: x has an entry of magnitude {np.abs(v).max():g}: each must be "
+                             f"within +-{MAX_MAGNITUDE:g} (SI)")
+        self.x, self._t = v.copy(), 0.0
 
     @property
     def time(self) -> float:
@@ -296,10 +428,21 @@ class ModelRobot:
         return np.array([q[0], q[1], th, q[2], q[3], G_dot[0], G_dot[1], G_dot[2], dl[0], dl[1]])
 
     def step(self, tau, duration: float) -> None:
-        n = max(1, int(math.ceil(duration / self.substep - 1e-9)))
+        """Hold ``tau`` (the model's torques: [tau_R, tau_L], the servos' after them on the whole
+        body) for ``duration`` [s], in RK4 substeps of at most ``substep``."""
+        duration = plant_step(duration, "ModelRobot.step")
+        tau = plant_torques(tau, self._n_tau, self._t, f"the {self.params.MODEL} model")
+        ratio = duration / self.substep
+        if ratio > MAX_SUBSTEPS:
+            raise InputError(f"ModelRobot.step: duration = {duration:g} s needs {ratio:.3g} substeps of {self.substep:g} s, "
+                             f"more than {MAX_SUBSTEPS:.0e} in one step: shorten the step")
+        n = max(1, int(math.ceil(ratio - 1e-9)))
         f = self._hold.get(n)
         if f is None:
             f = self._hold[n] = self._rk4.fold(n)
-        self.x = np.asarray(f(self.x, np.asarray(tau, dtype=float), duration / n)).reshape(-1)
+        x = np.asarray(f(self.x, tau, duration / n)).reshape(-1)
+        if not np.all(np.isfinite(x)):
+            raise SimulationError(f"the {self.params.MODEL} model diverged between t = {self._t:.6g} and "
+                                  f"{self._t + duration:.6g} s (its state is no longer finite)")
+        self.x = x
         self._t += duration
-

@@ -22,8 +22,10 @@ MODEL = "mobile_manipulator"
 class ManipulatorParams(ParamSet):
     """The whole robot: the skid-steer platform and the arm. The arm's masses must add up to the
     platform's m_m (the paper lumps the arm into m_m at F; the whole-body model gives the
-    turntable what the links leave of it). :meth:`replace` takes the platform's and the arm's
-    parameters by name."""
+    turntable what the links leave of it), and each of its three links has a mass (a massless
+    link leaves its joint without inertia: the whole-body model's mass matrix singular; a
+    massless arm is the skid-steer model's point at F). :meth:`replace` takes the platform's and
+    the arm's parameters by name."""
 
     platform: SkidSteerParams
     arm: ArmParams
@@ -37,6 +39,11 @@ class ManipulatorParams(ParamSet):
         if not math.isclose(self.arm.mass, self.platform.m_m, rel_tol=1e-9):
             raise InputError(f"the arm's masses add up to {self.arm.mass:.6g} kg but the platform's m_m = "
                              f"{self.platform.m_m:.6g} kg: they must be equal (ArmParams.preset(platform) splits m_m)")
+        for name in ("m_1", "m_2", "m_3"):
+            if getattr(self.arm, name) <= 0.0:
+                raise InputError(f"arm parameter {name} = {getattr(self.arm, name)}: each link of the whole-body model "
+                                 "needs a mass > 0 (a massless link leaves its joint without inertia; for a massless arm "
+                                 "use the skid-steer model, SkidSteerParams)")
 
     @property
     def f_G(self) -> float:
