@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from .artifacts import load
-from .checks import positive, real_number, real_vector
+from .checks import positive, real_number
 from .contract import MAX_MAGNITUDE
 from .errors import InputError, SimulationError
 from .gains import Gains
@@ -43,15 +43,28 @@ STATE = ("x_G", "y_G", "theta", "phi_R", "phi_L", "dx_G", "dy_G", "dtheta", "dph
 
 
 def _vector(name: str, value: Any, n: int) -> np.ndarray:
-    """``value`` as ``n`` real finite numbers (:func:`checks.real_vector`), each within the range the
-    models are checked for (+-:data:`~a4wd1_codegen.contract.MAX_MAGNITUDE`, SI)."""
-    arr = real_vector(value, name, n)
+    """``value`` as ``n`` real finite numbers (integer or float entries: not strings, complex
+    numbers or booleans), each within the range the models are checked for
+    (+-:data:`~a4wd1_codegen.contract.MAX_MAGNITUDE`, SI)."""
+    if isinstance(value, (str, bytes)) or value is None:
+        raise InputError(f"{name} = {value!r}: expected {n} real numbers")
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} = {value!r:.60}: expected {n} real numbers") from None
+    if arr.dtype.kind not in "iuf":
+        raise InputError(f"{name} = {value!r:.60}: expected {n} real numbers, not {arr.dtype} entries")
+    if arr.shape != (n,):
+        raise InputError(f"{name} has shape {arr.shape}: expected ({n},)")
+    arr = np.ascontiguousarray(arr, dtype=np.float64)
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name} = {arr.tolist()}: must be finite")
     big = np.abs(arr) > MAX_MAGNITUDE
     if big.any():
         k = int(np.argmax(big))
         raise InputError(f"{name}[{k}] = {arr[k]:g}: outside the range +-{MAX_MAGNITUDE:g} (SI) that the "
                          "models are checked for")
-    return np.ascontiguousarray(arr)
+    return arr
 
 
 class Controller:
