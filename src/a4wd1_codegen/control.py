@@ -42,6 +42,12 @@ DEFAULT_GAINS = Gains(k_p=6, k_i=2, k_d=3, gamma=3)
 STATE = ("x_G", "y_G", "theta", "phi_R", "phi_L", "dx_G", "dy_G", "dtheta", "dphi_R", "dphi_L")
 
 
+def _brief(value: Any) -> str:
+    """``repr(value)`` on one line, at most 60 characters."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def _vector(name: str, value: Any, n: int) -> np.ndarray:
     """``value`` as ``n`` real finite numbers (integer or float entries: not strings, complex
     numbers or booleans), each within the range the models are checked for
@@ -51,9 +57,9 @@ def _vector(name: str, value: Any, n: int) -> np.ndarray:
     try:
         arr = np.asarray(value)
     except (TypeError, ValueError):
-        raise InputError(f"{name} = {value!r:.60}: expected {n} real numbers") from None
+        raise InputError(f"{name} = {_brief(value)}: expected {n} real numbers") from None
     if arr.dtype.kind not in "iuf":
-        raise InputError(f"{name} = {value!r:.60}: expected {n} real numbers, not {arr.dtype} entries")
+        raise InputError(f"{name} = {_brief(value)}: expected {n} real numbers, not {arr.dtype} entries")
     if arr.shape != (n,):
         raise InputError(f"{name} has shape {arr.shape}: expected ({n},)")
     arr = np.ascontiguousarray(arr, dtype=np.float64)

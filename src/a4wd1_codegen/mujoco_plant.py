@@ -60,7 +60,7 @@ SOLREF = (0.004, 1.0)
 MIN_TIMESTEP, MAX_TIMESTEP = 1e-6, SOLREF[0] / 2
 #: the models' RK4 substep [s] by default, or a smaller round one where the friction needs it
 SUBSTEP = 2e-4
-#: the most RK4 substeps one ``ModelRobot.step`` takes
+#: the most substeps one ``step`` takes (RK4 substeps of ``ModelRobot``, MuJoCo's time steps)
 MAX_SUBSTEPS = 10**6
 #: bound on any torque a plant takes [N m]: no motor of a robot in the models' range comes near it,
 #: so a larger one is a controller's fault (the validation stops a run there too)
@@ -335,6 +335,9 @@ class MujocoRobot:
         tR, tL = tau[0], tau[1]
         self.data.ctrl[:4] = [tR / 2, tR / 2, tL / 2, tL / 2]
         self.data.ctrl[self._arm_act] = tau[2:]
+        if duration / self.timestep > MAX_SUBSTEPS:
+            raise InputError(f"{who}: duration = {duration:g} s needs {duration / self.timestep:.3g} MuJoCo steps of "
+                             f"{self.timestep:g} s, more than {MAX_SUBSTEPS:.0e} in one step: shorten the step")
         self._goal += duration
         n = max(1, int(round((self._goal - self.data.time) / self.timestep)))
         mj, model, data = self._mj, self.model, self.data
