@@ -80,13 +80,17 @@ def test_cli_manipulator_dt_is_checked_before_any_work(tmp_path):
 
 
 @pytest.mark.slow
-def test_at_mu_10_the_default_step_gives_the_converged_run():
-    """At mu = 10 the default step (1e-5 s) agrees with half of it; the old 1 ms is refused."""
+def test_at_mu_10_the_default_step_gives_the_converged_run_and_its_physics_stops_it():
+    """At mu = 10 the default step (1e-5 s) agrees with half of it (the old 1 ms is refused). On
+    that floor the platform cannot turn (the controller believes mu = 0.6): it falls behind its path,
+    the arm stretches after the gripper's target, and the run stops when the elbow reaches its stop."""
     at10 = ROBOT.replace(mu=10.0)
-    a = run_manipulator(duration=1.5, robot=at10).metrics()
-    b = run_manipulator(duration=1.5, robot=at10, dt=5e-6).metrics()
-    assert a["platform_rms_mm"] == pytest.approx(b["platform_rms_mm"], rel=0.02)
-    assert a["gripper_rms_mm"] == pytest.approx(b["gripper_rms_mm"], rel=0.02)
+    a = run_manipulator(duration=0.4, robot=at10)
+    b = run_manipulator(duration=0.4, robot=at10, dt=5e-6)
+    np.testing.assert_allclose(a.F, b.F[::2], atol=1e-5)
+    np.testing.assert_allclose(a.gripper, b.gripper[::2], atol=1e-5)
+    with pytest.raises(SimulationError, match=r"at t = 0\.4\d+ s the beta joint is at .* beyond its limit beta_max"):
+        run_manipulator(duration=1.0, robot=at10)
 
 
 def test_model_robot_substep_follows_the_step_policy():
@@ -227,12 +231,13 @@ def test_a_robot_mujoco_cannot_integrate_is_one_error():
     assert "\n" not in str(exc.value)
 
 
-def test_a_robot_mujoco_cannot_integrate_prints_nothing(tmp_path):
+def test_a_robot_mujoco_cannot_integrate_prints_and_writes_nothing(tmp_path):
     code = ("import a4wd1_codegen as a4; from a4wd1_codegen.mujoco_plant import MujocoRobot as M\n"
             "try:\n b = M(a4.SkidSteerParams.paper().replace(r=1e6)); b.reset()\n"
             "except a4.SimulationError as e: print('refused')")
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
     assert res.stdout.strip() == "refused" and res.stderr == "", res.stderr
+    assert list(tmp_path.iterdir()) == []  # and no MUJOCO_LOG.TXT left in the working folder
 
 
 # --- W3: Controller.step and make_controller --------------------------------------------------------

@@ -87,7 +87,7 @@ def plant_torques(tau, size: int, t: float, who: str) -> np.ndarray:
         k = int(np.argmax(bad))
         raise SimulationError(f"{who} at t = {t:.6g} s: torque tau[{k}] = {arr[k]:g} N m is "
                               f"{'not finite' if not np.isfinite(arr[k]) else 'beyond the bound'}: a plant takes "
-                              f"finite torques within +-{MAX_TORQUE:g} N m (the controller's output is wrong)")
+                              f"finite torques within +-{MAX_TORQUE:g} N m")
     return arr
 
 
