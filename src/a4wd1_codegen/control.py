@@ -52,22 +52,24 @@ def _vector(name: str, value: Any, n: int) -> np.ndarray:
     """``value`` as ``n`` real finite numbers (integer or float entries: not strings, complex
     numbers or booleans), each within the range the models are checked for
     (+-:data:`~a4wd1_codegen.contract.MAX_MAGNITUDE`, SI)."""
-    if isinstance(value, (str, bytes)) or value is None:
-        raise InputError(f"{name} = {value!r}: expected {n} real numbers")
-    try:
-        arr = np.asarray(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} = {_brief(value)}: expected {n} real numbers") from None
-    if arr.dtype.kind not in "iuf":
-        raise InputError(f"{name} = {_brief(value)}: expected {n} real numbers, not {arr.dtype} entries")
-    if arr.shape != (n,):
-        raise InputError(f"{name} has shape {arr.shape}: expected ({n},)")
-    arr = np.ascontiguousarray(arr, dtype=np.float64)
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{name} = {arr.tolist()}: must be finite")
-    big = np.abs(arr) > MAX_MAGNITUDE
-    if big.any():
-        k = int(np.argmax(big))
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (n,):
+        arr = value if value.flags.c_contiguous else np.ascontiguousarray(value)  # the sampled loops' case
+    else:
+        if isinstance(value, (str, bytes)) or value is None:
+            raise InputError(f"{name} = {value!r}: expected {n} real numbers")
+        try:
+            raw = np.asarray(value)
+        except (TypeError, ValueError):
+            raise InputError(f"{name} = {_brief(value)}: expected {n} real numbers") from None
+        if raw.dtype.kind not in "iuf":
+            raise InputError(f"{name} = {_brief(value)}: expected {n} real numbers, not {raw.dtype} entries")
+        if raw.shape != (n,):
+            raise InputError(f"{name} has shape {raw.shape}: expected ({n},)")
+        arr = np.ascontiguousarray(raw, dtype=np.float64)
+    if not (-MAX_MAGNITUDE <= arr.min() and arr.max() <= MAX_MAGNITUDE):  # NaN fails both
+        if not np.all(np.isfinite(arr)):
+            raise InputError(f"{name} = {arr.tolist()}: must be finite")
+        k = int(np.argmax(np.abs(arr) > MAX_MAGNITUDE))
         raise InputError(f"{name}[{k}] = {arr[k]:g}: outside the range +-{MAX_MAGNITUDE:g} (SI) that the "
                          "models are checked for")
     return arr

@@ -72,19 +72,23 @@ def plant_torques(tau, size: int, t: float, who: str) -> np.ndarray:
     """``tau`` as ``size`` floats for a plant at time ``t``: not ``size`` real numbers, an
     :class:`InputError`; not finite or beyond :data:`MAX_TORQUE`, a :class:`SimulationError`
     naming the time (the plant never sees it)."""
-    try:
-        arr = np.asarray(tau)
-    except (ValueError, TypeError) as exc:
-        raise InputError(f"{who}: tau is not an array of numbers ({exc})") from None
-    if arr.size != size or sum(n != 1 for n in arr.shape) > 1:
-        raise InputError(f"{who}: tau has shape {arr.shape}, expected ({size},): "
-                         + ("[tau_R, tau_L]" if size == 2 else "[tau_R, tau_L, tau_psi, tau_alpha, tau_beta, tau_gamma]"))
-    if arr.dtype.kind not in "iuf":
-        raise InputError(f"{who}: tau = {arr.reshape(-1).tolist()!r:.60}: must be real numbers, not {arr.dtype} entries")
-    arr = arr.astype(float).reshape(-1)
-    bad = ~np.isfinite(arr) | (np.abs(arr) > MAX_TORQUE)
-    if bad.any():
-        k = int(np.argmax(bad))
+    if type(tau) is np.ndarray and tau.dtype == np.float64 and tau.shape == (size,):
+        arr = tau  # the sampled loops' case
+    else:
+        try:
+            raw = np.asarray(tau)
+        except (ValueError, TypeError) as exc:
+            raise InputError(f"{who}: tau is not an array of numbers ({exc})") from None
+        if raw.size != size or sum(n != 1 for n in raw.shape) > 1:
+            raise InputError(f"{who}: tau has shape {raw.shape}, expected ({size},): "
+                             + ("[tau_R, tau_L]" if size == 2 else
+                                "[tau_R, tau_L, tau_psi, tau_alpha, tau_beta, tau_gamma]"))
+        if raw.dtype.kind not in "iuf":
+            raise InputError(f"{who}: tau = {raw.reshape(-1).tolist()!r:.60}: must be real numbers, not {raw.dtype} "
+                             "entries")
+        arr = raw.astype(float).reshape(-1)
+    if not (-MAX_TORQUE <= arr.min() and arr.max() <= MAX_TORQUE):  # NaN fails both
+        k = int(np.argmax(~np.isfinite(arr) | (np.abs(arr) > MAX_TORQUE)))
         raise SimulationError(f"{who} at t = {t:.6g} s: torque tau[{k}] = {arr[k]:g} N m is "
                               f"{'not finite' if not np.isfinite(arr[k]) else 'beyond the bound'}: a plant takes "
                               f"finite torques within +-{MAX_TORQUE:g} N m")
@@ -240,6 +244,7 @@ class MujocoRobot:
         self.model.opt.disableflags |= int(mj.mjtDisableBit.mjDSBL_AUTORESET)
         self.data = mj.MjData(self.model)
         self._goal = 0.0
+        self._unstable = ""  # the message, once MuJoCo found the simulation unstable
 
         def address(name: str) -> tuple[int, int]:
             j = mj.mj_name2id(self.model, mj.mjtObj.mjOBJ_JOINT, name)
@@ -263,6 +268,7 @@ class MujocoRobot:
         if np.abs(qa).max(initial=0.0) > 2 * math.pi:
             raise InputError(f"MujocoRobot.reset: q_a = {qa.tolist()}: each joint angle must be within +-2 pi rad")
         mj.mj_resetData(self.model, self.data)
+        self._unstable = ""
         self.data.qpos[0:3] = [x, y, self.params.r]
         self.data.qpos[3:7] = [math.cos(th / 2), 0.0, 0.0, math.sin(th / 2)]
         self.data.ctrl[:] = 0.0
@@ -286,8 +292,10 @@ class MujocoRobot:
 
     def _guarded(self, steps, when: str) -> None:
         """Run ``steps`` (MuJoCo steps) with MuJoCo's warnings caught: a warning that the
-        simulation is unstable (positions, velocities or accelerations not finite or huge), a
-        :class:`SimulationError` naming the time."""
+        simulation is unstable (positions, velocities or accelerations not finite or huge; MuJoCo
+        says it once), a :class:`SimulationError` naming the time, and so is every later step."""
+        if self._unstable:
+            raise SimulationError(self._unstable)
         mj = self._mj
         said: list[str] = []
         previous = mj.get_mju_user_warning()
@@ -296,13 +304,15 @@ class MujocoRobot:
             steps()
         finally:
             mj.set_mju_user_warning(previous)
-        bad = [w for w in (mj.mjtWarning.mjWARN_BADQPOS, mj.mjtWarning.mjWARN_BADQVEL, mj.mjtWarning.mjWARN_BADQACC,
-                           mj.mjtWarning.mjWARN_BADCTRL) if self.data.warning[int(w)].number > 0]
-        if bad or not np.all(np.isfinite(self.data.qpos)) or not np.all(np.isfinite(self.data.qvel)):
-            what = " ".join(said[0].split()) if said else "its state is not finite"
-            raise SimulationError(f"the MuJoCo robot became unstable{when} by t = {self.data.time:.6g} s "
-                                  f"(MuJoCo: {what}): the robot's parameters or the time step "
+        if said:
+            bad = [w for w in (mj.mjtWarning.mjWARN_BADQPOS, mj.mjtWarning.mjWARN_BADQVEL,
+                               mj.mjtWarning.mjWARN_BADQACC, mj.mjtWarning.mjWARN_BADCTRL)
+                   if self.data.warning[int(w)].number > 0]
+            if bad or not np.all(np.isfinite(self.data.qpos)):
+                self._unstable = (f"the MuJoCo robot became unstable{when} by t = {self.data.time:.6g} s "
+                                  f"(MuJoCo: {' '.join(said[0].split())}): the robot's parameters or the time step "
                                   f"{self.timestep:g} s are beyond what MuJoCo integrates")
+                raise SimulationError(self._unstable)
 
     @property
     def time(self) -> float:
