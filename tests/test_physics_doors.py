@@ -16,9 +16,18 @@ import pytest
 import a4wd1_codegen as a4
 from a4wd1_codegen import InputError, SimulationError
 from a4wd1_codegen.arm import ArmParams
-from a4wd1_codegen.engine import RK4_LIMIT, fastest_rate
-from a4wd1_codegen.manipulator import (GripperTask, ManipulatorControllerParams, ManipulatorParams, ManipulatorResult,
-                                       check_run, check_task, run_manipulator, run_sampled, whole_body_step)
+from a4wd1_codegen.engine import fastest_rate
+from a4wd1_codegen.manipulator import (
+    GripperTask,
+    ManipulatorControllerParams,
+    ManipulatorParams,
+    ManipulatorResult,
+    check_run,
+    check_task,
+    run_manipulator,
+    run_sampled,
+    whole_body_step,
+)
 from a4wd1_codegen.mujoco_plant import MAX_TORQUE, TIMESTEP, ModelRobot, MujocoRobot
 from a4wd1_codegen.params import SkidControllerParams
 from a4wd1_codegen.scenarios import PAPER_ELLIPSE

@@ -18,6 +18,7 @@ from .errors import InputError, StaleArtifactError
 from .native import as_buffer, native_function
 from .params import Params
 from .scenarios import Scenario
+from .whole_body import ManipulatorParams
 
 #: RK4's stability limit on the negative real axis is h |lambda| < 2.785; the default step keeps
 #: h |lambda| <= RK4_MARGIN, and a requested step beyond the limit is refused
@@ -27,7 +28,7 @@ RK4_LIMIT = 2.78
 RK4_MARGIN = 2.0
 
 
-def fastest_rate(plant: Params) -> float:
+def fastest_rate(plant: Params | ManipulatorParams) -> float:
     """|lambda|_max [1/s] of the plant's open-loop dynamics at rest with the wheels not slipping,
     where the friction law is steepest (mu N / v_s): the mode that bounds an explicit step.
     Zero for the constrained models (no friction). ``plant``: any unconstrained model's

@@ -273,7 +273,7 @@ def check_task(task: GripperTask, trajectory: Trajectory, robot: ManipulatorPara
                          f"{np.degrees(robot.arm.limits()).round(1).tolist()} deg{_label(what)}")
 
 
-def check_run(res: "ManipulatorResult") -> None:
+def check_run(res: ManipulatorResult) -> None:
     """The physics of a run, sample by sample: its state finite, every joint within its limits
     (:data:`LIMIT_SLACK`), the gripper above the floor. The first sample that breaks one stops the
     run with a :class:`SimulationError` naming the time and the cause."""
@@ -457,10 +457,14 @@ def study(duration: float = 20.0, dt: float | None = None, task: GripperTask | N
     dt = whole_body_step(plant, dt)
     duration = positive(duration, "duration")
     check_task(task, PAPER_ELLIPSE, plant, duration, _grid(duration, dt)[1])  # the user's task before its still pose
-    kw = {"duration": duration, "dt": dt, "robot": robot, "controller": controller}
-    return {"arm still": run_manipulator(task.still(), compensate=False, label="arm still", **kw),
-            "moving, not compensated": run_manipulator(task, compensate=False, label="arm moving, not compensated", **kw),
-            "moving, compensated": run_manipulator(task, compensate=True, label="arm moving, compensated", **kw)}
+
+    def run(t: GripperTask, compensate: bool, label: str) -> ManipulatorResult:
+        return run_manipulator(t, duration=duration, dt=dt, compensate=compensate, robot=robot, controller=controller,
+                               label=label)
+
+    return {"arm still": run(task.still(), False, "arm still"),
+            "moving, not compensated": run(task, False, "arm moving, not compensated"),
+            "moving, compensated": run(task, True, "arm moving, compensated")}
 
 
 __all__ = ["ManipulatorParams", "ManipulatorControllerParams", "GripperTask", "ManipulatorResult", "run_manipulator",
