@@ -17,16 +17,17 @@ of F, the torque law of eq. (60) on the measured heading and wheel rates.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
 from .artifacts import load
-from .errors import InputError
+from .checks import positive, real_number
+from .contract import MAX_MAGNITUDE
+from .errors import InputError, SimulationError
 from .gains import Gains
 from .native import native_function
-from .params import Params
+from .paramset import ParamSet
 from .registry import controller_params_class
 
 #: controllers by name: the model whose torque law they use ("skid_steer": the controller built
@@ -41,17 +42,36 @@ DEFAULT_GAINS = Gains(k_p=6, k_i=2, k_d=3, gamma=3)
 STATE = ("x_G", "y_G", "theta", "phi_R", "phi_L", "dx_G", "dy_G", "dtheta", "dphi_R", "dphi_L")
 
 
+def _brief(value: Any) -> str:
+    """``repr(value)`` on one line, at most 60 characters."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def _vector(name: str, value: Any, n: int) -> np.ndarray:
-    if isinstance(value, (str, bytes)) or value is None:
-        raise InputError(f"{name} = {value!r}: expected {n} real numbers")
-    try:
-        arr = np.ascontiguousarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} = {value!r}: expected {n} real numbers") from None
-    if arr.shape != (n,):
-        raise InputError(f"{name} has shape {arr.shape}: expected ({n},)")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{name} = {arr.tolist()}: must be finite")
+    """``value`` as ``n`` real finite numbers (integer or float entries: not strings, complex
+    numbers or booleans), each within the range the models are checked for
+    (+-:data:`~a4wd1_codegen.contract.MAX_MAGNITUDE`, SI)."""
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (n,):
+        arr = value if value.flags.c_contiguous else np.ascontiguousarray(value)  # the sampled loops' case
+    else:
+        if isinstance(value, (str, bytes)) or value is None:
+            raise InputError(f"{name} = {value!r}: expected {n} real numbers")
+        try:
+            raw = np.asarray(value)
+        except (TypeError, ValueError):
+            raise InputError(f"{name} = {_brief(value)}: expected {n} real numbers") from None
+        if raw.dtype.kind not in "iuf":
+            raise InputError(f"{name} = {_brief(value)}: expected {n} real numbers, not {raw.dtype} entries")
+        if raw.shape != (n,):
+            raise InputError(f"{name} has shape {raw.shape}: expected ({n},)")
+        arr = np.ascontiguousarray(raw, dtype=np.float64)
+    if not (-MAX_MAGNITUDE <= arr.min() and arr.max() <= MAX_MAGNITUDE):  # NaN fails both
+        if not np.all(np.isfinite(arr)):
+            raise InputError(f"{name} = {arr.tolist()}: must be finite")
+        k = int(np.argmax(np.abs(arr) > MAX_MAGNITUDE))
+        raise InputError(f"{name}[{k}] = {arr[k]:g}: outside the range +-{MAX_MAGNITUDE:g} (SI) that the "
+                         "models are checked for")
     return arr
 
 
@@ -104,6 +124,7 @@ class Controller:
         xv = _vector("x", x, self.n_x)
         rv = _vector("ref", ref, self.n_ref)
         if self.z is None:
+            assert self._init is not None  # a controller without its own initial state starts at zero
             self.z = np.asarray(self._init(xv, self._p)).reshape(-1)
         if self._native is not None:
             self._native([xv, self.z, rv, self._g, self._p], [self._tau, self._zdot])
@@ -115,17 +136,19 @@ class Controller:
         """The torques ``[tau_R, tau_L]`` [N m] for the measured state ``x`` and ``ref = [y_d; dy_d; ddy_d]``
         (the mobile manipulator's: the whole-body state, the reference with the gripper's path, and
         the servos' torques after the sides'); the controller's state advances by ``dt``."""
+        t = real_number(t, "t", unit="s", what="", magnitude=None)
         tau, zd = self.evaluate(x, ref)
         if not np.all(np.isfinite(tau)):
-            raise InputError(f"controller {self.name}: non-finite torque {tau.tolist()} at t = {t} s")
-        self.z = self.z + self.dt * zd
+            raise SimulationError(f"controller {self.name} at t = {t:g} s: non-finite torque {tau.tolist()} "
+                                  "from a finite state and reference")
+        self.z = np.asarray(self.z) + self.dt * zd
         return tau
 
     def __repr__(self) -> str:
         return f"<Controller {self.name!r} dt={self.dt} gains={self._g.tolist()}>"
 
 
-def make_controller(name: str, params: Params | None = None, gains: Gains | None = None, dt: float = 1e-3,
+def make_controller(name: str, params: ParamSet | None = None, gains: Gains | None = None, dt: float = 1e-3,
                     backend: str = "c") -> Controller:
     """A controller by name (:data:`CONTROLLERS`, :data:`WHOLE_BODY_CONTROLLERS`), on its model's
     paper preset unless ``params`` is given."""
@@ -138,6 +161,5 @@ def make_controller(name: str, params: Params | None = None, gains: Gains | None
     gains = DEFAULT_GAINS if gains is None else gains
     if not isinstance(gains, Gains):
         raise InputError(f"gains = {gains!r}: expected a Gains")
-    if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) or dt <= 0:
-        raise InputError(f"dt = {dt!r}: must be a finite number > 0 [s]")
-    return Controller(name, params, gains, float(dt), backend)
+    dt = positive(dt, "dt")
+    return Controller(name, params, gains, dt, backend)
