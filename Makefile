@@ -4,7 +4,7 @@ PYTHON ?= $(VENV)/bin/python
 OUT ?= out
 INSTALLED := $(VENV)/.installed
 
-.PHONY: help setup derive check-generated check-units mutation build test test-fast report manipulator bench docs examples fmu all clean
+.PHONY: help setup derive check-generated check-units mutation build test test-fast lint typecheck report manipulator bench docs examples fmu all clean
 
 help:  ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-16s %s\n", $$1, $$2}'
@@ -28,8 +28,14 @@ check-units: $(INSTALLED)  ## dimensional analysis of every derived and printed 
 build: $(INSTALLED)  ## compile the generated C into the runtime's cached shared library
 	$(PYTHON) -c "from a4wd1_codegen.artifacts import compile_library; print(compile_library())"
 
-test: $(INSTALLED)  ## run the whole test suite (what CI runs)
-	$(PYTHON) -m pytest
+test: lint typecheck  ## lint, types, then the whole test suite on both cores (what CI runs)
+	$(PYTHON) -m pytest -n 2
+
+lint: $(INSTALLED)  ## ruff over the code (rules in pyproject.toml)
+	$(VENV)/bin/ruff check src derive tests benchmarks examples docs/hooks
+
+typecheck: $(INSTALLED)  ## mypy over the runtime (settings in pyproject.toml)
+	$(VENV)/bin/mypy
 
 test-fast: $(INSTALLED)  ## the test suite without the tests marked slow
 	$(PYTHON) -m pytest -m "not slow"
