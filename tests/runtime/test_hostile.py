@@ -41,7 +41,7 @@ def test_signal_mid_run_exits_cleanly(tmp_path, sig, code, word):
     assert proc.stderr is not None
     seen = b""
     while b"test2 rk4 [" not in seen:  # mid-run: the progress bar has started (however busy the machine)
-        byte = proc.stderr.read(1)
+        byte = os.read(proc.stderr.fileno(), 1)  # unbuffered: communicate() reads the rest from the pipe
         assert byte, f"the run ended before its progress bar: {seen!r}"
         seen += byte
     time.sleep(0.5)
