@@ -231,8 +231,10 @@ def run(plan: RunPlan, progress: bool = False) -> SimResult:
         XI = _run_cvodes(scn, xi0, g, p, pc, t, bar, suffix)
         ref = scn.trajectory.table(t)
         y_d = ref[:, :2]
-        tau = np.asarray(F["closed_loop" + suffix].map(t.size)(XI.T, ref.T, scn.perturbation(t).T, g, p, pc)[1]).T
-        y = np.asarray(F["output"].map(t.size)(XI[:, :plant.N_Q].T, p)).T
+        eta = scn.perturbation(t).T
+        # the samples' torques and outputs: CasADi evaluations as long as the run, as interruptible
+        tau = np.asarray(interruptible(lambda: F["closed_loop" + suffix].map(t.size)(XI.T, ref.T, eta, g, p, pc))[1]).T
+        y = np.asarray(interruptible(lambda: F["output"].map(t.size)(XI[:, :plant.N_Q].T, p))).T
     _check_run(scn.name, t, XI, tau, tau_limit)
     nx = plant.n_state
     return SimResult(t=t, x=XI[:, :nx], z=XI[:, nx:], y=y, y_d=y_d, e=y - y_d, tau=tau, scenario=scn,

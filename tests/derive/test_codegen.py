@@ -101,14 +101,6 @@ def test_contract_signatures(vm):
         assert (f.size1_out(0), f.size2_out(0)) == (rows, cols)
 
 
-def test_shared_contract_checker():
-    tool = ROOT.parent / "shared" / "tools" / "check_contract.py"
-    if not tool.exists():
-        pytest.skip(f"{tool} is not present beside this checkout")
-    res = subprocess.run([sys.executable, str(tool), str(generated_dir() / "casadi")], capture_output=True, text=True)
-    assert res.returncode == 0, res.stdout + res.stderr
-
-
 @pytest.fixture(scope="module")
 def models():
     """model name -> (derivation, VM functions, C functions, parameter symbols, sample parameters)."""

@@ -22,7 +22,7 @@ pytestmark = [pytest.mark.slow,
 #: back, the workers have started)
 STUDY = """
 import sys, threading, time
-from a4wd1_codegen.montecarlo import monte_carlo
+from a4wd1_codegen.studies.montecarlo import monte_carlo
 if sys.argv[1] == "forkserver":  # a second thread: forking is not safe, the workers come from a fork server
     threading.Thread(target=time.sleep, args=(3600,), daemon=True).start()
 monte_carlo("test4", runs=400, duration=20.0, workers=2, engine="processes", progress=True)

@@ -85,7 +85,7 @@ MUTANTS: tuple[Mutant, ...] = (
            'if "rk4_chunk_matched" in F and p.shape == pc.shape:', "the matched loop for a controller with a model error"),
     Mutant(SRC + "studies/montecarlo.py", '{np.quantile(self.max_error_after[ok], 0.95) * 1e3:.2f}',
            '{np.quantile(self.max_error_after[ok], 0.90) * 1e3:.2f}', "the 95th percentile is the 90th"),
-    Mutant(SRC + "control.py", "self.z = self.z + self.dt * zd", "self.z = self.z + zd", "controller: integral without dt"),
+    Mutant(SRC + "control.py", "self.z = np.asarray(self.z) + self.dt * zd", "self.z = np.asarray(self.z) + zd", "controller: integral without dt"),
     Mutant(SRC + "control.py", 'fn_name = "control" if own else f"control_ctrl_{name}"',
            'fn_name = "control" if own else "control_ctrl_paper"', "every no-slip controller is the paper's"),
     Mutant(SRC + "studies/validate.py", "        bot.step([tau, -tau], CONTROL_DT)\n        if abs(bot.state()[7]) > threshold:",
