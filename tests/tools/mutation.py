@@ -124,7 +124,7 @@ MUTANTS: tuple[Mutant, ...] = (
            "qc = ca.vertcat(x[0], x[1], mean + x[2] / c_, mean - x[2] / c_)", "measured heading doubled for the no-slip laws"),
     Mutant(SRC + "manipulator.py", "dpx = dF[:, 0] + c * drho - s * dlam - dth * (s * rho + c * lam)",
            "dpx = dF[:, 0] + c * drho - s * dlam", "gripper path: the velocity without the path's turn (x)"),
-    Mutant(SRC + "mujoco_plant.py", "np.asarray(tau, dtype=float)[2:2 + len(self._arm_act)]", "np.asarray(tau, dtype=float)[2]",
+    Mutant(SRC + "mujoco_plant.py", "self.data.ctrl[self._arm_act] = tau[2:]", "self.data.ctrl[self._arm_act] = tau[2]",
            "MuJoCo arm: every servo gets the yaw servo's torque"),
     Mutant("derive/models/mobile_manipulator/build.py", "    out[i_Ic] = ps[i_Ic] + (J_whole - J_skid)", "    out[i_Ic] = ps[i_Ic]",
            "equivalent platform: the arm's yaw inertia forgotten"),
