@@ -233,8 +233,8 @@ def run(plan: RunPlan, progress: bool = False) -> SimResult:
         y_d = ref[:, :2]
         eta = scn.perturbation(t).T
         # the samples' torques and outputs: CasADi evaluations as long as the run, as interruptible
-        tau = np.asarray(interruptible(lambda: F["closed_loop" + suffix].map(t.size)(XI.T, ref.T, eta, g, p, pc))[1]).T
-        y = np.asarray(interruptible(lambda: F["output"].map(t.size)(XI[:, :plant.N_Q].T, p))).T
+        tau = interruptible(lambda: np.asarray(F["closed_loop" + suffix].map(t.size)(XI.T, ref.T, eta, g, p, pc)[1])).T
+        y = interruptible(lambda: np.asarray(F["output"].map(t.size)(XI[:, :plant.N_Q].T, p))).T
     _check_run(scn.name, t, XI, tau, tau_limit)
     nx = plant.n_state
     return SimResult(t=t, x=XI[:, :nx], z=XI[:, nx:], y=y, y_d=y_d, e=y - y_d, tau=tau, scenario=scn,
@@ -311,7 +311,7 @@ def _run_cvodes(scn: Scenario, xi0: np.ndarray, g: np.ndarray, p: np.ndarray, pc
     ode = vm["closed_loop" + suffix](xi, scn.trajectory.symbolic(ts), scn.perturbation.symbolic(ts), g, p, pc)[0]
     integ = ca.integrator("closed_loop_cvodes", "cvodes", {"x": xi, "t": ts, "ode": ode}, 0.0, t[1:].tolist(),
                           {"abstol": atol, "reltol": rtol, "max_num_steps": 1_000_000})
-    X = np.asarray(interruptible(lambda: integ(x0=xi0))["xf"]).T
+    X = interruptible(lambda: np.asarray(integ(x0=xi0)["xf"])).T  # the conversion of 10^6 columns too
     bar(float(t[-1]))
     return np.vstack([xi0, X])
 
@@ -345,7 +345,7 @@ def interruptible(call: Callable[[], Any]) -> Any:
         with contextlib.redirect_stderr(held):
             try:
                 out = call()
-            except RuntimeError:  # CasADi's failed call
+            except (RuntimeError, SystemError):  # CasADi's failed call, or its conversion cut short
                 if not caught:
                     raise
     except KeyboardInterrupt:  # the note raised in Python, around or after CasADi's call
