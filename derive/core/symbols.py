@@ -13,9 +13,10 @@ import sympy as sp
 from a4wd1_codegen import contract
 
 # --- parameters: the contract's names, in its order (a4wd1_codegen/contract.py) ------------------
-#: the parameters taken as any real number: F may sit behind G (f_G < 0; f_G = 0 is singular).
-#: Every other parameter is a positive symbol.
-REAL_PARAMS = frozenset({"f_G"})
+#: the parameters taken as any real number, those whose contract rule allows any sign: F may sit
+#: behind G (f_G < 0; f_G = 0 is singular), and so may the platform's mass centre (d < 0). Every
+#: other parameter is a positive symbol.
+REAL_PARAMS = frozenset(q.name for q in contract.SKID_STEER if q.rule == "")
 _SYM: dict[str, sp.Symbol] = {
     q.name: sp.Symbol(q.name, real=True) if q.name in REAL_PARAMS else sp.Symbol(q.name, positive=True)
     for q in contract.SKID_STEER

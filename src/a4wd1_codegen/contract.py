@@ -46,7 +46,7 @@ PAPER: tuple[Quantity, ...] = (
     Q("r", "m", "> 0", "wheel radius"),
     Q("L", "m", "> 0", "distance between the left and right wheels (l = L/2)"),
     Q("f_G", "m", "", "distance from G ahead to the front point F, the arm base and controlled output"),
-    Q("d", "m", ">= 0", "offset of the platform's mass centre ahead of G"),
+    Q("d", "m", "", "offset of the platform's mass centre ahead of G (negative: behind G)"),
     Q("m_c", "kg", "> 0", "platform mass without wheels and motor rotors"),
     Q("m_w", "kg", "> 0", "mass of each wheel plus its motor rotor"),
     Q("m_m", "kg", ">= 0", "manipulator mass, lumped at F"),

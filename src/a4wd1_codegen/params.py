@@ -50,7 +50,8 @@ class Params(ParamSet):
         Distance from G ahead to the front point F, the arm base and controlled output [m].
         ``f_G = 0`` makes the decoupling matrix singular (``det Phi = -r^2 f_G / L``).
     d : float
-        Offset of the platform's mass centre ahead of G [m]: the coefficient of the cross
+        Offset of the platform's mass centre ahead of G [m] (negative: behind G, common on real
+        robots; bounded by I_c >= m_c d^2 and, on the skid-steer model, the axles): the coefficient of the cross
         term of K (eq. 39 as printed omits it).
     m_c : float
         Platform mass without wheels and motor rotors [kg].

@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import a4wd1_codegen as a4
-from a4wd1_codegen import InputError, Params, SimulationError, StaleArtifactError
+from a4wd1_codegen import InputError, Params, SimulationError, SkidSteerParams, StaleArtifactError
 from a4wd1_codegen.artifacts import _load, _read_manifest, generated_dir
 from a4wd1_codegen.scenarios import SCENARIOS
 from a4wd1_codegen.signals import Ellipse, FunctionPerturbation, FunctionTrajectory, Line
@@ -53,7 +53,6 @@ def test_unknown_names():
     ({"I_w": 0.0}, "I_w = 0.0: must be > 0"),
     ({"r": float("inf")}, "r = inf: must be finite"),
     ({"f_G": 0.0}, "f_G = 0.0: makes the decoupling matrix Phi singular"),
-    ({"d": -0.01}, "d = -0.01: must be >= 0"),
     ({"m_m": -1.0}, "m_m = -1.0: must be >= 0"),
     ({"d": 3.0, "I_c": 1e-6, "I_w": 1e-7}, "indefinite mass matrix"),
     ({"L": "wide"}, "L = 'wide': must be a real number"),
@@ -63,6 +62,17 @@ def test_params_validation(changes, words):
     with pytest.raises(InputError) as exc:
         Params.paper().replace(**changes)
     assert words in str(exc.value)
+
+
+def test_mass_centre_behind_g():
+    """d < 0 (the platform's mass centre behind G) is a real robot's; the parallel-axis rule and
+    the axles still bound it."""
+    p = SkidSteerParams.paper().replace(d=-0.03)
+    assert p.d == -0.03 and p.mass_centre_offset < SkidSteerParams.paper().mass_centre_offset
+    with pytest.raises(InputError, match="parallel-axis"):
+        p.replace(I_c=0.5 * p.m_c * p.d**2)
+    with pytest.raises(InputError, match="beyond the axles"):
+        p.replace(d=-0.5, I_c=1.0)
 
 
 def test_params_vector_shape():

@@ -232,7 +232,7 @@ def test_cli_bad_input_exits_2_with_one_line(args, words):
     ("[robot]\nmass = 2.0\n", "unknown parameter name(s) mass"),
     ("[robot\nm_c = 1\n", "not valid TOML"),
     ("[robot]\nm_c = 'heavy'\n", "must be a real number"),
-    ("[robot]\nd = -0.1\n", "d = -0.1: must be >= 0"),
+    ("[robot]\nm_m = -0.1\n", "m_m = -0.1: must be >= 0"),
     ("[robot]\nr = nan\n", "r = nan: must be finite"),
     ("[motor]\nR = 1\n", "unknown table(s) motor"),
 ])

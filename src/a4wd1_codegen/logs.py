@@ -1,0 +1,267 @@
+"""A robot's log: what its board commanded and what its sensors read, sample by sample.
+
+:class:`RobotLog` is what :func:`~a4wd1_codegen.identify.identify` fits and what the stack's runs
+record. One row per control sample ``t_k``:
+
+* the command held from ``t_k`` to ``t_{k+1}``: ``[V_R, V_L]`` volts at the driver (``inputs =
+  "volts"``) or ``[tau_R, tau_L]`` side torques (``inputs = "torque"``);
+* the sensors read at ``t_k`` (:class:`~a4wd1_codegen.sensors.SensorSpec`'s ``meas``): the
+  encoder counts per side since the log's start, the gyro's yaw rate, and the pose fix that
+  arrived at ``t_k`` (NaN where none did) with the time it was taken;
+* optionally what a simulation knows and a robot does not: the true state and the stack's
+  estimate (both in the skid-steer layout ``[q; qdot]``, 10).
+
+The CSV form (:func:`write_csv`, :func:`read_csv`) has the columns of ``DESIGN.md``:
+``t, V_R, V_L`` (or ``tau_R, tau_L``), ``enc_R, enc_L, gyro_z, pose_x, pose_y, pose_theta,
+pose_time`` (the last four empty where no fix arrived), then ``segment`` (an integer: rows of one
+segment are one continuous recording) and the optional ``true_*`` and ``est_*`` state columns.
+Every real is written exactly (its shortest repr).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import InputError
+from .iohelpers import atomic_write_text, read_input, show
+
+#: the skid-steer state's names (the layout of ``truth`` and ``estimate``)
+STATE = ("x_G", "y_G", "theta", "phi_R", "phi_L", "dx_G", "dy_G", "dtheta", "dphi_R", "dphi_L")
+#: the command columns of each input kind
+INPUT_COLUMNS = {"volts": ("V_R", "V_L"), "torque": ("tau_R", "tau_L")}
+#: the sensor columns, in order (after ``t`` and the command)
+SENSOR_COLUMNS = ("enc_R", "enc_L", "gyro_z", "pose_x", "pose_y", "pose_theta", "pose_time")
+#: the largest log file read [bytes]
+LOG_FILE_LIMIT = 2_000_000_000
+
+
+@dataclass
+class RobotLog:
+    """One log (SI units, one row per sample; see the module's text).
+
+    Attributes
+    ----------
+    t : (N,) float
+        Sample times [s], increasing within each segment.
+    u : (N, 2) float
+        The command held over each sample: volts ``[V_R, V_L]`` or torques ``[tau_R, tau_L]``.
+    encoder : (N, 2) int
+        Encoder counts ``[R, L]`` since the log's (or its segment's) start.
+    gyro : (N,) float
+        The gyro's yaw rate [rad/s].
+    pose : (N, 3) float
+        The pose fix ``[x_G, y_G, theta]`` that arrived at the sample; NaN where none did.
+    pose_time : (N,) float
+        When each fix was taken [s]; NaN where none arrived.
+    inputs : str
+        ``"volts"`` or ``"torque"``.
+    segment : (N,) int
+        Segment index of each row: a new segment restarts the recording (a new initial state).
+    truth, estimate : (N, 10) float or None
+        The true state and the stack's estimate, where known (simulation).
+    meta : dict
+        Free-form facts about the run (model, encoder resolution, sensors, seed ...), strings and
+        numbers only.
+    """
+
+    t: np.ndarray
+    u: np.ndarray
+    encoder: np.ndarray
+    gyro: np.ndarray
+    pose: np.ndarray
+    pose_time: np.ndarray
+    inputs: str = "volts"
+    segment: np.ndarray | None = None
+    truth: np.ndarray | None = None
+    estimate: np.ndarray | None = None
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.inputs not in INPUT_COLUMNS:
+            raise InputError(f"log inputs = {self.inputs!r}: expected one of {', '.join(INPUT_COLUMNS)}")
+        self.t = _floats(self.t, "t", (-1,))
+        n = self.t.shape[0]
+        if n < 2:
+            raise InputError(f"log has {n} sample(s): a log needs at least 2")
+        self.u = _floats(self.u, "u", (n, 2))
+        enc = np.asarray(self.encoder)
+        if enc.shape != (n, 2) or not np.all(np.isfinite(enc.astype(float))) or np.any(enc != np.round(enc)):
+            raise InputError(f"log encoder: expected ({n}, 2) integer counts, got shape {enc.shape}")
+        self.encoder = enc.astype(np.int64)
+        self.gyro = _floats(self.gyro, "gyro", (n,))
+        self.pose = _floats(self.pose, "pose", (n, 3), nan_ok=True)
+        self.pose_time = _floats(self.pose_time, "pose_time", (n,), nan_ok=True)
+        has = np.isfinite(self.pose_time)
+        if np.any(np.isfinite(self.pose).all(axis=1) != has) or np.any(np.isnan(self.pose[has])):
+            raise InputError("log pose: a row has a fix exactly when it has its pose_time (all of pose_x, pose_y, "
+                             "pose_theta and pose_time, or none)")
+        if np.any(self.pose_time[has] > self.t[has] + 1e-9):
+            k = int(np.flatnonzero(has & (self.pose_time > self.t + 1e-9))[0])
+            raise InputError(f"log row {k}: pose_time = {self.pose_time[k]!r} s is after the row's t = {self.t[k]!r} s "
+                             "(a fix arrives after it is taken)")
+        seg = np.zeros(n, dtype=np.int64) if self.segment is None else np.asarray(self.segment)
+        if seg.shape != (n,) or np.any(seg != np.round(seg)):
+            raise InputError(f"log segment: expected ({n},) integers, got shape {seg.shape}")
+        self.segment = seg.astype(np.int64)
+        if np.any(np.diff(self.segment) < 0):
+            raise InputError("log segment: segments must come in order (non-decreasing)")
+        same = np.diff(self.segment) == 0
+        dt = np.diff(self.t)
+        if np.any(dt[same] <= 0.0):
+            k = int(np.flatnonzero(same & (dt <= 0.0))[0]) + 1
+            raise InputError(f"log row {k}: t = {self.t[k]!r} s does not increase (previous {self.t[k - 1]!r} s); "
+                             "time must increase within a segment")
+        for name in ("truth", "estimate"):
+            value = getattr(self, name)
+            if value is not None:
+                setattr(self, name, _floats(value, name, (n, 10)))
+
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return int(self.t.shape[0])
+
+    @property
+    def segments(self) -> list[slice]:
+        """The rows of each segment, in order."""
+        edges = np.flatnonzero(np.diff(self.segment)) + 1
+        bounds = [0, *edges.tolist(), self.n]
+        return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """The CSV columns of this log."""
+        cols = ("t", *INPUT_COLUMNS[self.inputs], *SENSOR_COLUMNS, "segment")
+        if self.truth is not None:
+            cols += tuple(f"true_{s}" for s in STATE)
+        if self.estimate is not None:
+            cols += tuple(f"est_{s}" for s in STATE)
+        return cols
+
+    def rows(self, rows: slice) -> RobotLog:
+        """The log of ``rows`` only (a segment, or any slice)."""
+        pick = (lambda a: None if a is None else a[rows])
+        return RobotLog(self.t[rows], self.u[rows], self.encoder[rows], self.gyro[rows], self.pose[rows],
+                        self.pose_time[rows], self.inputs, pick(self.segment), pick(self.truth),
+                        pick(self.estimate), dict(self.meta))
+
+
+def _floats(value: Any, name: str, shape: tuple[int, ...], nan_ok: bool = False) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"log {name}: expected real numbers") from None
+    if a.ndim != len(shape) or any(s not in (-1, d) for s, d in zip(shape, a.shape)):
+        want = tuple("N" if s == -1 else s for s in shape)
+        raise InputError(f"log {name}: shape {a.shape}, expected {want}")
+    bad = np.isinf(a) if nan_ok else ~np.isfinite(a)
+    if np.any(bad):
+        k = int(np.flatnonzero(bad.reshape(a.shape[0], -1).any(axis=1))[0])
+        raise InputError(f"log {name}: row {k} is not finite ({a[k]!r}); every value must be a finite number")
+    return a
+
+
+def from_samples(t: Sequence[float], meas: Sequence[Mapping[str, Any]], u: Any, inputs: str = "volts",
+                 truth: Any = None, estimate: Any = None, meta: Mapping[str, Any] | None = None) -> RobotLog:
+    """A log from a loop's samples: ``meas`` the :class:`~a4wd1_codegen.sensors.SensorSpec`
+    readings (``"encoder"``, ``"gyro"``, ``"pose"``, ``"pose_time"``) at each ``t``, ``u`` the
+    command applied after each reading."""
+    n = len(t)
+    pose = np.full((n, 3), np.nan)
+    pose_time = np.full(n, np.nan)
+    for k, m in enumerate(meas):
+        if m.get("pose") is not None:
+            pose[k] = m["pose"]
+            pose_time[k] = m["pose_time"]
+    return RobotLog(np.asarray(t, float), np.asarray(u, float), np.array([m["encoder"] for m in meas]),
+                    np.array([m["gyro"] for m in meas], float), pose, pose_time, inputs, None, truth, estimate,
+                    dict(meta or {}))
+
+
+def to_csv_text(log: RobotLog) -> str:
+    """The log as CSV text (the module's columns)."""
+    out = io.StringIO()
+    out.write(",".join(log.columns) + "\n")
+    for k in range(log.n):
+        fix = bool(np.isfinite(log.pose_time[k]))
+        row = [repr(float(log.t[k])), *(repr(float(v)) for v in log.u[k]), str(int(log.encoder[k, 0])),
+               str(int(log.encoder[k, 1])), repr(float(log.gyro[k]))]
+        row += [repr(float(v)) for v in (*log.pose[k], log.pose_time[k])] if fix else ["", "", "", ""]
+        row.append(str(int(log.segment[k])))
+        for extra in (log.truth, log.estimate):
+            if extra is not None:
+                row += [repr(float(v)) for v in extra[k]]
+        out.write(",".join(row) + "\n")
+    return out.getvalue()
+
+
+def write_csv(log: RobotLog, path: str | Path) -> Path:
+    """Write ``log`` as CSV at ``path`` (atomically; see :mod:`~a4wd1_codegen.iohelpers`)."""
+    atomic_write_text(path, to_csv_text(log))
+    return Path(path)
+
+
+def read_csv(path: str | Path) -> RobotLog:
+    """Read a log written by :func:`write_csv`, or by any tool that writes the same columns."""
+    raw = read_input(path, LOG_FILE_LIMIT, "log file")
+    name = show(path)
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"log file {name} is not UTF-8 text (byte {exc.start})") from None
+    reader = csv.reader(io.StringIO(text))
+    header = next(reader, None)
+    if not header:
+        raise InputError(f"log file {name} is empty: expected a header row with t, V_R, V_L, enc_R, ...")
+    header = [h.strip() for h in header]
+    kinds = [k for k, cols in INPUT_COLUMNS.items() if set(cols) <= set(header)]
+    if len(kinds) != 1:
+        raise InputError(f"log file {name}: needs the columns V_R, V_L (volts) or tau_R, tau_L (torques), "
+                         f"exactly one pair; has {', '.join(header)}")
+    need = ("t", *INPUT_COLUMNS[kinds[0]], *SENSOR_COLUMNS)
+    missing = [c for c in need if c not in header]
+    if missing:
+        raise InputError(f"log file {name}: missing column(s) {', '.join(missing)}")
+    index = {c: i for i, c in enumerate(header)}
+    data: dict[str, list[float]] = {c: [] for c in header}
+    for line, row in enumerate(reader, start=2):
+        if not row:
+            continue
+        if len(row) != len(header):
+            raise InputError(f"log file {name} line {line}: {len(row)} fields, the header has {len(header)}")
+        for c, i in index.items():
+            cell = row[i].strip()
+            try:
+                data[c].append(math.nan if cell == "" else float(cell))
+            except ValueError:
+                raise InputError(f"log file {name} line {line}, column {c}: {cell[:40]!r} is not a number") from None
+    col = {c: np.asarray(v, dtype=np.float64) for c, v in data.items()}
+
+    def block(names: Sequence[str]) -> np.ndarray | None:
+        return np.column_stack([col[c] for c in names]) if all(c in col for c in names) else None
+
+    for c in ("t", *INPUT_COLUMNS[kinds[0]], "enc_R", "enc_L", "gyro_z"):
+        if np.any(np.isnan(col[c])):
+            k = int(np.flatnonzero(np.isnan(col[c]))[0])
+            raise InputError(f"log file {name} line {k + 2}, column {c}: empty (only the pose columns may be)")
+    seg = col.get("segment")
+    return RobotLog(col["t"], block(INPUT_COLUMNS[kinds[0]]), block(("enc_R", "enc_L")), col["gyro_z"],
+                    block(("pose_x", "pose_y", "pose_theta")), col["pose_time"], kinds[0],
+                    None if seg is None else seg, block([f"true_{s}" for s in STATE]),
+                    block([f"est_{s}" for s in STATE]), {})
+
+
+def read_log(path: str | Path) -> RobotLog:
+    """Read a log in any format the project reads, by its suffix (``.csv``)."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".csv":
+        return read_csv(path)
+    raise InputError(f"log file {show(path)}: unknown format {suffix or '(no suffix)'!r}; expected .csv")
