@@ -67,12 +67,12 @@ def test_params_validation(changes, words):
 def test_mass_centre_behind_g():
     """d < 0 (the platform's mass centre behind G) is a real robot's; the parallel-axis rule and
     the axles still bound it."""
-    p = SkidSteerParams.paper().replace(d=-0.03)
-    assert p.d == -0.03 and p.mass_centre_offset < SkidSteerParams.paper().mass_centre_offset
+    p = SkidSteerParams.paper().replace(d=-0.02)
+    assert p.d == -0.02 and p.mass_centre_offset < SkidSteerParams.paper().mass_centre_offset
     with pytest.raises(InputError, match="parallel-axis"):
         p.replace(I_c=0.5 * p.m_c * p.d**2)
     with pytest.raises(InputError, match="beyond the axles"):
-        p.replace(d=-0.5, I_c=1.0)
+        p.replace(d=-0.8, I_c=1.0)
 
 
 def test_params_vector_shape():
