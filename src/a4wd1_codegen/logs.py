@@ -16,6 +16,10 @@ The CSV form (:func:`write_csv`, :func:`read_csv`) has the columns of ``DESIGN.m
 pose_time`` (the last four empty where no fix arrived), then ``segment`` (an integer: rows of one
 segment are one continuous recording) and the optional ``true_*`` and ``est_*`` state columns.
 Every real is written exactly (its shortest repr).
+
+The MCAP form (:func:`write_mcap`, :func:`read_mcap`; :mod:`~a4wd1_codegen.mcap_logs`) holds the
+same rows exactly, beside ROS 2 messages for robotics tools. :func:`read_log` and :func:`write_log`
+choose the form by the file's suffix.
 """
 
 from __future__ import annotations
@@ -31,7 +35,9 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError
+from . import mcap_logs
 from .iohelpers import atomic_write_text, read_input, show
+from .mcap_logs import Joints, Tracking
 
 #: the skid-steer state's names (the layout of ``truth`` and ``estimate``)
 STATE = ("x_G", "y_G", "theta", "phi_R", "phi_L", "dx_G", "dy_G", "dtheta", "dphi_R", "dphi_L")
@@ -186,6 +192,25 @@ def from_samples(t: Sequence[float], meas: Sequence[Mapping[str, Any]], u: Any, 
                     dict(meta or {}))
 
 
+#: the encoder resolution of the logs made from simulated states (the preset sensors')
+IDEAL_CPR = 12_000.0
+
+
+def from_states(t: Any, x: Any, u: Any, inputs: str = "torque", encoder_cpr: float = IDEAL_CPR,
+                meta: Mapping[str, Any] | None = None, estimate: Any = None) -> RobotLog:
+    """The log of a simulated run from its true states ``x`` (N, 10, :data:`STATE`) with ideal
+    sensors: the encoders ``floor((phi - phi_0) * encoder_cpr / (2 pi))`` of the true wheel angles
+    (the :mod:`~a4wd1_codegen.sensors` counter without noise), the gyro the true yaw rate, no pose
+    fixes; ``u`` the command of each sample, ``x`` the truth. The meta records ``encoder_cpr``
+    and ``sensors = "ideal"``."""
+    x = _floats(x, "truth", (-1, 10))
+    counts = np.floor((x[:, 3:5] - x[0, 3:5]) * float(encoder_cpr) / (2.0 * math.pi)).astype(np.int64)
+    n = x.shape[0]
+    info = {"sensors": "ideal", "encoder_cpr": float(encoder_cpr), **dict(meta or {})}
+    return RobotLog(np.asarray(t, float), u, counts, x[:, 7].copy(), np.full((n, 3), np.nan), np.full(n, np.nan),
+                    inputs, None, x, estimate, info)
+
+
 def to_csv_text(log: RobotLog) -> str:
     """The log as CSV text (the module's columns)."""
     out = io.StringIO()
@@ -259,9 +284,35 @@ def read_csv(path: str | Path) -> RobotLog:
                     block([f"est_{s}" for s in STATE]), {})
 
 
-def read_log(path: str | Path) -> RobotLog:
-    """Read a log in any format the project reads, by its suffix (``.csv``)."""
+def write_mcap(log: RobotLog, path: str | Path, tracking: Tracking | None = None, joints: Joints | None = None) -> Path:
+    """Write ``log`` as MCAP with ROS 2 messages at ``path`` (atomically); ``tracking``: the run's
+    point F and its reference, ``joints``: more joints (the arm's) for ``/joint_states``."""
+    mcap_logs.write(log, path, tracking, joints)
+    return Path(path)
+
+
+def read_mcap(path: str | Path) -> RobotLog:
+    """Read a log written by :func:`write_mcap`: the same log, exactly."""
+    return RobotLog(**mcap_logs.read_fields(path, LOG_FILE_LIMIT))
+
+
+#: the log formats by suffix: (reader, writer)
+FORMATS = {".csv": (read_csv, write_csv), ".mcap": (read_mcap, write_mcap)}
+
+
+def _format(path: str | Path) -> tuple[Any, Any]:
     suffix = Path(path).suffix.lower()
-    if suffix == ".csv":
-        return read_csv(path)
-    raise InputError(f"log file {show(path)}: unknown format {suffix or '(no suffix)'!r}; expected .csv")
+    if suffix not in FORMATS:
+        raise InputError(f"log file {show(path)}: unknown format {suffix or '(no suffix)'!r}; "
+                         f"expected {' or '.join(FORMATS)}")
+    return FORMATS[suffix]
+
+
+def read_log(path: str | Path) -> RobotLog:
+    """Read a log in any format the project reads, by its suffix (``.csv``, ``.mcap``)."""
+    return _format(path)[0](path)
+
+
+def write_log(log: RobotLog, path: str | Path) -> Path:
+    """Write ``log`` in the format its suffix names (``.csv``, ``.mcap``)."""
+    return _format(path)[1](log, path)

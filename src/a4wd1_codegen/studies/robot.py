@@ -200,13 +200,15 @@ def write_measurements(log: list, path: str | Path) -> Path:
 
 def run_metrics(run: StackRun) -> dict[str, float]:
     """The figures of a run: |e| (max after :data:`AFTER` s, final, RMS after), the estimate's
-    error of F and of the heading (max, final), the peak voltage and current."""
+    error of F and of the heading (max, final), the peak voltage and current; the figures after
+    :data:`AFTER` s are NaN for a run that ends before it."""
     en, after = run.error_norm, run.t >= AFTER
+    late = en[after] if after.any() else np.array([np.nan])
     dth = np.angle(np.exp(1j * (run.x_hat[:, 2] - run.x[:, 2])))
     return {
-        "max_e_after_3s": float(np.max(en[after])),
+        "max_e_after_3s": float(np.max(late)),
         "final_e": float(en[-1]),
-        "rms_e_after_3s": float(np.sqrt(np.mean(en[after] ** 2))),
+        "rms_e_after_3s": float(np.sqrt(np.mean(late ** 2))),
         "max_estimate_error": float(np.max(run.estimate_error)),
         "final_estimate_error": float(run.estimate_error[-1]),
         "final_heading_error": float(abs(dth[-1])),
