@@ -34,6 +34,7 @@ from .iohelpers import (
     show,
 )
 from .manipulator import STEP, GripperTask, ManipulatorParams, whole_body_step
+from .mcap_logs import require as require_mcap
 from .plan import plan_run
 from .plots import plot_run
 from .scenarios import SCENARIOS
@@ -80,16 +81,22 @@ def when(t: float) -> str:
 
 
 def _check_outputs(args: argparse.Namespace) -> None:
-    """Refuse unwritable output paths before any work (CSV: any name; figures: .png, .pdf, .svg),
-    and two outputs that name the same file."""
+    """Refuse unwritable output paths before any work (CSV: any name; figures: .png, .pdf, .svg;
+    MCAP: .mcap, with its packages installed), and two outputs that name the same file."""
     targets = {}
     if getattr(args, "csv", None) is not None:
-        targets["--csv"] = check_output(args.csv)
+        targets["--csv"] = (args.csv, check_output(args.csv))
     if getattr(args, "plot", None) is not None:
-        targets["--plot"] = check_output(args.plot, suffixes=tuple(FIGURE_FORMATS))
-    if len(targets) == 2 and _same_file(*targets.values()):
-        raise InputError(f"--csv {show(args.csv)} and --plot {show(args.plot)} name the same file; "
-                         "give each output its own")
+        targets["--plot"] = (args.plot, check_output(args.plot, suffixes=tuple(FIGURE_FORMATS)))
+    if getattr(args, "mcap", None) is not None:
+        targets["--mcap"] = (args.mcap, check_output(args.mcap, suffixes=(".mcap",)))
+        require_mcap()
+    names = list(targets)
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            if _same_file(targets[a][1], targets[b][1]):
+                raise InputError(f"{a} {show(targets[a][0])} and {b} {show(targets[b][0])} name the same file; "
+                                 "give each output its own")
 
 
 def _same_file(a: Path, b: Path) -> bool:
@@ -137,6 +144,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     res = simulate(plan, progress=args.progress or plan.duration > 60)
     if args.csv:
         res.to_csv(args.csv)
+    if args.mcap:
+        res.to_mcap(args.mcap)
     if args.plot:
         plot_run(res, args.plot)
     if args.animate:
@@ -209,7 +218,9 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     if len(mus) > MAX_VALIDATE_MUS:
         raise InputError(f"--mu: {len(mus)} floors; at most {MAX_VALIDATE_MUS} (each takes minutes of MuJoCo runs)")
     duration = None if args.duration is None else in_range(args.duration, "--duration", 3.0, 600.0, unit="s")
-    v = write_validation(args.out, mus, duration, progress=not args.quiet)  # checks the folder before any run
+    if args.mcap:
+        require_mcap()
+    v = write_validation(args.out, mus, duration, progress=not args.quiet, mcap=args.mcap)  # checks the folder before any run
     for mu, ex, eb in v.model_errors():
         print(f"mu = {mu:g}: skid_steer vs MuJoCo: x_G(2 s) {100 * ex:.2f} % (limit {STRAIGHT_TOL:.0%}), "
               f"breakaway {100 * eb:.1f} % (limit {BREAKAWAY_TOL:.0%})")
@@ -248,8 +259,10 @@ def _cmd_stack(args: argparse.Namespace) -> int:
     workers = int(in_range(args.workers, "--workers", 1, 256))
     if args.plant not in PLANTS:
         raise InputError(f"--plant {args.plant!r}: expected one of {', '.join(PLANTS)}")
+    if args.mcap:
+        require_mcap()
     rs, mc = write_stack_report(args.out, mus, runs=runs, duration=duration, plant=args.plant, workers=workers,
-                                seed=args.seed, progress=not args.quiet)
+                                seed=args.seed, progress=not args.quiet, mcap=args.mcap)
     good = _print_stack_runs(rs)
     if mc is not None:
         print(f"Monte Carlo of {mc.seeds.size} robots: max |e| after 3 s, 95th percentile {1e3 * mc.percentile(95):.1f} mm")
@@ -289,9 +302,12 @@ def _cmd_manipulator(args: argparse.Namespace) -> int:
     dt = whole_body_step(robot, args.dt)  # a step beyond RK4's limit on this floor: refused before any work
     print(f"whole-body model: RK4 step {dt:g} s" + ("" if args.dt is not None else
           f" (the default on a floor of mu = {robot.platform.mu:g}: h |lambda| <= 2 on the friction's fastest mode)"))
+    if args.mcap:
+        require_mcap()
     token = STEP.set(dt)
     try:
-        runs = write_report(args.out, duration, mujoco=not args.no_mujoco, task=task, mu=mu, servos=not args.no_servos)
+        runs = write_report(args.out, duration, mujoco=not args.no_mujoco, task=task, mu=mu, servos=not args.no_servos,
+                            mcap=args.mcap)
     finally:
         STEP.reset(token)
     for name, r in runs.items():
@@ -334,6 +350,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--mu", type=float, help=f"floor friction coefficient of a skid_steer plant (default {MU_ESTIMATE:g})")
     s.add_argument("--csv", type=FILE, help="write the samples to this CSV file")
     s.add_argument("--plot", type=FILE, help="write the figure to this PNG file")
+    s.add_argument("--mcap", type=FILE, metavar="FILE", help="write the run as MCAP with ROS 2 messages to this .mcap "
+                   "file (torques, ideal encoders and gyro, the truth, F; docs/logs.md)")
     s.add_argument("--animate", type=FILE, metavar="FILE",
                    help="write the run's animation to this .gif (or .mp4 where ffmpeg is installed)")
     s.add_argument("--progress", action="store_true", help="show a progress bar")
@@ -385,6 +403,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--out", default="out/validate", type=FOLDER)
     v.add_argument("--mu", default="0.3,0.6,1.0", help="floor friction coefficients, comma-separated")
     v.add_argument("--duration", default=None, type=float, help="closed-loop runs [s] (default: each path's own: 20 s, 30 s)")
+    v.add_argument("--mcap", action="store_true", help="write each run as MCAP with ROS 2 messages into --out too "
+                   "(track_*.mcap, stack_*.mcap; docs/logs.md)")
     v.add_argument("--quiet", action="store_true")
     v.add_argument("--force", action="store_true", help="replace read-only output files")
     v.set_defaults(func=_cmd_validate)
@@ -398,6 +418,8 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--duration", default=None, type=float, help="each run [s] (default Test 2's 20 s)")
     st.add_argument("--workers", default=2, type=int, help="worker processes of the Monte Carlo")
     st.add_argument("--seed", default=0, type=int, help="the first robot's seed of the Monte Carlo")
+    st.add_argument("--mcap", action="store_true", help="write each run as MCAP with ROS 2 messages into --out too "
+                   "(stack_mu<mu>_<sensors>.mcap; docs/logs.md)")
     st.add_argument("--quiet", action="store_true")
     st.add_argument("--force", action="store_true", help="replace read-only output files")
     st.set_defaults(func=_cmd_stack)
@@ -431,6 +453,8 @@ def build_parser() -> argparse.ArgumentParser:
     mm.add_argument("--sweep", type=float, default=g0.sweep, help="the sideways sweep's amplitude [m]")
     mm.add_argument("--period", type=float, default=g0.period, help="the circle's period [s]")
     mm.add_argument("--pitch", type=float, default=g0.pitch, help="the tool's pitch [rad]")
+    mm.add_argument("--mcap", action="store_true", help="write each run as MCAP with ROS 2 messages into --out too "
+                   "(manipulator_<run>.mcap; docs/logs.md)")
     mm.add_argument("--force", action="store_true", help="replace read-only output files")
     mm.set_defaults(func=_cmd_manipulator)
 

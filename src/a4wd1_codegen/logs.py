@@ -34,8 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError
 from . import mcap_logs
+from .errors import InputError
 from .iohelpers import atomic_write_text, read_input, show
 from .mcap_logs import Joints, Tracking
 
@@ -138,6 +138,7 @@ class RobotLog:
     @property
     def segments(self) -> list[slice]:
         """The rows of each segment, in order."""
+        assert self.segment is not None  # set by __post_init__
         edges = np.flatnonzero(np.diff(self.segment)) + 1
         bounds = [0, *edges.tolist(), self.n]
         return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
@@ -145,7 +146,7 @@ class RobotLog:
     @property
     def columns(self) -> tuple[str, ...]:
         """The CSV columns of this log."""
-        cols = ("t", *INPUT_COLUMNS[self.inputs], *SENSOR_COLUMNS, "segment")
+        cols: tuple[str, ...] = ("t", *INPUT_COLUMNS[self.inputs], *SENSOR_COLUMNS, "segment")
         if self.truth is not None:
             cols += tuple(f"true_{s}" for s in STATE)
         if self.estimate is not None:
@@ -154,7 +155,9 @@ class RobotLog:
 
     def rows(self, rows: slice) -> RobotLog:
         """The log of ``rows`` only (a segment, or any slice)."""
-        pick = (lambda a: None if a is None else a[rows])
+        def pick(a: np.ndarray | None) -> np.ndarray | None:
+            return None if a is None else a[rows]
+
         return RobotLog(self.t[rows], self.u[rows], self.encoder[rows], self.gyro[rows], self.pose[rows],
                         self.pose_time[rows], self.inputs, pick(self.segment), pick(self.truth),
                         pick(self.estimate), dict(self.meta))
@@ -175,7 +178,7 @@ def _floats(value: Any, name: str, shape: tuple[int, ...], nan_ok: bool = False)
     return a
 
 
-def from_samples(t: Sequence[float], meas: Sequence[Mapping[str, Any]], u: Any, inputs: str = "volts",
+def from_samples(t: Sequence[float] | np.ndarray, meas: Sequence[Mapping[str, Any]], u: Any, inputs: str = "volts",
                  truth: Any = None, estimate: Any = None, meta: Mapping[str, Any] | None = None) -> RobotLog:
     """A log from a loop's samples: ``meas`` the :class:`~a4wd1_codegen.sensors.SensorSpec`
     readings (``"encoder"``, ``"gyro"``, ``"pose"``, ``"pose_time"``) at each ``t``, ``u`` the
@@ -213,6 +216,7 @@ def from_states(t: Any, x: Any, u: Any, inputs: str = "torque", encoder_cpr: flo
 
 def to_csv_text(log: RobotLog) -> str:
     """The log as CSV text (the module's columns)."""
+    assert log.segment is not None  # set by __post_init__
     out = io.StringIO()
     out.write(",".join(log.columns) + "\n")
     for k in range(log.n):
@@ -273,13 +277,16 @@ def read_csv(path: str | Path) -> RobotLog:
     def block(names: Sequence[str]) -> np.ndarray | None:
         return np.column_stack([col[c] for c in names]) if all(c in col for c in names) else None
 
+    def required(names: Sequence[str]) -> np.ndarray:
+        return np.column_stack([col[c] for c in names])
+
     for c in ("t", *INPUT_COLUMNS[kinds[0]], "enc_R", "enc_L", "gyro_z"):
         if np.any(np.isnan(col[c])):
             k = int(np.flatnonzero(np.isnan(col[c]))[0])
             raise InputError(f"log file {name} line {k + 2}, column {c}: empty (only the pose columns may be)")
     seg = col.get("segment")
-    return RobotLog(col["t"], block(INPUT_COLUMNS[kinds[0]]), block(("enc_R", "enc_L")), col["gyro_z"],
-                    block(("pose_x", "pose_y", "pose_theta")), col["pose_time"], kinds[0],
+    return RobotLog(col["t"], required(INPUT_COLUMNS[kinds[0]]), required(("enc_R", "enc_L")), col["gyro_z"],
+                    required(("pose_x", "pose_y", "pose_theta")), col["pose_time"], kinds[0],
                     None if seg is None else seg, block([f"true_{s}" for s in STATE]),
                     block([f"est_{s}" for s in STATE]), {})
 

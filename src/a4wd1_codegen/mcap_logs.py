@@ -150,7 +150,7 @@ def msgdef(datatype: str) -> str:
     return _DEFS[name] + "".join(f"{_SEP}MSG: {d}\n{_DEFS[d]}" for d in deps)
 
 
-def _require() -> tuple[Any, Any, Any]:
+def require() -> tuple[Any, Any, Any]:
     """The MCAP packages, or one line that names the extra that installs them."""
     try:
         from mcap.reader import make_reader
@@ -244,7 +244,7 @@ def _check_extra(n: int, tracking: Tracking | None, joints: Joints | None) -> No
 
 def write(log: RobotLog, path: str | Any, tracking: Tracking | None = None, joints: Joints | None = None) -> None:
     """Write ``log`` (one run) as MCAP at ``path``, atomically (see the module for the topics)."""
-    Writer, _, _ = _require()
+    Writer, _, _ = require()
     _check_extra(log.n, tracking, joints)
     stamps, offsets = _stamps(log)
     cpr = encoder_cpr(log)
@@ -290,6 +290,7 @@ def _messages(log: RobotLog, stamps: np.ndarray, cpr: float | None, tracking: Tr
     """(topic, log time [ns], message, sequence) in the order written."""
     ns_of = [int(round(s * 1e9)) for s in stamps]
     shift = stamps - log.t
+    assert log.segment is not None  # set by RobotLog.__post_init__
     label = ",".join(_label(log.inputs))
     first = ns_of[0]
     yield "/tf_static", first, {"transforms": [_transform(first, MAP, ODOM, 0.0, 0.0, 0.0)]}, 0
@@ -354,7 +355,7 @@ def _label(inputs: str) -> tuple[str, str]:
 def read_fields(path: str | Any, limit: int) -> dict[str, Any]:
     """The fields of the log in the MCAP file ``path`` (at most ``limit`` bytes), as
     ``RobotLog(**fields)`` takes them: read from ``/a4wd1/log`` and the ``a4wd1_log`` metadata."""
-    _, make_reader, DecoderFactory = _require()
+    _, make_reader, DecoderFactory = require()
     raw = read_input(path, limit, "log file")
     name = show(path)
     try:
@@ -405,6 +406,6 @@ def read_fields(path: str | Any, limit: int) -> dict[str, Any]:
 
 def metadata(path: str | Any, limit: int) -> Mapping[str, dict[str, str]]:
     """Every metadata record of the MCAP file ``path`` by name."""
-    _, make_reader, _ = _require()
+    _, make_reader, _ = require()
     reader = make_reader(io.BytesIO(read_input(path, limit, "log file")))
     return {m.name: dict(m.metadata) for m in reader.iter_metadata()}

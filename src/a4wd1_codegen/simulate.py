@@ -32,6 +32,7 @@ from .engine import (
 )
 from .errors import InputError, SimulationError
 from .iohelpers import atomic_write_text
+from .logs import RobotLog, Tracking, from_states, write_mcap
 from .native import evaluate, native_function
 from .params import Params
 from .plan import (  # noqa: F401 - re-exported
@@ -120,6 +121,33 @@ class SimResult:
         if not self.plant.CONSTRAINED and self.slip is not None:
             return np.column_stack([self.t, self.x, self.y, self.y_d, self.e, self.tau, self.slip])
         return np.column_stack([self.t, self.x[:, :2], self.theta, self.x[:, 2:], self.y, self.y_d, self.e, self.tau])
+
+    def skid_states(self) -> np.ndarray:
+        """The state in the skid-steer layout (N, 10): on a no-slip plant theta = c (phi_R - phi_L),
+        dtheta = c (dphi_R - dphi_L) and G moves along the heading at r (dphi_R + dphi_L) / 2."""
+        if not self.plant.CONSTRAINED:
+            return np.array(self.x, dtype=float)
+        x = self.x
+        th = self.theta
+        v = self.plant.r * (x[:, 4] + x[:, 5]) / 2
+        return np.column_stack([x[:, 0], x[:, 1], th, x[:, 2], x[:, 3], v * np.cos(th), v * np.sin(th),
+                                self.plant.c * (x[:, 4] - x[:, 5]), x[:, 4], x[:, 5]])
+
+    def robot_log(self) -> RobotLog:
+        """The run as a :class:`~a4wd1_codegen.logs.RobotLog`: the torques, ideal sensors on the true
+        states (:func:`~a4wd1_codegen.logs.from_states`) and the truth; the rows up to the first
+        non-finite state (a run that diverged)."""
+        x = self.skid_states()
+        ok = np.isfinite(x).all(axis=1) & np.isfinite(self.tau).all(axis=1)
+        n = int(np.argmin(ok)) if not ok.all() else ok.size
+        return from_states(self.t[:n], x[:n], self.tau[:n], "torque",
+                           meta={"command": "simulate", "scenario": self.scenario.name, "plant": self.plant.MODEL,
+                                 "controller": self.controller.MODEL, "method": self.method, "backend": self.backend})
+
+    def to_mcap(self, path: str) -> None:
+        """Write the run as MCAP (:meth:`robot_log`, F and its reference)."""
+        log = self.robot_log()
+        write_mcap(log, path, Tracking(self.y[:log.n], self.y_d[:log.n]))
 
     def to_csv(self, path: str) -> None:
         """Write the CSV (columns :data:`CSV_COLUMNS`) atomically."""

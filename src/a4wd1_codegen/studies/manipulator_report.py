@@ -24,8 +24,9 @@ import numpy as np
 
 from ..artifacts import load
 from ..checks import friction
-from ..contract import MU_ESTIMATE
+from ..contract import JOINTS, MU_ESTIMATE
 from ..iohelpers import ReportFolder
+from ..logs import Joints, RobotLog, Tracking, from_states, write_mcap
 from ..manipulator import (
     GripperTask,
     ManipulatorControllerParams,
@@ -262,11 +263,47 @@ REPORT = "manipulator.md"
 FILES = (*FIGURES.values(), REPORT)
 
 
+#: the report's runs on the generated model, and those of ``mujoco`` and of ``servos`` (:func:`run_all`'s keys)
+MODEL_RUNS = ("arm still", "moving, not compensated", "moving, compensated")
+SAMPLED_RUNS = ("sampled, model", "sampled, mujoco")
+
+
+def run_names(mujoco: bool = True, servos: bool = True) -> tuple[str, ...]:
+    """The keys of :func:`run_all`'s runs."""
+    return (*MODEL_RUNS, *(SAMPLED_RUNS if mujoco else ()),
+            *(f"servos, {plant}" for plant, _ in SERVO_RUNS if mujoco and servos))
+
+
+def mcap_name(run: str) -> str:
+    """The MCAP file name of the report's run ``run`` (a key of :func:`run_all`)."""
+    return "manipulator_" + "_".join(run.replace(",", " ").split()) + ".mcap"
+
+
+def robot_log(res: ManipulatorResult, name: str = "") -> tuple[RobotLog, Joints]:
+    """A run as a log (the side torques, ideal sensors on the platform's true states, the truth;
+    :func:`~a4wd1_codegen.logs.from_states`) and the arm's joints, true (:data:`~a4wd1_codegen.contract.JOINTS`)."""
+    x = res.x
+    ok = np.isfinite(x).all(axis=1) & np.isfinite(res.tau).all(axis=1)
+    n = ok.size if ok.all() else int(np.argmin(ok))
+    plat = x[:n][:, [0, 1, 2, 3, 4, 9, 10, 11, 12, 13]]
+    log = from_states(res.t[:n], plat, res.tau[:n, :2], "torque",
+                      meta={"command": "manipulator", "run": name or res.label, "label": res.label})
+    return log, Joints(JOINTS, x[:n, 5:9], x[:n, 14:18])
+
+
+def write_run_mcap(res: ManipulatorResult, path: str | Path, name: str = "") -> Path:
+    """Write a run as MCAP: the platform's log, the arm's joints, F and its reference."""
+    log, joints = robot_log(res, name)
+    return write_mcap(log, path, Tracking(res.F[:log.n], res.F_d[:log.n]), joints)
+
+
 def write_report(out: str | Path, duration: float = 20.0, mujoco: bool = True, task: GripperTask | None = None,
-                 mu: float | None = None, servos: bool = True) -> dict[str, ManipulatorResult]:
+                 mu: float | None = None, servos: bool = True, mcap: bool = False) -> dict[str, ManipulatorResult]:
     """Run the report's runs and write :data:`FILES` into ``out`` as one set; the folder and
-    every name in it are checked before the first run (:class:`~a4wd1_codegen.iohelpers.ReportFolder`)."""
-    with ReportFolder(out, FILES) as rep:
+    every name in it are checked before the first run (:class:`~a4wd1_codegen.iohelpers.ReportFolder`).
+    With ``mcap``, each run as MCAP too (:func:`mcap_name`)."""
+    logs = [mcap_name(r) for r in run_names(mujoco, servos)] if mcap else []
+    with ReportFolder(out, (*FILES, *logs)) as rep:
         runs = run_all(duration, mujoco, task, mu, servos)
         main = runs["moving, compensated"]
         plot_gripper(runs, rep.path(FIGURES["gripper"]))
@@ -274,5 +311,8 @@ def write_report(out: str | Path, duration: float = 20.0, mujoco: bool = True, t
         plot_joints(main, rep.path(FIGURES["joints"]))
         plot_strip(main, ManipulatorParams.paper(), rep.path(FIGURES["strip"]))  # the arm is the preset's
         rep.write_text(REPORT, report_markdown(runs, FIGURES, duration, task, MU_ESTIMATE if mu is None else mu))
+        if mcap:
+            for key, res in runs.items():
+                write_run_mcap(res, rep.path(mcap_name(key)), key)
         rep.commit()
     return runs

@@ -28,6 +28,7 @@ from ..checks import friction, positive
 from ..drive import DriveParams
 from ..errors import InputError
 from ..iohelpers import ReportFolder
+from ..logs import RobotLog, Tracking, from_samples, write_mcap
 from ..mujoco_plant import ModelRobot, MujocoRobot
 from ..params import SkidSteerParams
 from ..plan import start_pose
@@ -109,6 +110,7 @@ class StackRun:
     seconds: float = 0.0
     pose_rate: float = 0.0  # the sensors' pose fixes [Hz] (0: none)
     metrics: dict = field(default_factory=dict)
+    log: RobotLog | None = None  # what the board saw and did (run_stack(record=True))
 
     @property
     def error_norm(self) -> np.ndarray:
@@ -131,13 +133,15 @@ def _plant(kind: str, robot: Robot):
 
 def run_stack(plant: str, robot: Robot, sensors: str | SensorSpec = "encoders+gyro+pose30", scenario: str = "test2",
               duration: float | None = None, dt: float = DT, delay: int = 1, backend: str = "c",
-              stack_params: SkidSteerParams | None = None, log: list | None = None) -> StackRun:
+              stack_params: SkidSteerParams | None = None, log: list | None = None, record: bool = False) -> StackRun:
     """The stack (its nominal model ``stack_params``, default the skid-steer preset; the preset
     drive; ``sensors``) at ``dt`` with ``delay`` samples of computation delay on the ``plant``
     ("mujoco" or "model") built from ``robot``, along the scenario's path for ``duration`` s.
 
     ``log``: a list that receives ``(t, meas, ref)`` of each sample, what the stack was given
-    (:func:`write_measurements` writes it as the embedded stack's input)."""
+    (:func:`write_measurements` writes it as the embedded stack's input). ``record``: keep the
+    run's :class:`~a4wd1_codegen.logs.RobotLog` (``run.log``: the sensors' readings, the voltages,
+    the truth and the estimate; its meta the plant, sensors, floor, seed, encoder_cpr, dt)."""
     spec = sensors if isinstance(sensors, SensorSpec) else SensorSpec.preset(sensors)
     label = sensors if isinstance(sensors, str) else "custom sensors"
     scn = get_scenario(scenario)
@@ -150,6 +154,9 @@ def run_stack(plant: str, robot: Robot, sensors: str | SensorSpec = "encoders+gy
                        backend=backend)
     stack.reset(pose0)
     sim = spec.simulator(robot.seed)
+    if log is None and record:
+        log = []
+    first = 0 if log is None else len(log)
     n = int(round(duration / dt))
     t = np.arange(n + 1) * dt
     ref = scn.trajectory.table(t)
@@ -172,7 +179,23 @@ def run_stack(plant: str, robot: Robot, sensors: str | SensorSpec = "encoders+gy
     yh = np.asarray(out(XH[:, :5].T, nominal.as_vector())).T
     run = StackRun(robot, plant, label, t, X, XH, V, I, y, yh, ref[:, :2], secs, spec.pose_rate)
     run.metrics = run_metrics(run)
+    if record and log is not None:
+        run.log = from_samples(t, [m for _, m, _ in log[first:]], V, "volts", truth=X, estimate=XH,
+                               meta={"plant": plant, "sensors": label, "mu": robot.mu, "seed": robot.seed,
+                                     "encoder_cpr": spec.encoder_cpr, "dt": dt, "delay": delay, "scenario": scenario})
     return run
+
+
+def write_run_mcap(run: StackRun, path: str | Path) -> Path:
+    """Write a recorded run (``run_stack(record=True)``) as MCAP: its log and its F's tracking."""
+    if run.log is None:
+        raise InputError("this run kept no log: run it with run_stack(record=True)")
+    return write_mcap(run.log, path, Tracking(run.y, run.y_d))
+
+
+def mcap_name(mu: float, sensors: str, prefix: str = "stack") -> str:
+    """The MCAP file name of the stack's run on the floor ``mu`` with ``sensors``."""
+    return f"{prefix}_mu{mu:g}_{sensors}.mcap"
 
 
 #: the columns of :func:`write_measurements` (the input of examples/embedded/robot_stack.c)
@@ -275,10 +298,11 @@ MAX_E, FINAL_E = 0.02, 0.01
 
 
 def stack_runs(mus=MUS, presets=PRESETS, duration: float | None = None, plant: str = "mujoco",
-               seed: int = 1) -> list[StackRun]:
+               seed: int = 1, record: bool = False) -> list[StackRun]:
     """One run per floor and sensor preset, each on the robot :func:`draw_robot` draws from ``seed``
-    on that floor (the same masses and motors on every floor and preset)."""
-    return [run_stack(plant, draw_robot(seed, mu=mu), preset, duration=duration) for mu in mus for preset in presets]
+    on that floor (the same masses and motors on every floor and preset); ``record``: each keeps its log."""
+    return [run_stack(plant, draw_robot(seed, mu=mu), preset, duration=duration, record=record)
+            for mu in mus for preset in presets]
 
 
 def criteria(run: StackRun) -> tuple[bool, str]:
@@ -396,13 +420,15 @@ REPORT = "stack.md"
 
 def write_stack_report(out: str | Path, mus=MUS, presets=PRESETS, runs: int = 0, duration: float | None = None,
                        plant: str = "mujoco", workers: int = 2, seed: int = 0, rates=RATES,
-                       progress: bool = False) -> tuple[list[StackRun], RobotMonteCarlo | None]:
+                       progress: bool = False, mcap: bool = False) -> tuple[list[StackRun], RobotMonteCarlo | None]:
     """The stack at each floor and sensor preset, at each loop rate of ``rates`` (on mu = 0.6), and
     with ``runs`` a Monte Carlo of that many drawn robots with pose fixes: ``stack.md`` and its
-    figures in ``out``, written as one set."""
-    with ReportFolder(out, (*figure_names().values(), REPORT)) as rep:
+    figures in ``out``, written as one set; with ``mcap``, each floor's and preset's run as MCAP
+    too (:func:`mcap_name`)."""
+    logs = [mcap_name(mu, pre) for mu in mus for pre in presets] if mcap else []
+    with ReportFolder(out, (*figure_names().values(), REPORT, *logs)) as rep:
         t0 = time.perf_counter()
-        rs = stack_runs(mus, presets, duration, plant)
+        rs = stack_runs(mus, presets, duration, plant, record=mcap)
         if progress:
             print(f"stack: {len(rs)} runs done ({time.perf_counter() - t0:.1f} s)", flush=True)
         sweep = rate_sweep(rates, presets, duration=duration, plant=plant) if rates else []
@@ -415,10 +441,13 @@ def write_stack_report(out: str | Path, mus=MUS, presets=PRESETS, runs: int = 0,
             text += ("\n## The loop rate\n\nThe same robot on mu = 0.6, one sample of computation delay at every "
                      "rate:\n\n" + rate_markdown(sweep) + "\n")
         rep.write_text(REPORT, text)
+        for name, r in zip(logs, rs):
+            write_run_mcap(r, rep.path(name))
         rep.commit()
     return rs, mc
 
 
 __all__ = ["AFTER", "MEASUREMENT_COLUMNS", "MUS", "PLANTS", "PRESETS", "RATES", "Robot", "RobotMonteCarlo", "StackRun",
-           "criteria", "draw_robot", "plot_stack_runs", "rate_markdown", "rate_sweep", "robot_monte_carlo",
-           "run_metrics", "run_stack", "stack_markdown", "stack_runs", "write_measurements", "write_stack_report"]
+           "criteria", "draw_robot", "mcap_name", "plot_stack_runs", "rate_markdown", "rate_sweep", "robot_monte_carlo",
+           "run_metrics", "run_stack", "stack_markdown", "stack_runs", "write_measurements", "write_run_mcap",
+           "write_stack_report"]

@@ -31,6 +31,7 @@ from ..contract import MU_ESTIMATE
 from ..control import CONTROLLERS, make_controller
 from ..errors import InputError
 from ..iohelpers import ReportFolder
+from ..logs import RobotLog, Tracking, from_states, write_mcap
 from ..manipulator import ManipulatorControllerParams, ManipulatorParams, run_sampled
 from ..mujoco_plant import TIMESTEP, ModelRobot, MujocoRobot
 from ..params import Params, RigidBodyParams, SkidControllerParams, SkidSteerParams
@@ -51,6 +52,8 @@ BREAKAWAY_TOL = 0.25
 CTRL_MAX_E = 0.03
 CTRL_FINAL_E = 0.01
 ROBOTS = ("MuJoCo", "skid_steer", "rigid_body", "paper")
+#: the closed-loop paths: the paper's Test 2 ellipse and a figure-eight
+TRACKS = ("test2", "figure8")
 
 
 def robot(name: str, mu: float, timestep: float = TIMESTEP):
@@ -119,6 +122,31 @@ class Track:
     @property
     def error_norm(self) -> np.ndarray:
         return np.hypot(*(self.y - self.y_d).T)
+
+    def robot_log(self) -> RobotLog:
+        """The run as a log: the torques, ideal sensors on the true states
+        (:func:`~a4wd1_codegen.logs.from_states`), the truth; up to a stopped run's last finite row."""
+        ok = np.isfinite(self.x).all(axis=1) & np.isfinite(self.tau).all(axis=1)
+        n = ok.size if ok.all() else int(np.argmin(ok))
+        return from_states(self.t[:n], self.x[:n], self.tau[:n], "torque",
+                           meta={"command": "validate", "robot": self.robot, "controller": self.controller,
+                                 "mu": self.mu, "scenario": self.scenario, "dt": CONTROL_DT})
+
+
+def track_mcap_name(scenario: str, controller: str, robot_name: str, mu: float, half: bool = False) -> str:
+    """The MCAP file name of a closed-loop run (``half``: MuJoCo at half its step)."""
+    return f"track_{scenario}_{controller}_{robot_name}{'_half_step' if half else ''}_mu{mu:g}.mcap"
+
+
+def mcap_names(mus=MUS, scenarios=TRACKS, controllers=CONTROLLERS, stack: bool = True) -> list[str]:
+    """The MCAP files of ``write_validation(mcap=True)``: every closed-loop run, then the stack's runs."""
+    mus = tuple(friction(m) for m in mus)
+    names = [track_mcap_name(scn, c, rob, mu) for mu in mus for scn in scenarios for c in controllers
+             for rob in ("MuJoCo", "skid_steer")]
+    names += [track_mcap_name(scenarios[0], c, "MuJoCo", mu, half=True) for mu in mus for c in controllers]
+    if stack:
+        names += [robot_study.mcap_name(mu, pre) for mu in mus for pre in robot_study.PRESETS]
+    return names
 
 
 def track(bot, controller: str, mu: float, robot_name: str, duration: float | None = None,
@@ -207,12 +235,8 @@ class Validation:
         return out
 
 
-#: the closed-loop paths: the paper's Test 2 ellipse and a figure-eight
-TRACKS = ("test2", "figure8")
-
-
 def run_validation(mus=MUS, duration: float | None = None, controllers=CONTROLLERS, progress: bool = False,
-                   scenarios=TRACKS, manipulator: bool = True, stack: bool = True) -> Validation:
+                   scenarios=TRACKS, manipulator: bool = True, stack: bool = True, record: bool = False) -> Validation:
     """Run the three experiments at each mu (MuJoCo also at half its time step), the mobile
     manipulator's scenario, and the robot's own stack (voltages, sensors, estimator, 100 Hz) on a
     drawn robot at each mu and sensor preset."""
@@ -248,7 +272,7 @@ def run_validation(mus=MUS, duration: float | None = None, controllers=CONTROLLE
             manip += manipulator_runs(mu, duration)
         if progress:
             print(f"validate: mu = {mu} done ({time.perf_counter() - t0:.1f} s)", flush=True)
-    runs = robot_study.stack_runs(mus, robot_study.PRESETS, duration) if stack else []
+    runs = robot_study.stack_runs(mus, robot_study.PRESETS, duration, record=record) if stack else []
     return Validation(mus, straight, brk, yaw, tracks, half, time.perf_counter() - t0, manip, runs)
 
 
@@ -390,13 +414,24 @@ def _plot_paths(v: Validation, tracks: list, ctrls: list, scn: str, path: Path) 
 REPORT = "validate.md"
 
 
-def write_validation(out: str | Path, mus=MUS, duration: float | None = None, progress: bool = False) -> Validation:
+def write_validation(out: str | Path, mus=MUS, duration: float | None = None, progress: bool = False,
+                     mcap: bool = False) -> Validation:
     """Run the validation and write ``validate.md`` with its figures into ``out``, as one set; the
     folder and every name in it are checked before the first run
-    (:class:`~a4wd1_codegen.iohelpers.ReportFolder`)."""
-    with ReportFolder(out, (*figure_names().values(), REPORT)) as rep:
-        v = run_validation(mus, duration, progress=progress)
+    (:class:`~a4wd1_codegen.iohelpers.ReportFolder`). With ``mcap``, every closed-loop run and
+    every run of the stack as MCAP too (:func:`mcap_names`)."""
+    logs = mcap_names(mus) if mcap else []
+    with ReportFolder(out, (*figure_names().values(), REPORT, *logs)) as rep:
+        v = run_validation(mus, duration, progress=progress, record=mcap)
         figs = plot_validation(v, rep.path)
         rep.write_text(REPORT, report_markdown(v, figs))
+        if mcap:
+            for half, trs in ((False, v.tracks), (True, v.tracks_half)):
+                for tr in trs:
+                    log = tr.robot_log()
+                    write_mcap(log, rep.path(track_mcap_name(tr.scenario, tr.controller, tr.robot, tr.mu, half)),
+                               Tracking(tr.y[:log.n], tr.y_d[:log.n]))
+            for r in v.stack:
+                robot_study.write_run_mcap(r, rep.path(robot_study.mcap_name(r.robot.mu, r.sensors)))
         rep.commit()
     return v
