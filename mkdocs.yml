@@ -76,6 +76,7 @@ nav:
       - Motors, stack and results: robot.md
       - Sensors: sensors.md
       - The estimator: estimator.md
+      - Logs (CSV, MCAP): logs.md
   - Validation against MuJoCo: validation.md
   - Performance: performance.md
   - Using the artifacts: usage.md
