@@ -53,6 +53,9 @@ COMMANDS = {
                  (*validate.figure_names().values(), validate.REPORT)),
     "stack": (["stack", "--quiet", "--mu", "0.6", "--duration", "3.5"], ("a4wd1_codegen.studies.robot", "stack_runs"),
               (*robot.figure_names().values(), robot.REPORT)),
+    "stack --mcap": (["stack", "--quiet", "--mu", "0.6", "--duration", "3.5", "--mcap"],
+                     ("a4wd1_codegen.studies.robot", "stack_runs"),
+                     (*robot.figure_names().values(), robot.REPORT, robot.mcap_name(0.6, "encoders+gyro"))),
     "tune": (["tune", "--evals", "1"], ("a4wd1_codegen.cli", "tune"), (TUNE_REPORT,)),
     "report": (["report"], ("a4wd1_codegen.studies.report", "simulate"), report.FILES),
 }

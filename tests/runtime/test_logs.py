@@ -293,3 +293,27 @@ def test_stack_writes_each_run_as_mcap(tmp_path, capsys):
     assert log.inputs == "volts" and log.estimate is not None and np.isfinite(log.pose_time).any()
     assert log.meta["sensors"] == "encoders+gyro+pose30" and log.meta["mu"] == 0.6
     assert not list(tmp_path.glob(".a4wd1-*"))
+
+
+def test_manipulator_run_as_mcap_has_the_arm_joints(tmp_path):
+    from a4wd1_codegen.contract import JOINTS
+    from a4wd1_codegen.manipulator import GripperTask, run_manipulator
+    from a4wd1_codegen.studies import manipulator_report as mr
+
+    res = run_manipulator(GripperTask(), duration=0.2)
+    path = mr.write_run_mcap(res, tmp_path / mr.mcap_name("moving, compensated"), "moving, compensated")
+    log = logs.read_log(path)
+    assert log.n == res.t.size and log.inputs == "torque" and np.array_equal(log.u, res.tau[:, :2])
+    _, msgs = _decoded(path)
+    states = [d for _, c, _, d in msgs if c.topic == "/joint_states"]
+    assert states[0].name == ["wheel_right", "wheel_left", *JOINTS]
+    assert [s.position[2:] for s in states] == res.x[:, 5:9].tolist()
+    assert len(set(mr.mcap_name(r) for r in mr.run_names())) == len(mr.run_names()) == 7
+
+
+def test_validation_names_each_run_once():
+    from a4wd1_codegen.control import CONTROLLERS
+    from a4wd1_codegen.studies import validate
+
+    names = validate.mcap_names((0.3, 0.6))
+    assert len(set(names)) == len(names) == 2 * (2 * len(CONTROLLERS) * 2 + len(CONTROLLERS) + 2)
