@@ -16,6 +16,10 @@ The CSV form (:func:`write_csv`, :func:`read_csv`) has the columns of ``DESIGN.m
 pose_time`` (the last four empty where no fix arrived), then ``segment`` (an integer: rows of one
 segment are one continuous recording) and the optional ``true_*`` and ``est_*`` state columns.
 Every real is written exactly (its shortest repr).
+
+The MCAP form (:func:`write_mcap`, :func:`read_mcap`; :mod:`~a4wd1_codegen.mcap_logs`) holds the
+same rows exactly, beside ROS 2 messages for robotics tools. :func:`read_log` and :func:`write_log`
+choose the form by the file's suffix.
 """
 
 from __future__ import annotations
@@ -30,8 +34,10 @@ from typing import Any
 
 import numpy as np
 
+from . import mcap_logs
 from .errors import InputError
 from .iohelpers import atomic_write_text, read_input, show
+from .mcap_logs import Joints, Tracking
 
 #: the skid-steer state's names (the layout of ``truth`` and ``estimate``)
 STATE = ("x_G", "y_G", "theta", "phi_R", "phi_L", "dx_G", "dy_G", "dtheta", "dphi_R", "dphi_L")
@@ -132,6 +138,7 @@ class RobotLog:
     @property
     def segments(self) -> list[slice]:
         """The rows of each segment, in order."""
+        assert self.segment is not None  # set by __post_init__
         edges = np.flatnonzero(np.diff(self.segment)) + 1
         bounds = [0, *edges.tolist(), self.n]
         return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
@@ -139,7 +146,7 @@ class RobotLog:
     @property
     def columns(self) -> tuple[str, ...]:
         """The CSV columns of this log."""
-        cols = ("t", *INPUT_COLUMNS[self.inputs], *SENSOR_COLUMNS, "segment")
+        cols: tuple[str, ...] = ("t", *INPUT_COLUMNS[self.inputs], *SENSOR_COLUMNS, "segment")
         if self.truth is not None:
             cols += tuple(f"true_{s}" for s in STATE)
         if self.estimate is not None:
@@ -148,7 +155,9 @@ class RobotLog:
 
     def rows(self, rows: slice) -> RobotLog:
         """The log of ``rows`` only (a segment, or any slice)."""
-        pick = (lambda a: None if a is None else a[rows])
+        def pick(a: np.ndarray | None) -> np.ndarray | None:
+            return None if a is None else a[rows]
+
         return RobotLog(self.t[rows], self.u[rows], self.encoder[rows], self.gyro[rows], self.pose[rows],
                         self.pose_time[rows], self.inputs, pick(self.segment), pick(self.truth),
                         pick(self.estimate), dict(self.meta))
@@ -169,7 +178,7 @@ def _floats(value: Any, name: str, shape: tuple[int, ...], nan_ok: bool = False)
     return a
 
 
-def from_samples(t: Sequence[float], meas: Sequence[Mapping[str, Any]], u: Any, inputs: str = "volts",
+def from_samples(t: Sequence[float] | np.ndarray, meas: Sequence[Mapping[str, Any]], u: Any, inputs: str = "volts",
                  truth: Any = None, estimate: Any = None, meta: Mapping[str, Any] | None = None) -> RobotLog:
     """A log from a loop's samples: ``meas`` the :class:`~a4wd1_codegen.sensors.SensorSpec`
     readings (``"encoder"``, ``"gyro"``, ``"pose"``, ``"pose_time"``) at each ``t``, ``u`` the
@@ -186,8 +195,28 @@ def from_samples(t: Sequence[float], meas: Sequence[Mapping[str, Any]], u: Any, 
                     dict(meta or {}))
 
 
+#: the encoder resolution of the logs made from simulated states (the preset sensors')
+IDEAL_CPR = 12_000.0
+
+
+def from_states(t: Any, x: Any, u: Any, inputs: str = "torque", encoder_cpr: float = IDEAL_CPR,
+                meta: Mapping[str, Any] | None = None, estimate: Any = None) -> RobotLog:
+    """The log of a simulated run from its true states ``x`` (N, 10, :data:`STATE`) with ideal
+    sensors: the encoders ``floor((phi - phi_0) * encoder_cpr / (2 pi))`` of the true wheel angles
+    (the :mod:`~a4wd1_codegen.sensors` counter without noise), the gyro the true yaw rate, no pose
+    fixes; ``u`` the command of each sample, ``x`` the truth. The meta records ``encoder_cpr``
+    and ``sensors = "ideal"``."""
+    x = _floats(x, "truth", (-1, 10))
+    counts = np.floor((x[:, 3:5] - x[0, 3:5]) * float(encoder_cpr) / (2.0 * math.pi)).astype(np.int64)
+    n = x.shape[0]
+    info = {"sensors": "ideal", "encoder_cpr": float(encoder_cpr), **dict(meta or {})}
+    return RobotLog(np.asarray(t, float), u, counts, x[:, 7].copy(), np.full((n, 3), np.nan), np.full(n, np.nan),
+                    inputs, None, x, estimate, info)
+
+
 def to_csv_text(log: RobotLog) -> str:
     """The log as CSV text (the module's columns)."""
+    assert log.segment is not None  # set by __post_init__
     out = io.StringIO()
     out.write(",".join(log.columns) + "\n")
     for k in range(log.n):
@@ -248,20 +277,49 @@ def read_csv(path: str | Path) -> RobotLog:
     def block(names: Sequence[str]) -> np.ndarray | None:
         return np.column_stack([col[c] for c in names]) if all(c in col for c in names) else None
 
+    def required(names: Sequence[str]) -> np.ndarray:
+        return np.column_stack([col[c] for c in names])
+
     for c in ("t", *INPUT_COLUMNS[kinds[0]], "enc_R", "enc_L", "gyro_z"):
         if np.any(np.isnan(col[c])):
             k = int(np.flatnonzero(np.isnan(col[c]))[0])
             raise InputError(f"log file {name} line {k + 2}, column {c}: empty (only the pose columns may be)")
     seg = col.get("segment")
-    return RobotLog(col["t"], block(INPUT_COLUMNS[kinds[0]]), block(("enc_R", "enc_L")), col["gyro_z"],
-                    block(("pose_x", "pose_y", "pose_theta")), col["pose_time"], kinds[0],
+    return RobotLog(col["t"], required(INPUT_COLUMNS[kinds[0]]), required(("enc_R", "enc_L")), col["gyro_z"],
+                    required(("pose_x", "pose_y", "pose_theta")), col["pose_time"], kinds[0],
                     None if seg is None else seg, block([f"true_{s}" for s in STATE]),
                     block([f"est_{s}" for s in STATE]), {})
 
 
-def read_log(path: str | Path) -> RobotLog:
-    """Read a log in any format the project reads, by its suffix (``.csv``)."""
+def write_mcap(log: RobotLog, path: str | Path, tracking: Tracking | None = None, joints: Joints | None = None) -> Path:
+    """Write ``log`` as MCAP with ROS 2 messages at ``path`` (atomically); ``tracking``: the run's
+    point F and its reference, ``joints``: more joints (the arm's) for ``/joint_states``."""
+    mcap_logs.write(log, path, tracking, joints)
+    return Path(path)
+
+
+def read_mcap(path: str | Path) -> RobotLog:
+    """Read a log written by :func:`write_mcap`: the same log, exactly."""
+    return RobotLog(**mcap_logs.read_fields(path, LOG_FILE_LIMIT))
+
+
+#: the log formats by suffix: (reader, writer)
+FORMATS = {".csv": (read_csv, write_csv), ".mcap": (read_mcap, write_mcap)}
+
+
+def _format(path: str | Path) -> tuple[Any, Any]:
     suffix = Path(path).suffix.lower()
-    if suffix == ".csv":
-        return read_csv(path)
-    raise InputError(f"log file {show(path)}: unknown format {suffix or '(no suffix)'!r}; expected .csv")
+    if suffix not in FORMATS:
+        raise InputError(f"log file {show(path)}: unknown format {suffix or '(no suffix)'!r}; "
+                         f"expected {' or '.join(FORMATS)}")
+    return FORMATS[suffix]
+
+
+def read_log(path: str | Path) -> RobotLog:
+    """Read a log in any format the project reads, by its suffix (``.csv``, ``.mcap``)."""
+    return _format(path)[0](path)
+
+
+def write_log(log: RobotLog, path: str | Path) -> Path:
+    """Write ``log`` in the format its suffix names (``.csv``, ``.mcap``)."""
+    return _format(path)[1](log, path)
