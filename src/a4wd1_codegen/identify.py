@@ -1,0 +1,730 @@
+r"""Parameters from the robot's own log: the skid-steer model fitted to what its sensors read.
+
+>>> est = identify(read_log("run.csv"), free=("mu", "I_c", "d", "k_t", "R"))
+>>> est.params, est.drive          # the fitted SkidSteerParams and DriveParams
+>>> est.ci95["mu"], est.correlation, est.residual_rms, est.unidentifiable
+
+**The fit.** Multiple shooting with a constrained Gauss-Newton (Levenberg-Marquardt) method on
+the generated dynamics. The log is cut into shooting intervals of ``chunk`` seconds; each has its
+own initial state, and continuity (each interval's end state equals the next one's start) is a
+constraint of the step's linear system, so the fitted trajectory is one solution of the model
+over each segment of the log. The unknowns are the intervals' initial states, the free parameters
+and a gyro bias per segment. The residuals are the sensors' (:class:`~a4wd1_codegen.sensors.SensorSpec`):
+
+* each encoder count ``c`` against the model's wheel angle, ``(c + 1/2) 2 pi / cpr``;
+* the gyro against the model's yaw rate plus the segment's bias;
+* each pose fix against the model's pose **at the time it was taken** (``pose_time``).
+
+Each channel is weighted by its residual RMS (never below the sensor's own figure), re-estimated
+until it settles: the model never fits a real robot to the sensors' noise, and the weights then
+state how well it does. ``loss="huber"`` down-weights residuals beyond three of their RMS
+(iteratively reweighted), for logs with outliers (a bad fix, a slipping encoder).
+
+**Why this method.** The skid-steer model is stiff: its friction law's slope gives modes near
+10^4 1/s, which an explicit integrator must resolve with 0.1 ms steps (5000 per second of log).
+The fit steps the model once per sample with a two-stage Radau IIA step (order 3, L-stable: the
+stiff slip modes settle as they do on the robot, the slow ones are followed to 1e-5 rad over a
+second), solved by Newton's method; its sensitivities follow from the implicit-function theorem
+(CasADi's rootfinder). The step and its Jacobians are one CasADi function of the committed
+``forward_dynamics_volts`` (or ``forward_dynamics``, for a log of torques), compiled to C on first
+use into the cache. Gauss-Newton on those sensitivities needs only first derivatives, converges
+in a few iterations from the estimator's trajectory, and its normal matrix is the Fisher
+information the confidence intervals come from.
+
+**What comes out.** The estimates; 95 % intervals from the Fisher information (in each
+parameter's log for a positive one, so the interval stays positive), with the residuals' own
+RMS as the noise (the intervals widen when the model fits worse); the correlations; the residual
+RMS per channel; and an identifiability report: the rank and condition of the free parameters'
+Fisher information (each parameter scaled by its value), and every direction the log cannot
+determine to :data:`UNIDENTIFIABLE_SPREAD` (one standard deviation of the relative change), named
+by the parameters that make it up. A parameter the log cannot determine stays where it started
+and is listed in ``unidentifiable``: it is never returned as if it had been measured.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import json
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+from concurrent.futures import ThreadPoolExecutor
+
+import casadi as ca
+import numpy as np
+
+from . import contract
+from .artifacts import DERIVATIVE_CFLAGS, build_library, cache_dir, casadi_version, generated_dir, load, manifest
+from .checks import in_range, positive
+from .drive import DriveParams
+from .errors import InputError, SimulationError
+from .estimator import Estimator
+from .logs import RobotLog
+from .native import NativeFunction
+from .params import SkidSteerParams
+from .sensors import SensorSpec
+
+#: the free parameters by default: the floor's friction, the yaw inertia, the mass centre's
+#: offset and the motors' torque constant and resistance (what a ruler and a scale cannot give)
+DEFAULT_FREE = ("mu", "I_c", "d", "k_t", "R")
+#: the models :func:`identify` fits
+MODELS = ("skid_steer",)
+#: parameters that may take any sign: they are fitted additively, in steps of this many metres
+ADDITIVE = {"d": 0.01, "f_G": 0.01}
+#: a direction of the free parameters whose relative standard deviation exceeds this is one the
+#: log cannot determine
+UNIDENTIFIABLE_SPREAD = 0.3
+_DEBUG = bool(os.environ.get("A4WD1_ID_DEBUG"))
+#: the sensors' channels, as the residuals name them
+CHANNELS = ("encoder", "gyro", "pose_xy", "pose_theta")
+#: the starting standard deviations of the process noise: the model's error over one shooting
+#: interval, as a kick to each state at its end (x, y [m], theta, phi_R, phi_L [rad], their rates),
+#: re-estimated from the fit's own defects, never below :data:`SIGMA_PROCESS_FLOOR`
+SIGMA_PROCESS = np.array([1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-2, 1e-2, 1e-2, 1e-1, 1e-1])
+SIGMA_PROCESS_FLOOR = 1e-3 * SIGMA_PROCESS
+#: Radau IIA, two stages: the Butcher tableau's A (its second row is the step's weights)
+RADAU_A = ((5.0 / 12.0, -1.0 / 12.0), (3.0 / 4.0, 1.0 / 4.0))
+#: the Newton solve of a step has converged when the collocation residual is below this
+STEP_TOLERANCE = 1e-9
+#: a step whose Newton solve does not converge is taken as two halves, at most this many times over
+MAX_HALVINGS = 6
+#: threads that step the shooting intervals (the compiled step runs without the interpreter's lock)
+THREADS = max(1, min(4, os.cpu_count() or 1))
+#: substeps of the linearly implicit Euler pass that starts each step's Newton solve
+PREDICTOR_STEPS = 6
+
+
+@dataclass
+class Identification:
+    """What :func:`identify` found.
+
+    Attributes
+    ----------
+    params, drive : SkidSteerParams, DriveParams
+        The given parameters with the free ones replaced by their estimates.
+    free : tuple of str
+        The fitted parameters' names (the contract's).
+    estimate, start : dict
+        The free parameters' estimates and the values the fit started from.
+    ci95 : dict
+        Each free parameter's 95 % interval ``(lo, hi)``.
+    std : dict
+        Each free parameter's standard deviation (at the estimate, linearized).
+    correlation : np.ndarray
+        The free parameters' correlation matrix, in ``free``'s order.
+    residual_rms : dict
+        The residuals' RMS per channel (:data:`CHANNELS`; rad, rad/s, m, rad).
+    unidentifiable : list of str
+        The free parameters the log cannot determine (each alone, or in a combination that the
+        report names).
+    identifiability : dict
+        ``rank``, ``condition``, and ``directions``: each direction of the scaled Fisher
+        information with its relative standard deviation and its make-up by name.
+    derived : dict
+        Figures computed from the free ones, with 95 % intervals: ``k_t/R`` where the torque
+        constant or the resistance is free (the motors' torque per volt at stall).
+    gyro_bias : list of float
+        The gyro bias of each segment [rad/s].
+    iterations, seconds : int, float
+        Gauss-Newton iterations and the fit's wall time.
+    t, states : np.ndarray
+        The log's times and the fitted trajectory at them (skid-steer layout, 10).
+    residuals : dict
+        Each channel's residuals (``(times, values)``), for plots.
+    """
+
+    params: SkidSteerParams
+    drive: DriveParams
+    free: tuple[str, ...]
+    estimate: dict[str, float]
+    start: dict[str, float]
+    ci95: dict[str, tuple[float, float]]
+    std: dict[str, float]
+    correlation: np.ndarray
+    residual_rms: dict[str, float]
+    unidentifiable: list[str]
+    identifiability: dict[str, Any]
+    derived: dict[str, tuple[float, float, float]]
+    gyro_bias: list[float]
+    iterations: int
+    seconds: float
+    t: np.ndarray = field(repr=False)
+    states: np.ndarray = field(repr=False)
+    residuals: dict[str, tuple[np.ndarray, np.ndarray]] = field(repr=False, default_factory=dict)
+
+    def table(self) -> list[tuple[str, float, float, float, float, str]]:
+        """Rows ``(name, start, estimate, lo, hi, unit)`` of the free parameters."""
+        units = {**contract.PARAM_UNITS, **contract.DRIVE_UNITS}
+        return [(n, self.start[n], self.estimate[n], *self.ci95[n], units[n]) for n in self.free]
+
+    def markdown(self) -> str:
+        """The result as Markdown: the estimates, the residuals and the identifiability report."""
+        lines = ["| parameter | start | estimate | 95 % interval | unit |", "|---|---|---|---|---|"]
+        for n, s, e, lo, hi, unit in self.table():
+            flag = " (not identifiable)" if n in self.unidentifiable else ""
+            lines.append(f"| {n} | {s:.5g} | {e:.5g}{flag} | [{lo:.5g}, {hi:.5g}] | {unit} |")
+        for n, (v, lo, hi) in self.derived.items():
+            lines.append(f"| {n} (derived) | | {v:.5g} | [{lo:.5g}, {hi:.5g}] | |")
+        lines += ["", "| channel | residual RMS |", "|---|---|"]
+        units = {"encoder": "rad", "gyro": "rad/s", "pose_xy": "m", "pose_theta": "rad"}
+        lines += [f"| {c} | {v:.3g} {units[c]} |" for c, v in self.residual_rms.items()]
+        idf = self.identifiability
+        lines += ["", f"Fisher information of the free parameters (each scaled by its value): rank "
+                      f"{idf['rank']} of {len(self.free)}, condition {idf['condition']:.3g}.", ""]
+        lines += ["| direction | relative std | made of |", "|---|---|---|"]
+        for d in idf["directions"]:
+            lines.append(f"| {d['index']} | {d['std']:.3g} | {d['combination']} |")
+        return "\n".join(lines) + "\n"
+
+
+# --- the step ------------------------------------------------------------------------------------
+def _step_function(inputs: str) -> ca.Function:
+    """One Radau IIA step of the model over ``h`` with the command held, and its Jacobians:
+    ``(x, u, p, pd, h) -> (x_next, dx_next/dx, dx_next/dp, dx_next/dpd, |collocation residual|)``."""
+    F = load("casadi", model="skid_steer")["forward_dynamics_volts" if inputs == "volts" else "forward_dynamics"]
+    x, Y, u = ca.SX.sym("x", 10), ca.SX.sym("Y", 20), ca.SX.sym("u", 2)
+    p, pd, h = ca.SX.sym("p", 13), ca.SX.sym("pd", 8), ca.SX.sym("h")
+
+    def f(y: ca.SX) -> ca.SX:
+        return F(y, u, p, pd) if inputs == "volts" else F(y, u, p)
+
+    f1, f2 = f(Y[:10]), f(Y[10:])
+    (a11, a12), (a21, a22) = RADAU_A
+    G = ca.vertcat(Y[:10] - x - h * (a11 * f1 + a12 * f2), Y[10:] - x - h * (a21 * f1 + a22 * f2))
+    par = ca.vertcat(x, u, p, pd, h)
+    Gf = ca.Function("G", [Y, par], [G])
+    rf = ca.rootfinder("radau", "fast_newton", Gf, {"abstol": 1e-12, "max_iter": 30, "error_on_fail": False})
+    # Newton's method starts from a linearly implicit Euler pass over the step (stable on the stiff
+    # modes, so the guess is close wherever the friction law bends): PREDICTOR_STEPS substeps,
+    # each x + (I - h J)^-1 h f(x) with J the model's Jacobian
+    J = ca.jacobian(f(x), x)
+    hs = h / PREDICTOR_STEPS
+    lin = ca.Function("lin", [x, u, p, pd, h], [x + ca.solve(ca.DM.eye(10) - hs * J, hs * f(x))])
+    X, U, P, PD, H = ca.MX.sym("x", 10), ca.MX.sym("u", 2), ca.MX.sym("p", 13), ca.MX.sym("pd", 8), ca.MX.sym("h")
+    par_mx = ca.vertcat(X, U, P, PD, H)
+    stages = [X]
+    for _ in range(PREDICTOR_STEPS):
+        stages.append(lin(stages[-1], U, P, PD, H))
+    third = PREDICTOR_STEPS // 3
+    guess = ca.vertcat(stages[third], stages[-1])  # a rootfinder's derivatives do not depend on its guess
+    sol = rf(guess, par_mx)
+    # the sensitivities by the implicit-function theorem at the solution: dY/dpar = -G_Y^-1 G_par
+    sens = ca.Function("sens", [Y, par], [-ca.solve(ca.jacobian(G, Y), ca.jacobian(G, par))])
+    D = sens(sol, par_mx)[10:, :]
+    xn = sol[10:]
+    res = ca.norm_inf(Gf(sol, par_mx))
+    return ca.Function("a4wd1_identify_step", [X, U, P, PD, H],
+                       [xn, ca.densify(D[:, 0:10]), ca.densify(D[:, 12:25]), ca.densify(D[:, 25:33]), res],
+                       ["x", "u", "p", "pd", "h"], ["x_next", "A", "B_p", "B_pd", "residual"])
+
+
+def _step_key(inputs: str) -> str:
+    """What shapes the step's C: the committed functions (the manifest) and this module."""
+    h = hashlib.sha256(f"identify-step\0{inputs}\0{casadi_version()}\0".encode())
+    h.update(json.dumps(manifest()["files"], sort_keys=True).encode())
+    h.update(Path(__file__).read_bytes())
+    return h.hexdigest()
+
+
+@cache
+def _native_step(inputs: str) -> NativeFunction:
+    """The step compiled to C (written and built on first use into the cache, about 15 s)."""
+    import ctypes
+
+    key = _step_key(inputs)
+    where = cache_dir() / f"a4wd1_identify_{inputs}_{key[:16]}"
+    src = where / "a4wd1_identify_step.c"
+    if not src.is_file():
+        where.mkdir(parents=True, exist_ok=True)
+        tmp = where / f"tmp_{time.time_ns()}.c"  # CasADi takes a C identifier as the file's name
+        gen = ca.CodeGenerator(tmp.name, {"with_header": False})
+        gen.add(_step_function(inputs))
+        gen.generate(str(where) + "/")
+        tmp.replace(src)
+    digest = hashlib.sha256(src.read_bytes()).hexdigest()
+    lib = build_library(src, where / f"a4wd1_identify_step_{digest[:16]}.so", DERIVATIVE_CFLAGS)
+    return NativeFunction(ctypes.CDLL(str(lib)), "a4wd1_identify_step")
+
+
+class _Stepper:
+    """The step on the compiled C (``backend="c"``) or the CasADi VM, on numpy arrays."""
+
+    def __init__(self, inputs: str, backend: str):
+        self.backend = backend
+        if backend == "c":
+            self._nf = _native_step(inputs)
+            self._out = [np.empty(n) for n in self._nf.nnz_out]
+        elif backend == "casadi":
+            self._f = _step_function(inputs)
+        else:
+            raise InputError(f"backend = {backend!r}: expected 'c' or 'casadi'")
+
+    def _once(self, x: np.ndarray, u: np.ndarray, p: np.ndarray, pd: np.ndarray, h: float):
+        if self.backend == "c":
+            self._nf([x, u, p, pd, np.array([h])], self._out)
+            o = self._out
+            return (o[0].copy(), o[1].reshape(10, 10).T.copy(), o[2].reshape(13, 10).T.copy(),
+                    o[3].reshape(8, 10).T.copy(), float(o[4][0]))  # CasADi's column-major layout
+        out = self._f(x, u, p, pd, h)
+        return (np.asarray(out[0]).ravel(), np.asarray(out[1]), np.asarray(out[2]), np.asarray(out[3]),
+                float(out[4]))
+
+    def __call__(self, x: np.ndarray, u: np.ndarray, p: np.ndarray, pd: np.ndarray, h: float, depth: int = 0):
+        """The step over ``h``; where Newton's method does not converge in one step, two halves
+        (recursively, down to h / 2^MAX_HALVINGS), their Jacobians chained."""
+        out = self._once(x, u, p, pd, h)
+        if out[4] <= STEP_TOLERANCE or depth >= MAX_HALVINGS:
+            return out
+        x1, A1, Bp1, Bd1, r1 = self(x, u, p, pd, 0.5 * h, depth + 1)
+        x2, A2, Bp2, Bd2, r2 = self(x1, u, p, pd, 0.5 * h, depth + 1)
+        return x2, A2 @ A1, A2 @ Bp1 + Bp2, A2 @ Bd1 + Bd2, max(r1, r2)
+
+
+# --- the problem ---------------------------------------------------------------------------------
+@dataclass
+class _Chunk:
+    seg: int
+    a: int  # first sample
+    b: int  # the sample of the end state (the next chunk's first), or the segment's last sample
+    last: bool  # the segment's last chunk (no continuity after it)
+
+
+def _chunks(log: RobotLog, length: int) -> list[_Chunk]:
+    out: list[_Chunk] = []
+    for s, rows in enumerate(log.segments):
+        a, end = rows.start, rows.stop - 1
+        if end - a < 2:
+            raise InputError(f"log segment {s} has {end - a + 1} sample(s): each segment needs at least 3")
+        while a < end:
+            b = min(a + length, end)
+            if end - b < length // 2:  # no short tail: the last interval takes it
+                b = end
+            out.append(_Chunk(s, a, b, b == end))
+            a = b
+    return out
+
+
+def _check_free(free: Any) -> tuple[str, ...]:
+    allowed = contract.SKID_PARAM_NAMES + contract.DRIVE_NAMES
+    if isinstance(free, str):
+        free = tuple(f.strip() for f in free.split(",") if f.strip())
+    free = tuple(free)
+    if not free:
+        raise InputError("free = (): name at least one parameter to fit")
+    unknown = [f for f in free if f not in allowed]
+    if unknown:
+        raise InputError(f"free: unknown parameter name(s) {', '.join(map(str, unknown))}; expected any of "
+                         f"{', '.join(allowed)}")
+    dup = sorted({f for f in free if free.count(f) > 1})
+    if dup:
+        raise InputError(f"free: {', '.join(dup)} named twice")
+    return free
+
+
+def _measurements(log: RobotLog, sensors: SensorSpec):
+    q = 2.0 * math.pi / sensors.encoder_cpr
+    enc = (log.encoder + 0.5) * q
+    fixes = []  # (sample index taken, arrival row)
+    has = np.flatnonzero(np.isfinite(log.pose_time))
+    for row in has:
+        tf = log.pose_time[row]
+        seg = log.segment[row]
+        k = int(np.searchsorted(log.t, tf - 1e-9))
+        k = min(max(k, 0), log.n - 1)
+        if k > 0 and abs(log.t[k - 1] - tf) < abs(log.t[k] - tf):
+            k -= 1
+        if log.segment[k] == seg and abs(log.t[k] - tf) <= 0.5 * max(np.median(np.diff(log.t)), 1e-9):
+            fixes.append((k, int(row)))
+    return enc, fixes
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str = DEFAULT_FREE,
+             params: SkidSteerParams | None = None, drive: DriveParams | None = None,
+             sensors: SensorSpec | None = None, chunk: float = 0.5, loss: str = "l2", max_iter: int = 40,
+             backend: str = "c") -> Identification:
+    """Fit the ``free`` parameters of ``model`` to ``log``, the others fixed at ``params`` and
+    ``drive`` (default: the presets); see the module's text for the method and the outputs.
+
+    ``sensors``: the sensors the log was read with (their encoder resolution and noise figures;
+    default the "encoders+gyro+pose30" preset). ``chunk``: the shooting intervals' length [s].
+    ``loss``: ``"l2"`` or ``"huber"``. Freeing ``k_t`` alone fits the motors' one constant: the
+    back-EMF constant keeps its ratio to it (in SI they are the same constant)."""
+    t_start = time.perf_counter()
+    if model not in MODELS:
+        raise InputError(f"model = {model!r}: identify fits {', '.join(MODELS)}")
+    if not isinstance(log, RobotLog):
+        raise InputError(f"log = {type(log).__name__} object: expected a RobotLog (logs.read_log reads one)")
+    free = _check_free(free)
+    params = SkidSteerParams.paper() if params is None else params
+    if type(params) is not SkidSteerParams:
+        raise InputError(f"params = {type(params).__name__} object: expected SkidSteerParams")
+    drive = DriveParams.a4wd1() if drive is None else drive
+    if not isinstance(drive, DriveParams):
+        raise InputError(f"drive = {type(drive).__name__} object: expected DriveParams")
+    sensors = SensorSpec.preset("encoders+gyro+pose30") if sensors is None else sensors
+    if not isinstance(sensors, SensorSpec):
+        raise InputError(f"sensors = {type(sensors).__name__} object: expected a SensorSpec")
+    if loss not in ("l2", "huber"):
+        raise InputError(f"loss = {loss!r}: expected 'l2' or 'huber'")
+    if log.inputs == "torque" and any(f in contract.DRIVE_NAMES for f in free):
+        raise InputError(f"free: {', '.join(f for f in free if f in contract.DRIVE_NAMES)} are the drive's, and this "
+                         "log holds torques, not volts: the drive does not act in it")
+    chunk = in_range(chunk, "chunk", 0.02, 10.0, unit="s")
+    max_iter = int(in_range(max_iter, "max_iter", 1, 1000, unit=""))
+    dt = float(np.median(np.diff(log.t)))
+    positive(dt, "the log's sample period")
+    length = max(2, int(round(chunk / dt)))
+    chunks = _chunks(log, length)
+    steppers = [_Stepper(log.inputs, backend) for _ in range(THREADS if backend == "c" else 1)]
+
+    names = contract.SKID_PARAM_NAMES + contract.DRIVE_NAMES
+    base = np.concatenate([params.as_vector(), drive.as_vector()])
+    idx = [names.index(f) for f in free]
+    nz = len(free)
+    tie_ke = "k_t" in free and "k_e" not in free
+
+    def full(z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p, pd, d[p; pd]/dz) at z."""
+        v = base.copy()
+        D = np.zeros((len(base), nz))
+        for i, (n, j) in enumerate(zip(free, idx)):
+            if n in ADDITIVE:
+                v[j] = base[j] + ADDITIVE[n] * z[i]
+                D[j, i] = ADDITIVE[n]
+            else:
+                v[j] = base[j] * math.exp(z[i])
+                D[j, i] = v[j]
+            if n == "k_t" and tie_ke:
+                je = names.index("k_e")
+                v[je] = base[je] * math.exp(z[i])
+                D[je, i] = v[je]
+        return v[:13], v[13:], D
+
+    enc, fixes = _measurements(log, sensors)
+    fix_at: dict[int, list[int]] = {}
+    for k, row in fixes:
+        fix_at.setdefault(k, []).append(row)
+    n_seg = len(log.segments)
+    sigma0 = {"encoder": 2.0 * math.pi / sensors.encoder_cpr / math.sqrt(12.0),
+              "gyro": sensors.gyro_sigma / math.sqrt(dt), "pose_xy": sensors.pose_sigma,
+              "pose_theta": sensors.pose_sigma_theta}
+
+    # the start: the estimator's trajectory on the given parameters
+    xs0 = _estimator_states(log, params, sensors, dt)
+    S = np.array([xs0[c.a] for c in chunks])
+    z = np.zeros(nz)
+    bias = np.zeros(n_seg)
+    nx = 10 * len(chunks)
+    nw = nx + nz + n_seg
+    iz, ib = nx, nx + nz
+
+    def run_chunk(stepper: _Stepper, j: int, x0: np.ndarray, p: np.ndarray, pd: np.ndarray, Dp: np.ndarray,
+                  Dd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        c = chunks[j]
+        n_steps = c.b - c.a
+        X = np.empty((n_steps + 1, 10))
+        Sx = np.empty((n_steps + 1, 10, 10))
+        Sz = np.empty((n_steps + 1, 10, nz))
+        X[0] = x = x0
+        Sx[0], Sz[0] = np.eye(10), 0.0
+        worst = 0.0
+        for i in range(n_steps):
+            k = c.a + i
+            x, A, Bp, Bd, res = stepper(x, log.u[k], p, pd, float(log.t[k + 1] - log.t[k]))
+            worst = max(worst, res)
+            if not math.isfinite(float(x.sum())):
+                raise SimulationError(f"identify: the model's state is not finite at t = {log.t[k + 1]:.4g} s "
+                                      "(parameters far from the robot's?)")
+            X[i + 1] = x
+            Sx[i + 1] = A @ Sx[i]
+            Sz[i + 1] = A @ Sz[i] + Bp @ Dp + Bd @ Dd
+        return X, Sx, Sz, worst
+
+    def simulate(S: np.ndarray, z: np.ndarray, sens: bool = True):
+        """Each chunk's states at its samples and their sensitivities to [s_j, z], on
+        :data:`THREADS` threads (the compiled step releases the interpreter's lock)."""
+        p, pd, D = full(z)
+        Dp, Dd = D[:13], D[13:]
+        parts = [range(w, len(chunks), len(steppers)) for w in range(len(steppers))]
+
+        def work(w: int) -> list[tuple[int, tuple]]:
+            return [(j, run_chunk(steppers[w], j, S[j], p, pd, Dp, Dd)) for j in parts[w]]
+
+        if len(steppers) > 1:
+            with ThreadPoolExecutor(len(steppers)) as pool:
+                done = [r for part in pool.map(work, range(len(steppers))) for r in part]
+        else:
+            done = work(0)
+        done.sort(key=lambda r: r[0])
+        out = [(X, Sx, Sz) for _, (X, Sx, Sz, _) in done]
+        return out, max(r[1][3] for r in done)
+
+    def residuals(sim, S, z, bias, sigma, weights=None, jac=False):
+        """Weighted residuals, their Gram matrix and gradient (when ``jac``), the continuity."""
+        cost = 0.0
+        H = np.zeros((nw, nw)) if jac else None
+        g = np.zeros(nw) if jac else None
+        raw: dict[str, list] = {c: [] for c in CHANNELS}
+        for j, (c, (X, Sx, Sz)) in enumerate(zip(chunks, sim)):
+            rows = range(c.a, c.b + 1 if c.last else c.b)
+            r_list, J_list = [], []
+            for k in rows:
+                i = k - c.a
+                x = X[i]
+                # encoders
+                e = x[3:5] - enc[k]
+                r_list += list(e / sigma["encoder"])
+                raw["encoder"] += [(log.t[k], v) for v in e]
+                # gyro
+                gy = x[7] + bias[c.seg] - log.gyro[k]
+                r_list.append(gy / sigma["gyro"])
+                raw["gyro"].append((log.t[k], gy))
+                sel = [(3, sigma["encoder"]), (4, sigma["encoder"]), (7, sigma["gyro"])]
+                fx = fix_at.get(k, [])
+                for row in fx:
+                    d = x[0:3] - log.pose[row]
+                    d[2] = _wrap(np.array([d[2]]))[0]
+                    r_list += [d[0] / sigma["pose_xy"], d[1] / sigma["pose_xy"], d[2] / sigma["pose_theta"]]
+                    raw["pose_xy"] += [(log.t[k], d[0]), (log.t[k], d[1])]
+                    raw["pose_theta"].append((log.t[k], d[2]))
+                    sel += [(0, sigma["pose_xy"]), (1, sigma["pose_xy"]), (2, sigma["pose_theta"])]
+                if jac:
+                    for m, (row_i, sg) in enumerate(sel):
+                        Jr = np.zeros(10 + nz + 1)
+                        Jr[:10] = Sx[i][row_i] / sg
+                        Jr[10:10 + nz] = Sz[i][row_i] / sg
+                        if row_i == 7 and m == 2:
+                            Jr[-1] = 1.0 / sg
+                        J_list.append(Jr)
+            r = np.asarray(r_list)
+            wv = np.ones_like(r) if weights is None else weights[j]
+            cost += float(np.sum(wv * r * r))
+            if jac:
+                Jl = np.asarray(J_list) * np.sqrt(wv)[:, None]
+                rl = r * np.sqrt(wv)
+                cols = np.r_[np.arange(10 * j, 10 * j + 10), iz + np.arange(nz), ib + c.seg]
+                H[np.ix_(cols, cols)] += Jl.T @ Jl
+                g[cols] += Jl.T @ rl
+        return cost, H, g, raw
+
+    def continuity(sim, S, jac=False):
+        rows = [j for j, c in enumerate(chunks) if not c.last]
+        cvec = np.zeros(10 * len(rows))
+        C = np.zeros((10 * len(rows), nw)) if jac else None
+        for m, j in enumerate(rows):
+            X, Sx, Sz = sim[j]
+            cvec[10 * m:10 * m + 10] = X[-1] - S[j + 1]
+            if jac:
+                C[10 * m:10 * m + 10, 10 * j:10 * j + 10] = Sx[-1]
+                C[10 * m:10 * m + 10, iz:iz + nz] = Sz[-1]
+                C[10 * m:10 * m + 10, 10 * (j + 1):10 * (j + 1) + 10] = -np.eye(10)
+        return cvec, C
+
+    def huber_weights(sim, bias, sigma):
+        if loss != "huber":
+            return None
+        out = []
+        for c, (X, _, _) in zip(chunks, sim):
+            rows = range(c.a, c.b + 1 if c.last else c.b)
+            r = []
+            for k in rows:
+                x = X[k - c.a]
+                r += list((x[3:5] - enc[k]) / sigma["encoder"])
+                r.append((x[7] + bias[c.seg] - log.gyro[k]) / sigma["gyro"])
+                for row in fix_at.get(k, []):
+                    d = x[0:3] - log.pose[row]
+                    d[2] = _wrap(np.array([d[2]]))[0]
+                    r += [d[0] / sigma["pose_xy"], d[1] / sigma["pose_xy"], d[2] / sigma["pose_theta"]]
+            a = np.abs(np.asarray(r))
+            out.append(np.where(a <= 3.0, 1.0, 3.0 / np.maximum(a, 1e-300)))
+        return out
+
+    sigma = {c: max(sigma0[c], floor) for c, floor in
+             zip(CHANNELS, (1e-3, 1e-2, 3e-3, 5e-3))}  # a first guess of how well the model fits
+    sim, worst = simulate(S, z, True)
+    weights = huber_weights(sim, bias, sigma)
+    state = {"S": S, "z": z, "bias": bias, "sim": sim, "worst": worst, "lam": 1e-3}
+
+    def objective(sim: list, S: np.ndarray, z: np.ndarray, bias: np.ndarray, sigma: dict[str, float],
+                  sigma_c: np.ndarray, weights: Any, coupled: bool, jac: bool):
+        """The weighted sum of squares (the sensors' residuals and, ``coupled``, the intervals'
+        end-state defects as process noise), with its Gauss-Newton matrix and gradient."""
+        cost, H, g, raw = residuals(sim, S, z, bias, sigma, weights, jac=jac)
+        if coupled:
+            cvec, C = continuity(sim, S, jac=jac)
+            wc = np.tile(1.0 / sigma_c, cvec.size // 10)
+            rc = cvec * wc
+            cost += float(rc @ rc)
+            if jac:
+                Cw = C * wc[:, None]
+                H += Cw.T @ Cw
+                g += Cw.T @ rc
+        elif jac:
+            H[iz:iz + nz, iz:iz + nz] += 1e12 * np.eye(nz)  # the parameters held
+        return cost, H, g, raw
+
+    def gauss_newton(coupled: bool, weights: Any, sigma: dict[str, float], sigma_c: np.ndarray, limit: int) -> int:
+        """Levenberg-Marquardt steps: ``coupled``, the whole problem; else each interval on its
+        own with the parameters held (the start: the estimator's states made consistent with
+        the model and the data, interval by interval)."""
+        done = 0
+        for _ in range(limit):
+            done += 1
+            S, z, bias, sim = state["S"], state["z"], state["bias"], state["sim"]
+            cost, H, g, _ = objective(sim, S, z, bias, sigma, sigma_c, weights, coupled, True)
+            accepted, cost_new = False, cost
+            for _try in range(12):
+                lam = state["lam"]
+                Hd = H + lam * np.diag(np.diag(H) + 1e-9)
+                try:
+                    dw = np.linalg.solve(Hd, -g)
+                except np.linalg.LinAlgError:
+                    dw = np.linalg.lstsq(Hd, -g, rcond=None)[0]
+                S_new = S + dw[:nx].reshape(-1, 10)
+                z_new = z + dw[iz:iz + nz] if coupled else z
+                b_new = bias + dw[ib:]
+                if np.any(np.abs(z_new) > 5.0):  # a factor e^5 from the start: refused
+                    state["lam"] = lam * 10.0
+                    continue
+                try:
+                    sim_new, worst_new = simulate(S_new, z_new, True)
+                except SimulationError:
+                    state["lam"] = lam * 10.0
+                    continue
+                cost_new = objective(sim_new, S_new, z_new, b_new, sigma, sigma_c, weights, coupled, False)[0]
+                if cost_new <= cost and worst_new <= STEP_TOLERANCE:
+                    accepted = True
+                    state.update(S=S_new, z=z_new, bias=b_new, sim=sim_new, worst=worst_new,
+                                 lam=max(lam / 10.0, 1e-9))
+                    break
+                state["lam"] = lam * 10.0
+            if _DEBUG:
+                print(f"{'coupled' if coupled else 'free'} {done} cost {cost:.6g} -> {cost_new:.6g} "
+                      f"lam {state['lam']:.1e} z {np.round(state['z'], 4)}")
+            if not accepted or (cost - cost_new) <= 1e-5 * max(cost, 1.0):
+                break
+        return done
+
+    sigma_c = SIGMA_PROCESS.copy()
+    iterations = gauss_newton(False, weights, sigma, sigma_c, 4)
+    if _DEBUG:
+        raw = residuals(state["sim"], state["S"], state["z"], state["bias"], sigma, weights)[3]
+        print({c: float(np.sqrt(np.mean(np.square([v for _, v in raw[c]])))) for c in CHANNELS if raw[c]})
+        if log.truth is not None:
+            xt = np.array([log.truth[c.a] for c in chunks])
+            print("start err", np.abs(state["S"] - xt).max(axis=0))
+    for _round in range(4):  # the noise figures re-estimated from the residuals until they settle
+        iterations += gauss_newton(True, weights, sigma, sigma_c, max_iter)
+        S, z, bias, sim, worst = state["S"], state["z"], state["bias"], state["sim"], state["worst"]
+        cvec = continuity(sim, S)[0].reshape(-1, 10)
+        new_c = np.maximum(np.sqrt(np.mean(cvec**2, axis=0)), SIGMA_PROCESS_FLOOR) if cvec.size else sigma_c
+    if worst > STEP_TOLERANCE:
+        raise SimulationError(f"identify: a model step did not converge (collocation residual {worst:.3g}); "
+                              "the log's sample period may be too long for the model")
+
+    # the covariance at the estimate: the inverse of the Gauss-Newton matrix (the Fisher
+    # information), its block of the free parameters
+    cost, H, g, raw = objective(sim, S, z, bias, sigma, sigma_c, weights, True, True)
+    cov_z = np.linalg.pinv(H, rcond=1e-14, hermitian=True)[iz:iz + nz, iz:iz + nz]
+    cov_z = 0.5 * (cov_z + cov_z.T)
+    p_fit, pd_fit, D = full(z)
+    # scaled to relative changes (additive parameters: per 1 cm)
+    report = _identifiability(cov_z, free)
+    std_z = np.sqrt(np.clip(np.diag(cov_z), 0.0, None))
+    sd = np.where(std_z > 0, std_z, 1.0)
+    corr = cov_z / np.outer(sd, sd)
+    estimate, start, ci95, std = {}, {}, {}, {}
+    fit_all = np.concatenate([p_fit, pd_fit])
+    for i, (n, j) in enumerate(zip(free, idx)):
+        estimate[n], start[n] = float(fit_all[j]), float(base[j])
+        if n in ADDITIVE:
+            w = 1.96 * std_z[i] * ADDITIVE[n]
+            ci95[n] = (estimate[n] - w, estimate[n] + w)
+            std[n] = float(std_z[i] * ADDITIVE[n])
+        else:
+            ci95[n] = (estimate[n] * math.exp(-1.96 * std_z[i]), estimate[n] * math.exp(1.96 * std_z[i]))
+            std[n] = float(estimate[n] * std_z[i])
+    unident = sorted({n for d in report["directions"] if d["std"] > UNIDENTIFIABLE_SPREAD for n in d["names"]},
+                     key=free.index)
+    derived: dict[str, tuple[float, float, float]] = {}
+    if "k_t" in free or "R" in free:
+        grad = np.zeros(nz)  # d log(k_t/R) / dz
+        if "k_t" in free:
+            grad[free.index("k_t")] = 1.0
+        if "R" in free:
+            grad[free.index("R")] = -1.0
+        v = float(fit_all[names.index("k_t")] / fit_all[names.index("R")])
+        s = float(math.sqrt(max(grad @ cov_z @ grad, 0.0)))
+        derived["k_t/R"] = (v, v * math.exp(-1.96 * s), v * math.exp(1.96 * s))
+    # the fitted parameter objects (the tie of k_e to k_t is in fit_all already)
+    try:
+        new_params = SkidSteerParams.from_vector(p_fit)
+        new_drive = DriveParams.from_vector(pd_fit)
+    except InputError as exc:
+        raise SimulationError(f"identify: the fitted parameters are not a valid robot ({exc}); fix more "
+                              "parameters or log a richer run") from None
+    states = np.full((log.n, 10), np.nan)
+    for c, (X, _, _) in zip(chunks, sim):
+        states[c.a:c.b + 1] = X
+    rms = {c: float(np.sqrt(np.mean(np.square([v for _, v in raw[c]])))) if raw[c] else float("nan")
+           for c in CHANNELS}
+    res_arrays = {c: (np.array([t for t, _ in raw[c]]), np.array([v for _, v in raw[c]])) for c in CHANNELS}
+    return Identification(new_params, new_drive, free, estimate, start, ci95, std, corr, rms, unident, report,
+                          derived, bias.tolist(), iterations, time.perf_counter() - t_start, log.t.copy(), states,
+                          res_arrays)
+
+
+def _identifiability(cov_z: np.ndarray, free: tuple[str, ...]) -> dict[str, Any]:
+    """Rank, condition and the weak directions of the Fisher information (the covariance's
+    inverse) in relative units: each parameter's change as a fraction of its value (per cm for
+    the additive ones)."""
+    w, V = np.linalg.eigh(cov_z)
+    w = np.clip(w, 0.0, None)
+    order = np.argsort(w)[::-1]
+    dirs = []
+    for m, i in enumerate(order):
+        vec = V[:, i]
+        vec = vec * np.sign(vec[np.argmax(np.abs(vec))])
+        parts = [(abs(c), free[j], c) for j, c in enumerate(vec) if abs(c) >= 0.2]
+        parts.sort(reverse=True)
+        text = " ".join(f"{'+' if c >= 0 else '-'} {abs(c):.2f} {n}" for _, n, c in parts).lstrip("+ ")
+        dirs.append({"index": m + 1, "std": float(math.sqrt(w[i])), "combination": text,
+                     "names": [n for _, n, _ in parts], "vector": vec.tolist()})
+    fisher_eig = 1.0 / np.maximum(w, 1e-300)
+    rank = int(np.sum(np.sqrt(w) <= UNIDENTIFIABLE_SPREAD))
+    cond = float(fisher_eig.max() / max(fisher_eig.min(), 1e-300))
+    return {"rank": rank, "condition": cond, "directions": dirs}
+
+
+def _estimator_states(log: RobotLog, params: SkidSteerParams, sensors: SensorSpec, dt: float) -> np.ndarray:
+    """The estimator's trajectory over the log (the fit's starting guess), segment by segment."""
+    out = np.empty((log.n, 10))
+    est = Estimator(params, sensors, dt=dt)
+    for rows in log.segments:
+        first = np.flatnonzero(np.isfinite(log.pose_time[rows]))
+        pose0 = tuple(log.pose[rows][first[0]]) if first.size else (0.0, 0.0, 0.0)
+        if log.truth is not None and not first.size:
+            pose0 = tuple(log.truth[rows.start, :3])
+        est.reset(pose0=pose0)
+        for k in range(rows.start, rows.stop):
+            fix = np.isfinite(log.pose_time[k])
+            est.update(float(log.t[k] - log.t[rows.start]),
+                       {"encoder": log.encoder[k] - log.encoder[rows.start], "gyro": float(log.gyro[k]),
+                        "pose": log.pose[k] if fix else None,
+                        "pose_time": float(log.pose_time[k] - log.t[rows.start]) if fix else None})
+            out[k] = est.skid_state()
+        # the wheels from their encoders: angles at the counts' middles, rates by central differences
+        phi = (log.encoder[rows] + 0.5) * 2.0 * math.pi / sensors.encoder_cpr
+        out[rows, 3:5] = phi
+        out[rows, 8:10] = np.gradient(phi, log.t[rows], axis=0)
+    return out
