@@ -30,6 +30,7 @@ from .iohelpers import (
     FIGURE_FORMATS,
     OVERWRITE,
     ReportFolder,
+    atomic_write_text,
     check_output,
     show,
 )
@@ -39,6 +40,8 @@ from .plan import plan_run
 from .plots import plot_run
 from .scenarios import SCENARIOS
 from .simulate import simulate
+from .studies.identification import design_plan, naive_plan
+from .studies.identification import write_identification as write_identification_report
 from .studies.manipulator_report import METRIC_NAMES, write_report
 from .studies.montecarlo import monte_carlo
 from .studies.report import run_report, table_markdown
@@ -284,6 +287,31 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"a4wd1: error: {_one_line(message)} (see {self.prog} --help)\n")
 
 
+def _cmd_identify(args: argparse.Namespace) -> int:
+    est = write_identification_report(args.log, args.out, free=args.free, params_file=args.params,
+                                      loss=args.loss, chunk=args.chunk)
+    print(est.markdown())
+    print(f"report written to {Path(args.out) / 'identification.md'} ({est.seconds:.1f} s, {est.iterations} iterations)")
+    return 0
+
+
+def _cmd_excite(args: argparse.Namespace) -> int:
+    out = check_output(args.out, suffixes=(".csv",))
+    duration = in_range(args.duration, "--duration", 1.0, 3600.0, unit="s")
+    area = tuple(float(a) for a in args.area.split(",")) if args.area else (2.0, 2.0)
+    if len(area) != 2:
+        raise InputError(f"--area {args.area!r}: expected two lengths in metres, e.g. 2,2")
+    if args.naive:
+        plan = naive_plan(duration)
+    else:
+        plan = design_plan(duration, free=tuple(f.strip() for f in args.free.split(",") if f.strip()),
+                           area=area, candidates=args.candidates, seed=args.seed,
+                           progress=None if args.quiet else print)
+    atomic_write_text(out, plan.csv())
+    print(f"{plan.name}: {len(plan.t)} samples, written to {out}")
+    return 0
+
+
 def _cmd_tune(args: argparse.Namespace) -> int:
     with ReportFolder(args.out, (TUNE_REPORT,)) as rep:  # checked before the search
         md = report_markdown(tune(args.evals))
@@ -458,6 +486,24 @@ def build_parser() -> argparse.ArgumentParser:
     mm.add_argument("--force", action="store_true", help="replace read-only output files")
     mm.set_defaults(func=_cmd_manipulator)
 
+    ide = sub.add_parser("identify", help="fit the skid-steer model's free parameters to a robot's log (CSV or MCAP)")
+    ide.add_argument("--log", required=True, help="the log: .csv (docs/logs.md's columns) or .mcap")
+    ide.add_argument("--free", default="mu,I_c,d,k_t,R", help="the parameters to fit, comma-separated (contract names)")
+    ide.add_argument("--params", help="TOML file whose [robot] table gives the measured parameters (SI)")
+    ide.add_argument("--loss", default="l2", choices=("l2", "huber"), help="huber: robust to outliers")
+    ide.add_argument("--chunk", type=float, default=0.5, help="shooting interval [s]")
+    ide.add_argument("--out", default="out/identify", help="report folder")
+    ide.set_defaults(func=_cmd_identify)
+    ex = sub.add_parser("excite", help="a voltage program that makes the free parameters identifiable (D-optimal)")
+    ex.add_argument("--duration", type=float, default=60.0, help="length of the program [s]")
+    ex.add_argument("--free", default="mu,I_c,d,k_t,R", help="the parameters to make identifiable")
+    ex.add_argument("--area", default="2,2", help="the floor area the robot must stay in, 'X,Y' in metres")
+    ex.add_argument("--candidates", type=int, default=8, help="multisine programs scored")
+    ex.add_argument("--seed", type=int, default=0, help="seed of the candidates")
+    ex.add_argument("--naive", action="store_true", help="write the naive program (straight runs and spins)")
+    ex.add_argument("--quiet", action="store_true", help="no progress lines")
+    ex.add_argument("--out", default="plan.csv", help="the program as CSV (t, V_R, V_L)")
+    ex.set_defaults(func=_cmd_excite)
     t = sub.add_parser("tune", help="tune the skid-steer controller's gains on the generated dynamics, robust over mu")
     t.add_argument("--evals", type=int, default=200, help="objective evaluations (3 closed-loop runs each)")
     t.add_argument("--out", default="out/tune", type=FOLDER)

@@ -43,24 +43,24 @@ and is listed in ``unidentifiable``: it is never returned as if it had been meas
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
-import os
 import json
 import math
+import os
 import time
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
 from typing import Any
 
-from concurrent.futures import ThreadPoolExecutor
-
 import casadi as ca
 import numpy as np
 
 from . import contract
-from .artifacts import DERIVATIVE_CFLAGS, build_library, cache_dir, casadi_version, generated_dir, load, manifest
+from .artifacts import DERIVATIVE_CFLAGS, build_library, cache_dir, casadi_version, load, manifest
 from .checks import in_range, positive
 from .drive import DriveParams
 from .errors import InputError, SimulationError
@@ -235,8 +235,6 @@ def _step_key(inputs: str) -> str:
 @cache
 def _native_step(inputs: str) -> NativeFunction:
     """The step compiled to C (written and built on first use into the cache, about 15 s)."""
-    import ctypes
-
     key = _step_key(inputs)
     where = cache_dir() / f"a4wd1_identify_{inputs}_{key[:16]}"
     src = where / "a4wd1_identify_step.c"
@@ -330,16 +328,17 @@ def _check_free(free: Any) -> tuple[str, ...]:
 def _measurements(log: RobotLog, sensors: SensorSpec):
     q = 2.0 * math.pi / sensors.encoder_cpr
     enc = (log.encoder + 0.5) * q
+    segment = np.asarray(log.segment)
     fixes = []  # (sample index taken, arrival row)
     has = np.flatnonzero(np.isfinite(log.pose_time))
     for row in has:
         tf = log.pose_time[row]
-        seg = log.segment[row]
+        seg = segment[row]
         k = int(np.searchsorted(log.t, tf - 1e-9))
         k = min(max(k, 0), log.n - 1)
         if k > 0 and abs(log.t[k - 1] - tf) < abs(log.t[k] - tf):
             k -= 1
-        if log.segment[k] == seg and abs(log.t[k] - tf) <= 0.5 * max(np.median(np.diff(log.t)), 1e-9):
+        if segment[k] == seg and abs(log.t[k] - tf) <= 0.5 * max(np.median(np.diff(log.t)), 1e-9):
             fixes.append((k, int(row)))
     return enc, fixes
 
@@ -351,14 +350,18 @@ def _wrap(a: np.ndarray) -> np.ndarray:
 def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str = DEFAULT_FREE,
              params: SkidSteerParams | None = None, drive: DriveParams | None = None,
              sensors: SensorSpec | None = None, chunk: float = 0.5, loss: str = "l2", max_iter: int = 40,
-             backend: str = "c") -> Identification:
+             backend: str = "c", at_truth: bool = False) -> Identification:
     """Fit the ``free`` parameters of ``model`` to ``log``, the others fixed at ``params`` and
     ``drive`` (default: the presets); see the module's text for the method and the outputs.
 
     ``sensors``: the sensors the log was read with (their encoder resolution and noise figures;
     default the "encoders+gyro+pose30" preset). ``chunk``: the shooting intervals' length [s].
     ``loss``: ``"l2"`` or ``"huber"``. Freeing ``k_t`` alone fits the motors' one constant: the
-    back-EMF constant keeps its ratio to it (in SI they are the same constant)."""
+    back-EMF constant keeps its ratio to it (in SI they are the same constant).
+
+    ``at_truth=True`` (a simulated log, whose ``truth`` holds the states, made with ``params``
+    and ``drive``): no fit; the intervals and the identifiability report are those the log would
+    give at the truth, with the sensors' own noise figures (what an excitation design scores)."""
     t_start = time.perf_counter()
     if model not in MODELS:
         raise InputError(f"model = {model!r}: identify fits {', '.join(MODELS)}")
@@ -616,18 +619,34 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
         return done
 
     sigma_c = SIGMA_PROCESS.copy()
-    iterations = gauss_newton(False, weights, sigma, sigma_c, 4)
+    if at_truth:
+        if log.truth is None:
+            raise InputError("at_truth=True needs a log with the true states (a simulated log)")
+        S = np.array([log.truth[c.a] for c in chunks])
+        sim, worst = simulate(S, z)
+        state.update(S=S, sim=sim, worst=worst)
+        sigma, sigma_c = dict(sigma0), SIGMA_PROCESS_FLOOR.copy()
+    iterations = 0 if at_truth else gauss_newton(False, weights, sigma, sigma_c, 4)
     if _DEBUG:
         raw = residuals(state["sim"], state["S"], state["z"], state["bias"], sigma, weights)[3]
         print({c: float(np.sqrt(np.mean(np.square([v for _, v in raw[c]])))) for c in CHANNELS if raw[c]})
         if log.truth is not None:
             xt = np.array([log.truth[c.a] for c in chunks])
             print("start err", np.abs(state["S"] - xt).max(axis=0))
-    for _round in range(4):  # the noise figures re-estimated from the residuals until they settle
+    for _round in range(0 if at_truth else 4):  # the noise figures re-estimated from the residuals until they settle
         iterations += gauss_newton(True, weights, sigma, sigma_c, max_iter)
         S, z, bias, sim, worst = state["S"], state["z"], state["bias"], state["sim"], state["worst"]
         cvec = continuity(sim, S)[0].reshape(-1, 10)
         new_c = np.maximum(np.sqrt(np.mean(cvec**2, axis=0)), SIGMA_PROCESS_FLOOR) if cvec.size else sigma_c
+        raw = residuals(sim, S, z, bias, sigma, weights)[3]
+        new_sigma = {c: max(sigma0[c], float(np.sqrt(np.mean(np.square([v for _, v in raw[c]])))))
+                     if raw[c] else sigma[c] for c in CHANNELS}
+        settled = all(abs(new_sigma[c] / sigma[c] - 1.0) < 0.2 for c in CHANNELS) and \
+            bool(np.all(np.abs(new_c / sigma_c - 1.0) < 0.2))
+        sigma, sigma_c = new_sigma, new_c
+        weights = huber_weights(sim, bias, sigma)
+        if settled:
+            break
     if worst > STEP_TOLERANCE:
         raise SimulationError(f"identify: a model step did not converge (collocation residual {worst:.3g}); "
                               "the log's sample period may be too long for the model")
@@ -664,7 +683,7 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
         if "R" in free:
             grad[free.index("R")] = -1.0
         v = float(fit_all[names.index("k_t")] / fit_all[names.index("R")])
-        s = float(math.sqrt(max(grad @ cov_z @ grad, 0.0)))
+        s = math.sqrt(max(float(grad @ cov_z @ grad), 0.0))
         derived["k_t/R"] = (v, v * math.exp(-1.96 * s), v * math.exp(1.96 * s))
     # the fitted parameter objects (the tie of k_e to k_t is in fit_all already)
     try:

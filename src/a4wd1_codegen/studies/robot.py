@@ -133,7 +133,8 @@ def _plant(kind: str, robot: Robot):
 
 def run_stack(plant: str, robot: Robot, sensors: str | SensorSpec = "encoders+gyro+pose30", scenario: str = "test2",
               duration: float | None = None, dt: float = DT, delay: int = 1, backend: str = "c",
-              stack_params: SkidSteerParams | None = None, log: list | None = None, record: bool = False) -> StackRun:
+              stack_params: SkidSteerParams | None = None, log: list | None = None,
+              stack_drive: DriveParams | None = None, record: bool = False) -> StackRun:
     """The stack (its nominal model ``stack_params``, default the skid-steer preset; the preset
     drive; ``sensors``) at ``dt`` with ``delay`` samples of computation delay on the ``plant``
     ("mujoco" or "model") built from ``robot``, along the scenario's path for ``duration`` s.
@@ -150,7 +151,7 @@ def run_stack(plant: str, robot: Robot, sensors: str | SensorSpec = "encoders+gy
     bot = _plant(plant, robot)
     pose0 = start_pose(scn, nominal)
     bot.reset(pose0)
-    stack = make_stack("skid_steer", params=nominal, sensors=spec, dt=dt, gains=scn.gains, delay=delay,
+    stack = make_stack("skid_steer", params=nominal, drive=stack_drive, sensors=spec, dt=dt, gains=scn.gains, delay=delay,
                        backend=backend)
     stack.reset(pose0)
     sim = spec.simulator(robot.seed)

@@ -1,0 +1,342 @@
+"""Excitation and identification on robots the fit does not know.
+
+>>> plan = design_plan(60.0, free=("mu", "I_c", "d", "k_t", "R"))   # a voltage program (t, V_R, V_L)
+>>> log = run_plan("mujoco", draw_robot(seed=1), plan)               # what the robot's sensors read
+>>> est = identify(log, params=measured(robot), free=...)            # the fit
+
+**Programs.** A plan is a voltage program at the board's rate: ``V_R, V_L`` held over each sample.
+
+* :func:`naive_plan`: straight runs and spins, forward, back, left, right, each for
+  ``block`` seconds at ``volts``, over and over: what one tries first.
+* :func:`design_plan`: a D-optimal choice among multisine programs (the sum of ``terms`` sines of
+  random frequency and phase in the forward and the turning voltage, with random levels): each
+  candidate is run on the nominal model and scored by the log-determinant of the free
+  parameters' Fisher information (relative units; :func:`~a4wd1_codegen.identify.identify` with
+  ``at_truth=True``), among those whose path stays inside the floor area and whose voltages stay
+  within the battery's. The best is kept.
+
+**The study** (:func:`identification_study`): robots drawn with seeded true parameters (the floor's
+friction, the masses and inertias, the mass centre's offset before or behind G, the motors'
+constants); each logs one run of a plan on MuJoCo with the "encoders+gyro+pose30" sensors; the
+fit starts from the presets for the free parameters and is given what a user measures with a
+scale and a ruler (the masses and the geometry). It reports each estimate's error, whether its
+95 % interval holds the truth, and the tracking on Test 2 with the identified, the true and the
+preset parameters.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..checks import in_range, positive
+from ..drive import DriveParams
+from ..errors import InputError
+from ..identify import CHANNELS, DEFAULT_FREE, Identification, identify
+from ..iohelpers import ReportFolder, show
+from ..logs import RobotLog, from_samples, read_log
+from ..mujoco_plant import ModelRobot, MujocoRobot
+from ..params import SkidSteerParams, load_params
+from ..plots import new_figure, save_figure
+from ..sensors import SensorSpec
+from .robot import Robot, run_stack
+
+#: the board's sample period of a plan [s]
+DT = 0.01
+#: the floor area a plan must stay in by default [m] (a square, the start at its centre)
+AREA = (2.0, 2.0)
+#: how close to the area's edge the nominal path may come [m]
+MARGIN = 0.15
+#: the true parameters' spread in the study: masses and inertias, motors, mass centre [m], floors
+MASS_SPREAD, MOTOR_SPREAD, D_RANGE, MU_RANGE = 0.3, 0.15, (-0.03, 0.03), (0.3, 1.0)
+#: the inertial parameters a study robot scales (the yaw inertia about its own mass centre)
+INERTIAL = ("m_c", "m_w", "m_m", "I_w", "I_wz")
+#: what the fit is given, measured: everything but the free parameters, at the robot's values
+SENSORS = "encoders+gyro+pose30"
+
+
+@dataclass
+class Plan:
+    """A voltage program: ``V`` (N, 2) held from ``t[k]`` for ``dt``; ``name`` says how it was made."""
+
+    t: np.ndarray
+    V: np.ndarray
+    name: str
+    score: float = float("nan")
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def csv(self) -> str:
+        """The plan as CSV: ``t, V_R, V_L`` (the log schema's command columns)."""
+        rows = ["t,V_R,V_L"] + [f"{t!r},{a!r},{b!r}" for t, (a, b) in zip(self.t.tolist(), self.V.tolist())]
+        return "\n".join(rows) + "\n"
+
+
+def _grid(duration: float) -> np.ndarray:
+    duration = positive(duration, "duration")
+    return np.arange(int(round(duration / DT))) * DT
+
+
+def naive_plan(duration: float = 60.0, volts: float = 6.0, block: float = 1.5) -> Plan:
+    """Straight runs and spins: forward, back, spin left, spin right, each ``block`` s at ``volts``."""
+    t = _grid(duration)
+    volts = in_range(volts, "volts", 0.0, 24.0, unit="V")
+    block = in_range(block, "block", DT, 60.0, unit="s")
+    moves = np.array([[1, 1], [-1, -1], [1, -1], [-1, 1]], dtype=float) * volts
+    V = moves[(t // block).astype(int) % 4]
+    return Plan(t, V, "naive: straight runs and spins")
+
+
+def multisine_plan(duration: float, seed: int, v_bat: float = 12.0) -> Plan:
+    """One candidate: forward and turning voltages, each the sum of five sines (0.1 to 2 Hz, random
+    phases), scaled to random peaks whose sum is at most ``v_bat``."""
+    t = _grid(duration)
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 1711]))
+    share = rng.uniform(0.25, 0.75)
+    peak = v_bat * rng.uniform(0.6, 1.0)
+    out = []
+    for amp in (share * peak, (1.0 - share) * peak):
+        w = 2.0 * math.pi * rng.uniform(0.1, 2.0, 5)
+        ph = rng.uniform(0.0, 2.0 * math.pi, 5)
+        s = np.sin(np.outer(t, w) + ph).sum(axis=1)
+        out.append(amp * s / np.abs(s).max())
+    fwd, turn = out
+    V = np.clip(np.column_stack([fwd + turn, fwd - turn]), -v_bat, v_bat)
+    return Plan(t, V, f"multisine (seed {seed})", meta={"seed": int(seed), "share": share, "peak": peak})
+
+
+def run_plan(plant: str, robot: Robot, plan: Plan, sensors: str | SensorSpec = SENSORS,
+             pose0: Sequence[float] = (0.0, 0.0, 0.0)) -> RobotLog:
+    """Run ``plan`` open loop on ``plant`` ("mujoco" or "model") built from ``robot``; the log of its
+    sensors (seeded by the robot's seed), with the true states."""
+    spec = sensors if isinstance(sensors, SensorSpec) else SensorSpec.preset(sensors)
+    if plant == "mujoco":
+        bot: Any = MujocoRobot(robot.params, drive=robot.drive)
+    elif plant == "model":
+        bot = ModelRobot(robot.params, drive=robot.drive, backend="c")
+    else:
+        raise InputError(f"plant = {plant!r}: expected 'mujoco' or 'model'")
+    bot.reset(tuple(pose0))
+    sim = spec.simulator(robot.seed)
+    meas, X = [], []
+    for k, tk in enumerate(plan.t):
+        x = bot.state()
+        X.append(x)
+        meas.append(sim.measure(float(tk), x))
+        bot.step(plan.V[k], DT)
+    return from_samples(plan.t, meas, plan.V, truth=np.array(X),
+                        meta={"plant": plant, "plan": plan.name})
+
+
+def score(log: RobotLog, free: Sequence[str], params: SkidSteerParams, drive: DriveParams,
+          sensors: SensorSpec) -> tuple[float, Identification]:
+    """The D-criterion of a simulated log: log det of the free parameters' Fisher information in
+    relative units (the negative log det of their covariance), and the report behind it."""
+    rep = identify(log, free=tuple(free), params=params, drive=drive, sensors=sensors, at_truth=True)
+    cov = np.array([[rep.correlation[i, j] * _rel_std(rep, a) * _rel_std(rep, b) for j, b in enumerate(rep.free)]
+                    for i, a in enumerate(rep.free)])
+    sign, logdet = np.linalg.slogdet(cov)
+    return (-logdet if sign > 0 else -math.inf), rep
+
+
+def _rel_std(rep: Identification, name: str) -> float:
+    """A free parameter's standard deviation relative to its value (per cm for d)."""
+    if name in ("d", "f_G"):
+        return rep.std[name] / 0.01
+    return rep.std[name] / abs(rep.estimate[name])
+
+
+def inside(log: RobotLog, area: Sequence[float] = AREA, margin: float = MARGIN) -> bool:
+    """Whether the log's true path stays ``margin`` inside the ``area`` (centred on the start)."""
+    assert log.truth is not None
+    half = np.asarray(area, dtype=float) / 2.0 - margin
+    return bool(np.all(np.abs(log.truth[:, :2] - log.truth[0, :2]) <= half))
+
+
+def design_plan(duration: float = 60.0, free: Sequence[str] = DEFAULT_FREE, params: SkidSteerParams | None = None,
+                drive: DriveParams | None = None, sensors: str | SensorSpec = SENSORS,
+                area: Sequence[float] = AREA, candidates: int = 8, seed: int = 0,
+                progress: Any = None) -> Plan:
+    """The D-optimal program among ``candidates`` multisine programs that keep the nominal robot
+    (``params``, ``drive``) inside ``area`` (see the module's text)."""
+    params = SkidSteerParams.paper() if params is None else params
+    drive = DriveParams.a4wd1() if drive is None else drive
+    spec = sensors if isinstance(sensors, SensorSpec) else SensorSpec.preset(sensors)
+    area = tuple(in_range(a, "area", 2 * MARGIN, 1e3, unit="m") for a in area)
+    candidates = int(in_range(candidates, "candidates", 1, 1000, unit="", lo_open=False))
+    nominal = Robot(params, drive, int(seed))
+    best: Plan | None = None
+    tried = 0
+    for c in range(candidates * 4):  # candidates that leave the area do not count
+        if tried >= candidates:
+            break
+        plan = multisine_plan(duration, seed * 100003 + c, drive.V_bat)
+        log = run_plan("model", nominal, plan, spec)
+        if not inside(log, area):
+            continue
+        tried += 1
+        plan.score, _ = score(log, free, params, drive, spec)
+        if progress:
+            progress(f"candidate {tried}/{candidates}: log det F = {plan.score:.2f}")
+        if best is None or plan.score > best.score:
+            best = plan
+    if best is None:
+        raise InputError(f"area = {area[0]:g} x {area[1]:g} m: no candidate program kept the robot inside it; "
+                         "give a larger area")
+    best.name = f"D-optimal multisine (best of {tried})"
+    best.meta.update({"free": list(free), "area": list(area), "candidates": tried})
+    return best
+
+
+# --- the study -----------------------------------------------------------------------------------
+def draw_truth(seed: int, nominal: SkidSteerParams | None = None, drive: DriveParams | None = None) -> Robot:
+    """A robot for the study from ``SeedSequence([seed, 29])``: mu uniform in :data:`MU_RANGE`;
+    each of :data:`INERTIAL` scaled by 1 +- :data:`MASS_SPREAD`; d uniform in :data:`D_RANGE`; the
+    platform's yaw inertia about its own mass centre scaled by 1 +- MASS_SPREAD, then moved to G
+    (``I_c = I_cm + m_c d^2``); R and k_t = k_e scaled by 1 +- :data:`MOTOR_SPREAD`."""
+    nominal = SkidSteerParams.paper() if nominal is None else nominal
+    drive = DriveParams.a4wd1() if drive is None else drive
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 29]))
+    icm0 = nominal.I_c - nominal.m_c * nominal.d**2
+    for _ in range(100):
+        f = rng.uniform(1 - MASS_SPREAD, 1 + MASS_SPREAD, len(INERTIAL) + 1)
+        m = rng.uniform(1 - MOTOR_SPREAD, 1 + MOTOR_SPREAD, 2)
+        mu, d = rng.uniform(*MU_RANGE), rng.uniform(*D_RANGE)
+        ch = {n: getattr(nominal, n) * k for n, k in zip(INERTIAL, f)}
+        ch.update(mu=float(mu), d=float(d), I_c=float(icm0 * f[-1] + ch["m_c"] * d**2))
+        try:
+            p = nominal.replace(**ch)
+            dr = drive.replace(R=drive.R * m[0], k_t=drive.k_t * m[1], k_e=drive.k_e * m[1])
+        except InputError:
+            continue
+        if p.I_w > 2 * p.I_wz:
+            continue
+        return Robot(p, dr, int(seed))
+    raise InputError(f"seed = {seed}: no valid robot in 100 draws")  # pragma: no cover
+
+
+def measured(robot: Robot, free: Sequence[str]) -> tuple[SkidSteerParams, DriveParams]:
+    """What the fit is given: the robot's own values (weighed and measured) except the free
+    parameters, which start at the presets."""
+    pre, dpre = SkidSteerParams.paper(), DriveParams.a4wd1()
+    p = robot.params.replace(**{n: getattr(pre, n) for n in free if n in pre.NAMES})
+    dch = {n: getattr(dpre, n) for n in free if n in dpre.NAMES}
+    if "k_t" in free and "k_e" not in free:
+        dch["k_e"] = dpre.k_e
+    return p, robot.drive.replace(**dch)
+
+
+def yaw_inertia(p: SkidSteerParams) -> float:
+    """The whole robot's yaw inertia about G [kg m^2]."""
+    return p.yaw_inertia
+
+
+@dataclass
+class StudyRow:
+    """One robot of the study: the truth, the fit, and Test 2 tracked three ways."""
+
+    seed: int
+    truth: dict[str, float]
+    estimate: dict[str, float]
+    ci95: dict[str, tuple[float, float]]
+    errors: dict[str, float]
+    covered: dict[str, bool]
+    seconds: float
+    tracking: dict[str, float]
+    unidentifiable: list[str]
+
+
+def study_robot(seed: int, plan: Plan, free: Sequence[str] = DEFAULT_FREE, track: bool = True,
+                plant: str = "mujoco") -> StudyRow:
+    """One robot of the study: log ``plan`` on it, identify, and track Test 2 with the identified,
+    true and preset parameters (max |e| after 3 s, mm)."""
+    robot = draw_truth(seed)
+    log = run_plan(plant, robot, plan)
+    p0, d0 = measured(robot, free)
+    est = identify(log, free=tuple(free), params=p0, drive=d0)
+    truth_all = {**robot.params.as_dict(), **robot.drive.as_dict()}
+    truth = {n: float(truth_all[n]) for n in free}
+    errors, covered = {}, {}
+    for n in free:
+        t, e = truth[n], est.estimate[n]
+        errors[n] = (e - t) if n in ("d", "f_G") else (e - t) / abs(t)
+        lo, hi = est.ci95[n]
+        covered[n] = bool(lo <= t <= hi)
+    errors["yaw_inertia"] = (est.params.yaw_inertia - robot.params.yaw_inertia) / robot.params.yaw_inertia
+    if "k_t/R" in est.derived:
+        v, lo, hi = est.derived["k_t/R"]
+        t = robot.drive.k_t / robot.drive.R
+        errors["k_t/R"], covered["k_t/R"] = (v - t) / t, bool(lo <= t <= hi)
+        truth["k_t/R"] = t
+    tracking: dict[str, float] = {}
+    if track:
+        for label, sp, sd in (("identified", est.params, est.drive), ("true", robot.params, robot.drive),
+                              ("preset", None, None)):
+            run = run_stack(plant, robot, SENSORS, stack_params=sp, stack_drive=sd)
+            tracking[label] = 1e3 * run.metrics["max_e_after_3s"]
+    return StudyRow(seed, truth, est.estimate, est.ci95, errors, covered, est.seconds, tracking, est.unidentifiable)
+
+
+def study_markdown(rows: list[StudyRow], free: Sequence[str], plan: Plan, naive: dict | None = None) -> str:
+    """The study's tables: per robot, and the summary against the acceptance figures."""
+    lines = [f"Plan: {plan.name}, {plan.t[-1] + DT:.0f} s. Sensors: {SENSORS}.", "",
+             "| seed | " + " | ".join(f"{n} error" for n in (*free, "k_t/R", "yaw_inertia")) +
+             " | fit [s] | Test 2 max e after 3 s, identified / true / preset [mm] |",
+             "|---" * (len(free) + 5) + "|"]
+    for r in rows:
+        errs = []
+        for n in (*free, "k_t/R", "yaw_inertia"):
+            e = r.errors.get(n, float("nan"))
+            mark = "" if n not in r.covered or r.covered[n] else " (out)"
+            errs.append(f"{1e2 * e:+.2f} cm{mark}" if n in ("d", "f_G") else f"{1e2 * e:+.1f} %{mark}")
+        tr = r.tracking
+        trk = " / ".join(f"{tr[k]:.2f}" for k in ("identified", "true", "preset")) if tr else ""
+        lines.append(f"| {r.seed} | " + " | ".join(errs) + f" | {r.seconds:.0f} | {trk} |")
+    return "\n".join(lines) + "\n"
+
+
+#: the files of an identification report
+IDENTIFY_FILES = ("identification.md", "identification.json", "params.toml", "residuals.png")
+
+
+def plot_residuals(est: Identification, path: Any) -> None:
+    """Each channel's residuals against time."""
+    fig, axes = new_figure(len(CHANNELS), 1, figsize=(8.0, 1.9 * len(CHANNELS)))
+    units = {"encoder": "rad", "gyro": "rad/s", "pose_xy": "m", "pose_theta": "rad"}
+    for ax, c in zip(axes, CHANNELS):
+        t, r = est.residuals[c]
+        ax.plot(t, r, ".", ms=1.5)
+        ax.set_ylabel(f"{c} [{units[c]}]")
+        ax.set_title(f"{c}: RMS {est.residual_rms[c]:.3g} {units[c]}", fontsize=9)
+    axes[-1].set_xlabel("t [s]")
+    save_figure(fig, path)
+
+
+def write_identification(log_path: str, out: str, free: str | Sequence[str] = DEFAULT_FREE,
+                         params_file: str | None = None, loss: str = "l2", chunk: float = 0.5) -> Identification:
+    """``a4wd1 identify``: read the log, fit, write the report (Markdown, JSON, the fitted
+    parameters as TOML, the residuals' figure) into ``out``."""
+    with ReportFolder(out, IDENTIFY_FILES) as rep:
+        log = read_log(log_path)
+        params = SkidSteerParams.paper() if params_file is None else load_params(params_file,
+                                                                                 SkidSteerParams.paper())
+        est = identify(log, free=free, params=params, loss=loss, chunk=chunk)
+        rep.write_text("identification.md", "# Identification\n\n" + f"Log: {show(log_path)}, {log.n} samples.\n\n"
+                       + est.markdown())
+        doc = {"free": list(est.free), "estimate": est.estimate, "start": est.start,
+               "ci95": {k: list(v) for k, v in est.ci95.items()}, "std": est.std,
+               "correlation": est.correlation.tolist(), "residual_rms": est.residual_rms,
+               "unidentifiable": est.unidentifiable, "derived": {k: list(v) for k, v in est.derived.items()},
+               "gyro_bias": est.gyro_bias, "iterations": est.iterations, "seconds": est.seconds,
+               "identifiability": {k: v for k, v in est.identifiability.items() if k != "directions"}
+               | {"directions": [{k: v for k, v in d.items() if k != "vector"} for d in est.identifiability["directions"]]}}
+        rep.write_text("identification.json", json.dumps(doc, indent=1, sort_keys=True) + "\n")
+        rows = "\n".join(f"{n} = {v!r}" for n, v in est.params.as_dict().items())
+        rep.write_text("params.toml", "# the fitted robot (SI); a4wd1 ... --params params.toml\n[robot]\n" + rows + "\n")
+        plot_residuals(est, rep.path("residuals.png"))
+        rep.commit()
+    return est
