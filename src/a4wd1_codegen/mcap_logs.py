@@ -52,6 +52,7 @@ import numpy as np
 
 from .errors import InputError
 from .iohelpers import atomic_write, read_input, show
+from .mcap_bulk import CHUNK_BYTES, BulkWriter, Cdr
 
 if TYPE_CHECKING:
     from .logs import RobotLog
@@ -150,16 +151,16 @@ def msgdef(datatype: str) -> str:
     return _DEFS[name] + "".join(f"{_SEP}MSG: {d}\n{_DEFS[d]}" for d in deps)
 
 
-def require() -> tuple[Any, Any, Any]:
-    """The MCAP packages, or one line that names the extra that installs them."""
+def require() -> tuple[Any, Any]:
+    """The MCAP packages' reader and ROS 2 decoder, or one line that names the extra that installs
+    them (the writer is :mod:`~a4wd1_codegen.mcap_bulk`, numpy only; it needs them neither)."""
     try:
         from mcap.reader import make_reader
         from mcap_ros2.decoder import DecoderFactory
-        from mcap_ros2.writer import Writer
     except ImportError:
         raise InputError(f"MCAP logs need the packages mcap and mcap-ros2-support: pip install "
                          f"'a4wd1-codegen[{EXTRA}]'") from None
-    return Writer, make_reader, DecoderFactory
+    return make_reader, DecoderFactory
 
 
 @dataclass(frozen=True)
@@ -180,14 +181,6 @@ class Joints:
     velocity: np.ndarray | None = None
 
 
-def _stamp(ns: int) -> dict[str, int]:
-    return {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000}
-
-
-def _quat(theta: float) -> dict[str, float]:
-    return {"x": 0.0, "y": 0.0, "z": math.sin(theta / 2), "w": math.cos(theta / 2)}
-
-
 def _stamps(log: RobotLog) -> tuple[np.ndarray, list[float]]:
     """Each row's time to stamp [s] (shifted per segment, see the module) and the offsets."""
     out = np.array(log.t, dtype=float)
@@ -202,25 +195,6 @@ def _stamps(log: RobotLog) -> tuple[np.ndarray, list[float]]:
         raise InputError(f"log t starts at {float(log.t.min())!r} s: an MCAP log's times must be >= 0 "
                          "(shift the log's clock)")
     return out, offsets
-
-
-def _odometry(ns: int, frame: str, child: str, x: np.ndarray) -> dict[str, Any]:
-    c, s = math.cos(x[2]), math.sin(x[2])
-    return {"header": {"stamp": _stamp(ns), "frame_id": frame}, "child_frame_id": child,
-            "pose": {"pose": {"position": {"x": float(x[0]), "y": float(x[1]), "z": 0.0}, "orientation": _quat(x[2])},
-                     "covariance": [0.0] * 36},
-            "twist": {"twist": {"linear": {"x": c * x[5] + s * x[6], "y": -s * x[5] + c * x[6], "z": 0.0},
-                                "angular": {"x": 0.0, "y": 0.0, "z": float(x[7])}},
-                      "covariance": [0.0] * 36}}
-
-
-def _transform(ns: int, frame: str, child: str, x: float, y: float, theta: float) -> dict[str, Any]:
-    return {"header": {"stamp": _stamp(ns), "frame_id": frame}, "child_frame_id": child,
-            "transform": {"translation": {"x": x, "y": y, "z": 0.0}, "rotation": _quat(theta)}}
-
-
-def _point(ns: int, p: np.ndarray) -> dict[str, Any]:
-    return {"header": {"stamp": _stamp(ns), "frame_id": MAP}, "point": {"x": float(p[0]), "y": float(p[1]), "z": 0.0}}
 
 
 def encoder_cpr(log: RobotLog) -> float | None:
@@ -243,24 +217,150 @@ def _check_extra(n: int, tracking: Tracking | None, joints: Joints | None) -> No
 
 
 def write(log: RobotLog, path: str | Any, tracking: Tracking | None = None, joints: Joints | None = None) -> None:
-    """Write ``log`` (one run) as MCAP at ``path``, atomically (see the module for the topics)."""
-    Writer, _, _ = require()
+    """Write ``log`` (one run) as MCAP at ``path``, atomically (see the module for the topics).
+    Every topic has a message per row (``/pose_fix`` per fix, ``/tf_static`` one), laid out a
+    block of rows at a time (:mod:`~a4wd1_codegen.mcap_bulk`)."""
+    require()
     _check_extra(log.n, tracking, joints)
     stamps, offsets = _stamps(log)
     cpr = encoder_cpr(log)
+    ns = np.round(stamps * 1e9).astype(np.int64)
+    makers = _makers(log, stamps, ns, cpr, tracking, joints)
+    one = np.zeros(1, dtype=np.int64)
+    per_row = sum(31 + make(one).shape[1] for rows, make in makers.values() if rows is None)
+    block = max(1, CHUNK_BYTES // per_row)
 
     def emit(tmp: str) -> None:
         with open(tmp, "wb") as f:
-            w = Writer(f)
-            schemas = {t: w.register_msgdef(ty, msgdef(ty)) for t, ty in _topics(log, tracking).items()}
-            w.add_metadata(METADATA, {"format": FORMAT, "inputs": log.inputs, "meta": json.dumps(log.meta, sort_keys=True),
-                                      "encoder_cpr": "" if cpr is None else repr(cpr), "columns": ",".join(log.columns),
-                                      "segment_offsets": json.dumps(offsets), "rows": str(log.n)})
-            for topic, ns, msg, seq in _messages(log, stamps, cpr, tracking, joints):
-                w.write_message(topic, schemas[topic], msg, log_time=ns, publish_time=ns, sequence=seq)
+            w = BulkWriter(f, "ros2", f"a4wd1_codegen {_version()}")
+            types = dict.fromkeys(TOPICS[t] for t in makers)
+            schemas = {ty: w.schema(ty, "ros2msg", msgdef(ty).encode()) for ty in types}
+            channels = {t: w.channel(t, "cdr", schemas[TOPICS[t]]) for t in makers}
+            w.metadata(METADATA, {"format": FORMAT, "inputs": log.inputs, "meta": json.dumps(log.meta, sort_keys=True),
+                                  "encoder_cpr": "" if cpr is None else repr(cpr), "columns": ",".join(log.columns),
+                                  "segment_offsets": json.dumps(offsets), "rows": str(log.n)})
+            for a in range(0, log.n, block):
+                b = min(a + block, log.n)
+                groups = []
+                for topic, (rows, make) in makers.items():
+                    ks = np.arange(a, b) if rows is None else rows[(rows >= a) & (rows < b)]
+                    if ks.size:
+                        groups.append((channels[topic], ks, ns[ks], make(ks)))
+                w.chunk(groups)
             w.finish()
 
     atomic_write(path, emit)
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        return version("a4wd1-codegen")
+    except PackageNotFoundError:
+        return "0"
+
+
+def _makers(log: RobotLog, stamps: np.ndarray, ns: np.ndarray, cpr: float | None, tracking: Tracking | None,
+            joints: Joints | None) -> dict[str, tuple[np.ndarray | None, Any]]:
+    """Per topic :func:`write` writes, in the order written at one time: the rows that have a
+    message (None: every row) and the function of rows ``ks`` that gives their messages' CDR bytes."""
+    assert log.segment is not None  # set by RobotLog.__post_init__
+    truth, est = log.truth, log.estimate
+    names = [*WHEELS, *(joints.names if joints is not None else ())]
+    label = ",".join(_label(log.inputs))
+    fixes = np.flatnonzero(np.isfinite(log.pose_time))
+    taken = np.maximum(np.round((log.pose_time + (stamps - log.t)) * 1e9), 0.0)
+
+    def zeros(ks: np.ndarray) -> np.ndarray:
+        return np.zeros(ks.size)
+
+    def quat(theta: np.ndarray) -> np.ndarray:
+        return np.column_stack([zeros(theta), zeros(theta), np.sin(theta / 2), np.cos(theta / 2)])
+
+    def log_row(ks: np.ndarray) -> np.ndarray:
+        m = Cdr(ks.size).rows("d", log.t[ks]).rows("d", log.u[ks]).rows("q", log.encoder[ks]).rows("d", log.gyro[ks])
+        m.rows("d", log.pose[ks]).rows("d", log.pose_time[ks]).rows("q", log.segment[ks])
+        for extra in (truth, est):
+            m.const("I", 0 if extra is None else 10)
+            if extra is not None:
+                m.rows("d", extra[ks])
+        return m.data()
+
+    def joint_states(ks: np.ndarray) -> np.ndarray:
+        cols = [] if cpr is None else [log.encoder[ks].astype(np.float64) * 2.0 * math.pi / cpr]
+        vel = [] if truth is None else [truth[ks, 8:10]]
+        if joints is not None:
+            cols = [*(cols or [np.full((ks.size, 2), math.nan)]), np.asarray(joints.position, dtype=float)[ks]]
+            vel = [*vel, np.asarray(joints.velocity, dtype=float)[ks]] if vel and joints.velocity is not None else []
+        m = Cdr(ks.size).header(ns[ks], "").strings(names)
+        for part in (cols, vel):
+            a = np.hstack(part) if part else np.zeros((ks.size, 0))
+            m.const("I", a.shape[1]).rows("d", a)
+        return m.const("I", 0).data()
+
+    def imu(ks: np.ndarray) -> np.ndarray:
+        m = Cdr(ks.size).header(ns[ks], BASE).const("d", 0.0, 0.0, 0.0, 1.0).const("d", -1.0, *[0.0] * 8)
+        m.const("d", 0.0, 0.0).rows("d", log.gyro[ks]).const("d", *[0.0] * 9)
+        return m.const("d", 0.0, 0.0, 0.0).const("d", -1.0, *[0.0] * 8).data()
+
+    def pose_fix(ks: np.ndarray) -> np.ndarray:
+        p = log.pose[ks]
+        return (Cdr(ks.size).header(taken[ks], MAP).rows("d", p[:, :2]).const("d", 0.0).rows("d", quat(p[:, 2]))
+                .data())
+
+    def wheel_command(ks: np.ndarray) -> np.ndarray:
+        return Cdr(ks.size).const("I", 1).string(label).const("I", 2, 2, 0, 2).rows("d", log.u[ks]).data()
+
+    def odometry(x: np.ndarray, frame: str, child: str):
+        def make(ks: np.ndarray) -> np.ndarray:
+            s = x[ks]
+            c, n = np.cos(s[:, 2]), np.sin(s[:, 2])
+            twist = np.column_stack([c * s[:, 5] + n * s[:, 6], -n * s[:, 5] + c * s[:, 6], zeros(ks), zeros(ks),
+                                     zeros(ks), s[:, 7]])
+            m = Cdr(ks.size).header(ns[ks], frame).string(child).rows("d", s[:, :2]).const("d", 0.0)
+            m.rows("d", quat(s[:, 2])).const("d", *[0.0] * 36).rows("d", twist).const("d", *[0.0] * 36)
+            return m.data()
+        return make
+
+    def transform(m: Cdr, ks: np.ndarray, frame: str, child: str, s: np.ndarray | None) -> Cdr:
+        m.header(ns[ks], frame).string(child)
+        if s is None:
+            return m.const("d", 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+        return m.rows("d", s[ks, :2]).const("d", 0.0).rows("d", quat(s[ks, 2]))
+
+    def tf(ks: np.ndarray) -> np.ndarray:
+        pairs = ([(ODOM, BASE, est)] if est is not None else []) + (
+            [(ODOM, BASE, truth) if est is None else (MAP, BASE_TRUTH, truth)] if truth is not None else [])
+        m = Cdr(ks.size).const("I", len(pairs))
+        for frame, child, s in pairs:
+            transform(m, ks, frame, child, s)
+        return m.data()
+
+    def tf_static(ks: np.ndarray) -> np.ndarray:
+        return transform(Cdr(ks.size).const("I", 1), ks, MAP, ODOM, None).data()
+
+    def point(p: np.ndarray):
+        return lambda ks: Cdr(ks.size).header(ns[ks], MAP).rows("d", p[ks]).const("d", 0.0).data()
+
+    def error_norm(ks: np.ndarray) -> np.ndarray:
+        assert tracking is not None
+        e = np.asarray(tracking.y, dtype=float)[ks] - np.asarray(tracking.y_d, dtype=float)[ks]
+        return Cdr(ks.size).rows("d", np.hypot(e[:, 0], e[:, 1])).data()
+
+    out: dict[str, tuple[np.ndarray | None, Any]] = {
+        "/tf_static": (np.zeros(1, dtype=np.int64), tf_static), "/a4wd1/log": (None, log_row),
+        "/joint_states": (None, joint_states), "/imu": (None, imu), "/pose_fix": (fixes, pose_fix),
+        "/wheel_command": (None, wheel_command)}
+    if est is not None:
+        out["/odometry/estimate"] = (None, odometry(est, ODOM, BASE))
+    if truth is not None:
+        out["/odometry/truth"] = (None, odometry(truth, MAP, BASE_TRUTH))
+    out["/tf"] = (None, tf)
+    if tracking is not None:
+        out["/tracking/reference"] = (None, point(np.asarray(tracking.y_d, dtype=float)))
+        out["/tracking/output"] = (None, point(np.asarray(tracking.y, dtype=float)))
+        out["/tracking/error_norm"] = (None, error_norm)
+    return {t: out[t] for t in _topics(log, tracking)}
 
 
 def _topics(log: RobotLog, tracking: Tracking | None) -> dict[str, str]:
@@ -285,69 +385,6 @@ def topics(log: RobotLog, tracking: bool = False) -> tuple[str, ...]:
     return tuple(_topics(log, dummy))
 
 
-def _messages(log: RobotLog, stamps: np.ndarray, cpr: float | None, tracking: Tracking | None,
-              joints: Joints | None):
-    """(topic, log time [ns], message, sequence) in the order written."""
-    ns_of = [int(round(s * 1e9)) for s in stamps]
-    shift = stamps - log.t
-    assert log.segment is not None  # set by RobotLog.__post_init__
-    label = ",".join(_label(log.inputs))
-    first = ns_of[0]
-    yield "/tf_static", first, {"transforms": [_transform(first, MAP, ODOM, 0.0, 0.0, 0.0)]}, 0
-    names = [*WHEELS, *(joints.names if joints is not None else ())]
-    for k in range(log.n):
-        ns = ns_of[k]
-        head = {"stamp": _stamp(ns), "frame_id": ""}
-        truth = None if log.truth is None else log.truth[k]
-        est = None if log.estimate is None else log.estimate[k]
-        fix = bool(np.isfinite(log.pose_time[k]))
-        yield "/a4wd1/log", ns, {
-            "t": float(log.t[k]), "u": [float(v) for v in log.u[k]], "encoder": [int(c) for c in log.encoder[k]],
-            "gyro_z": float(log.gyro[k]), "pose": [float(v) for v in log.pose[k]], "pose_time": float(log.pose_time[k]),
-            "segment": int(log.segment[k]), "truth": [] if truth is None else [float(v) for v in truth],
-            "estimate": [] if est is None else [float(v) for v in est]}, k
-        position = [] if cpr is None else [float(c) * 2.0 * math.pi / cpr for c in log.encoder[k]]
-        velocity = [] if truth is None else [float(truth[8]), float(truth[9])]
-        if joints is not None:
-            position = (position or [math.nan, math.nan]) + [float(v) for v in joints.position[k]]
-            if velocity and joints.velocity is not None:
-                velocity += [float(v) for v in joints.velocity[k]]
-            else:
-                velocity = []
-        yield "/joint_states", ns, {"header": head, "name": names, "position": position, "velocity": velocity,
-                                    "effort": []}, k
-        yield "/imu", ns, {"header": {"stamp": _stamp(ns), "frame_id": BASE},
-                           "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0},
-                           "orientation_covariance": [-1.0] + [0.0] * 8,
-                           "angular_velocity": {"x": 0.0, "y": 0.0, "z": float(log.gyro[k])},
-                           "angular_velocity_covariance": [0.0] * 9,
-                           "linear_acceleration": {"x": 0.0, "y": 0.0, "z": 0.0},
-                           "linear_acceleration_covariance": [-1.0] + [0.0] * 8}, k
-        if fix:
-            taken = int(round((log.pose_time[k] + shift[k]) * 1e9))
-            p = log.pose[k]
-            yield "/pose_fix", ns, {"header": {"stamp": _stamp(max(taken, 0)), "frame_id": MAP},
-                                    "pose": {"position": {"x": float(p[0]), "y": float(p[1]), "z": 0.0},
-                                             "orientation": _quat(float(p[2]))}}, k
-        yield "/wheel_command", ns, {"layout": {"dim": [{"label": label, "size": 2, "stride": 2}], "data_offset": 0},
-                                     "data": [float(v) for v in log.u[k]]}, k
-        tf = []
-        if est is not None:
-            yield "/odometry/estimate", ns, _odometry(ns, ODOM, BASE, est), k
-            tf.append(_transform(ns, ODOM, BASE, float(est[0]), float(est[1]), float(est[2])))
-        if truth is not None:
-            yield "/odometry/truth", ns, _odometry(ns, MAP, BASE_TRUTH, truth), k
-            tf.append(_transform(ns, ODOM, BASE, float(truth[0]), float(truth[1]), float(truth[2])) if est is None
-                      else _transform(ns, MAP, BASE_TRUTH, float(truth[0]), float(truth[1]), float(truth[2])))
-        if tf:
-            yield "/tf", ns, {"transforms": tf}, k
-        if tracking is not None:
-            y, yd = tracking.y[k], tracking.y_d[k]
-            yield "/tracking/reference", ns, _point(ns, yd), k
-            yield "/tracking/output", ns, _point(ns, y), k
-            yield "/tracking/error_norm", ns, {"data": float(math.hypot(y[0] - yd[0], y[1] - yd[1]))}, k
-
-
 def _label(inputs: str) -> tuple[str, str]:
     return ("V_R", "V_L") if inputs == "volts" else ("tau_R", "tau_L")
 
@@ -355,7 +392,7 @@ def _label(inputs: str) -> tuple[str, str]:
 def read_fields(path: str | Any, limit: int) -> dict[str, Any]:
     """The fields of the log in the MCAP file ``path`` (at most ``limit`` bytes), as
     ``RobotLog(**fields)`` takes them: read from ``/a4wd1/log`` and the ``a4wd1_log`` metadata."""
-    _, make_reader, DecoderFactory = require()
+    make_reader, DecoderFactory = require()
     raw = read_input(path, limit, "log file")
     name = show(path)
     try:
@@ -406,6 +443,6 @@ def read_fields(path: str | Any, limit: int) -> dict[str, Any]:
 
 def metadata(path: str | Any, limit: int) -> Mapping[str, dict[str, str]]:
     """Every metadata record of the MCAP file ``path`` by name."""
-    _, make_reader, _ = require()
+    make_reader, _ = require()
     reader = make_reader(io.BytesIO(read_input(path, limit, "log file")))
     return {m.name: dict(m.metadata) for m in reader.iter_metadata()}

@@ -192,6 +192,63 @@ def test_mcap_messages_are_their_ros2_types(stack_log):
     assert [r.encoder for r in rows] == log.encoder.tolist() and [r.t for r in rows] == log.t.tolist()
 
 
+def _reencoded(schema, decoded) -> bytes:
+    """``decoded`` encoded again by mcap_ros2's own writer (its generic per-message CDR encoder)."""
+    import io
+
+    from mcap_ros2.writer import Writer
+
+    buf = io.BytesIO()
+    w = Writer(buf)
+    w.write_message("/x", w.register_msgdef(schema.name, schema.data.decode()), decoded, log_time=0)
+    w.finish()
+    buf.seek(0)
+    (_, _, message), = make_reader(buf).iter_messages()
+    return message.data
+
+
+@pytest.mark.parametrize("case", ["stack", "segments", "bare", "joints"])
+def test_mcap_bytes_are_the_generic_encoders(stack_log, tmp_path, case):
+    """The bulk layout writes each message's bytes exactly as mcap_ros2 encodes its content, and the
+    file is one the mcap reader streams with every CRC checked and whose summary counts it."""
+    from mcap.reader import NonSeekingReader
+
+    if case == "stack":
+        path = stack_log[2]
+    else:
+        log = synthetic(segments=case != "bare", extra=case != "bare")
+        joints = None
+        if case == "joints":
+            rng = np.random.default_rng(5)
+            joints = mcap_logs.Joints(("psi", "alpha"), rng.normal(size=(log.n, 2)), rng.normal(size=(log.n, 2)))
+        path = logs.write_mcap(log, tmp_path / "x.mcap", mcap_logs.Tracking(np.ones((log.n, 2)), np.zeros((log.n, 2))),
+                               joints)
+    summary, msgs = _decoded(path)
+    seen: dict[int, int] = {}
+    for schema, channel, message, decoded in msgs:
+        assert message.data == _reencoded(schema, decoded), channel.topic
+        assert message.publish_time == message.log_time
+        seen[channel.id] = seen.get(channel.id, 0) + 1
+    assert summary.statistics.channel_message_counts == seen
+    assert summary.statistics.message_count == len(msgs) and len(summary.chunk_indexes) >= 1
+    with open(path, "rb") as f:
+        streamed = [m for _, _, m in NonSeekingReader(f, validate_crcs=True).iter_messages()]
+    assert [m.log_time for m in streamed] == sorted(m.log_time for m in streamed)
+    assert sorted((m.channel_id, m.sequence) for m in streamed) == sorted((m.channel_id, m.sequence) for _, _, m, _ in msgs)
+
+
+def test_bulk_writer_chunks_a_long_log(tmp_path, monkeypatch):
+    """A log of many chunks reads back exactly, each chunk's messages in time order."""
+    monkeypatch.setattr(mcap_logs, "CHUNK_BYTES", 4096)
+    log = synthetic(n=400)
+    path = logs.write_mcap(log, tmp_path / "long.mcap")
+    assert_same(log, logs.read_mcap(path))
+    summary, _ = _decoded(path)
+    assert len(summary.chunk_indexes) > 10
+    ends = [(c.message_start_time, c.message_end_time) for c in summary.chunk_indexes]
+    assert all(a <= b for a, b in ends) and all(b1 < a2 for (_, b1), (a2, _) in zip(ends, ends[1:]))
+
+
 def test_read_mcap_is_the_log_written(stack_log):
     _, log, path = stack_log
     assert_same(log, logs.read_log(path))
@@ -231,7 +288,7 @@ def test_foreign_or_broken_mcap_is_one_line(tmp_path):
 
 
 def test_missing_packages_name_the_extra(monkeypatch):
-    monkeypatch.setitem(sys.modules, "mcap_ros2.writer", None)
+    monkeypatch.setitem(sys.modules, "mcap_ros2.decoder", None)
     with pytest.raises(InputError, match=r"pip install 'a4wd1-codegen\[mcap\]'"):
         mcap_logs.require()
 
