@@ -291,10 +291,13 @@ def read_csv(path: str | Path) -> RobotLog:
                     block([f"est_{s}" for s in STATE]), {})
 
 
-def write_mcap(log: RobotLog, path: str | Path, tracking: Tracking | None = None, joints: Joints | None = None) -> Path:
+def write_mcap(log: RobotLog, path: str | Path, tracking: Tracking | None = None, joints: Joints | None = None,
+               rate: float | None = mcap_logs.RATE) -> Path:
     """Write ``log`` as MCAP with ROS 2 messages at ``path`` (atomically); ``tracking``: the run's
-    point F and its reference, ``joints``: more joints (the arm's) for ``/joint_states``."""
-    mcap_logs.write(log, path, tracking, joints)
+    point F and its reference, ``joints``: more joints (the arm's) for ``/joint_states``. The
+    exact rows on ``/a4wd1/log`` are every row; the standard topics show at most ``rate`` Hz
+    (:func:`~a4wd1_codegen.mcap_logs.shown_rows`; None: every row)."""
+    mcap_logs.write(log, path, tracking, joints, rate)
     return Path(path)
 
 

@@ -209,7 +209,8 @@ class BulkWriter:
         every = np.unique(np.concatenate([g[1] for g in groups]))
         present = np.stack([np.isin(every, g[1]) for g in groups])
         cuts = [0, *(np.flatnonzero((present[:, 1:] != present[:, :-1]).any(axis=0)) + 1).tolist(), every.size]
-        pieces, at = [], [[] for _ in groups]  # each message's offset in the chunk, per group
+        pieces: list[bytes] = []
+        at: list[list[np.ndarray]] = [[] for _ in groups]  # each message's offset in the chunk, per group
         cursor = [0] * len(groups)
         pos = 0
         for u0, u1 in zip(cuts[:-1], cuts[1:]):  # runs of rows with the same groups: one block of bytes each

@@ -31,7 +31,12 @@ Axes per REP-103 (x forward, y left, z up; the plane's heading theta about z), f
 as they arrive; there is no separate drift-free/continuous pair to split it into.
 
 The metadata record ``a4wd1_log`` holds the log's ``inputs``, its ``meta`` (JSON), the
-``encoder_cpr`` used for the wheels' angles and the CSV's columns.
+``encoder_cpr`` used for the wheels' angles, the CSV's columns and the standard topics' ``rate``.
+
+Rates: ``/a4wd1/log`` has every row and ``/pose_fix`` every fix; the other topics show at most
+:data:`RATE` Hz (:func:`shown_rows`: every row of a log at or below it, every 10th of a 1 kHz
+run), what a viewer needs of a run and a tenth of the file of a 1 kHz one; ``write(...,
+rate=None)`` writes them at every row. The metadata's ``rate`` records it.
 
 Times: a message's log time is the row's ``t`` in ns (a header stamp the same). A log whose later
 segment starts its clock again is shifted: each segment after the first starts
@@ -68,6 +73,8 @@ WHEELS = ("wheel_right", "wheel_left")
 MAP, ODOM, BASE, BASE_TRUTH = "map", "odom", "base_link", "base_link_truth"
 #: the pause between two segments' stamps [s]
 SEGMENT_GAP = 1.0
+#: the most messages per second the standard topics show [Hz] (``/a4wd1/log`` has every row)
+RATE = 100.0
 
 #: every topic a writer may write, and its message type
 TOPICS = {
@@ -216,19 +223,37 @@ def _check_extra(n: int, tracking: Tracking | None, joints: Joints | None) -> No
             raise InputError(f"joints: positions (and velocities) must be ({n}, {k}) for the {k} names")
 
 
-def write(log: RobotLog, path: str | Any, tracking: Tracking | None = None, joints: Joints | None = None) -> None:
+def shown_rows(log: RobotLog, rate: float | None = RATE) -> np.ndarray:
+    """The rows the standard topics show at most ``rate`` Hz: in each segment every ``s``-th row
+    from its first, ``s = round(1 / (rate * dt))`` (at least 1) for the segment's median step
+    ``dt``; so a log sampled at or below the rate keeps every row, a 1 kHz one every 10th at
+    100 Hz. ``rate=None``: every row."""
+    if rate is None:
+        return np.arange(log.n)
+    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate) or rate <= 0:
+        raise InputError(f"MCAP rate = {rate!r}: expected a number > 0 [Hz], or None for every row")
+    out = []
+    for rows in log.segments:
+        k = np.arange(log.n)[rows]
+        dt = float(np.median(np.diff(log.t[rows]))) if k.size > 1 else math.inf
+        out.append(k[::max(1, round(1.0 / (rate * dt)))])
+    return np.concatenate(out)
+
+
+def write(log: RobotLog, path: str | Any, tracking: Tracking | None = None, joints: Joints | None = None,
+          rate: float | None = RATE) -> None:
     """Write ``log`` (one run) as MCAP at ``path``, atomically (see the module for the topics).
-    Every topic has a message per row (``/pose_fix`` per fix, ``/tf_static`` one), laid out a
-    block of rows at a time (:mod:`~a4wd1_codegen.mcap_bulk`)."""
+    ``/a4wd1/log`` has every row, ``/pose_fix`` every fix, the other topics the rows of
+    :func:`shown_rows` (at most ``rate`` Hz; None: every row). Laid out a block of rows at a time
+    (:mod:`~a4wd1_codegen.mcap_bulk`)."""
     require()
     _check_extra(log.n, tracking, joints)
     stamps, offsets = _stamps(log)
     cpr = encoder_cpr(log)
     ns = np.round(stamps * 1e9).astype(np.int64)
-    makers = _makers(log, stamps, ns, cpr, tracking, joints)
-    one = np.zeros(1, dtype=np.int64)
-    per_row = sum(31 + make(one).shape[1] for rows, make in makers.values() if rows is None)
-    block = max(1, CHUNK_BYTES // per_row)
+    makers = _makers(log, stamps, ns, cpr, tracking, joints, shown_rows(log, rate))
+    per_row = sum((31 + make(rows[:1]).shape[1]) * rows.size / log.n for rows, make in makers.values() if rows.size)
+    block = max(1, int(CHUNK_BYTES // per_row))
 
     def emit(tmp: str) -> None:
         with open(tmp, "wb") as f:
@@ -238,12 +263,12 @@ def write(log: RobotLog, path: str | Any, tracking: Tracking | None = None, join
             channels = {t: w.channel(t, "cdr", schemas[TOPICS[t]]) for t in makers}
             w.metadata(METADATA, {"format": FORMAT, "inputs": log.inputs, "meta": json.dumps(log.meta, sort_keys=True),
                                   "encoder_cpr": "" if cpr is None else repr(cpr), "columns": ",".join(log.columns),
-                                  "segment_offsets": json.dumps(offsets), "rows": str(log.n)})
+                                  "segment_offsets": json.dumps(offsets), "rows": str(log.n),
+                                  "rate": "" if rate is None else repr(float(rate))})
             for a in range(0, log.n, block):
-                b = min(a + block, log.n)
                 groups = []
                 for topic, (rows, make) in makers.items():
-                    ks = np.arange(a, b) if rows is None else rows[(rows >= a) & (rows < b)]
+                    ks = rows[np.searchsorted(rows, a):np.searchsorted(rows, a + block)]
                     if ks.size:
                         groups.append((channels[topic], ks, ns[ks], make(ks)))
                 w.chunk(groups)
@@ -261,14 +286,14 @@ def _version() -> str:
 
 
 def _makers(log: RobotLog, stamps: np.ndarray, ns: np.ndarray, cpr: float | None, tracking: Tracking | None,
-            joints: Joints | None) -> dict[str, tuple[np.ndarray | None, Any]]:
+            joints: Joints | None, shown: np.ndarray) -> dict[str, tuple[np.ndarray, Any]]:
     """Per topic :func:`write` writes, in the order written at one time: the rows that have a
-    message (None: every row) and the function of rows ``ks`` that gives their messages' CDR bytes."""
+    message (increasing; ``shown`` for the standard topics) and the function of rows ``ks`` that
+    gives their messages' CDR bytes."""
     assert log.segment is not None  # set by RobotLog.__post_init__
-    truth, est = log.truth, log.estimate
+    truth, est, segment = log.truth, log.estimate, log.segment
     names = [*WHEELS, *(joints.names if joints is not None else ())]
     label = ",".join(_label(log.inputs))
-    fixes = np.flatnonzero(np.isfinite(log.pose_time))
     taken = np.maximum(np.round((log.pose_time + (stamps - log.t)) * 1e9), 0.0)
 
     def zeros(ks: np.ndarray) -> np.ndarray:
@@ -279,7 +304,7 @@ def _makers(log: RobotLog, stamps: np.ndarray, ns: np.ndarray, cpr: float | None
 
     def log_row(ks: np.ndarray) -> np.ndarray:
         m = Cdr(ks.size).rows("d", log.t[ks]).rows("d", log.u[ks]).rows("q", log.encoder[ks]).rows("d", log.gyro[ks])
-        m.rows("d", log.pose[ks]).rows("d", log.pose_time[ks]).rows("q", log.segment[ks])
+        m.rows("d", log.pose[ks]).rows("d", log.pose_time[ks]).rows("q", segment[ks])
         for extra in (truth, est):
             m.const("I", 0 if extra is None else 10)
             if extra is not None:
@@ -347,19 +372,20 @@ def _makers(log: RobotLog, stamps: np.ndarray, ns: np.ndarray, cpr: float | None
         e = np.asarray(tracking.y, dtype=float)[ks] - np.asarray(tracking.y_d, dtype=float)[ks]
         return Cdr(ks.size).rows("d", np.hypot(e[:, 0], e[:, 1])).data()
 
-    out: dict[str, tuple[np.ndarray | None, Any]] = {
-        "/tf_static": (np.zeros(1, dtype=np.int64), tf_static), "/a4wd1/log": (None, log_row),
-        "/joint_states": (None, joint_states), "/imu": (None, imu), "/pose_fix": (fixes, pose_fix),
-        "/wheel_command": (None, wheel_command)}
+    every = np.arange(log.n)
+    out: dict[str, tuple[np.ndarray, Any]] = {
+        "/tf_static": (every[:1], tf_static), "/a4wd1/log": (every, log_row), "/joint_states": (shown, joint_states),
+        "/imu": (shown, imu), "/pose_fix": (np.flatnonzero(np.isfinite(log.pose_time)), pose_fix),
+        "/wheel_command": (shown, wheel_command)}
     if est is not None:
-        out["/odometry/estimate"] = (None, odometry(est, ODOM, BASE))
+        out["/odometry/estimate"] = (shown, odometry(est, ODOM, BASE))
     if truth is not None:
-        out["/odometry/truth"] = (None, odometry(truth, MAP, BASE_TRUTH))
-    out["/tf"] = (None, tf)
+        out["/odometry/truth"] = (shown, odometry(truth, MAP, BASE_TRUTH))
+    out["/tf"] = (shown, tf)
     if tracking is not None:
-        out["/tracking/reference"] = (None, point(np.asarray(tracking.y_d, dtype=float)))
-        out["/tracking/output"] = (None, point(np.asarray(tracking.y, dtype=float)))
-        out["/tracking/error_norm"] = (None, error_norm)
+        out["/tracking/reference"] = (shown, point(np.asarray(tracking.y_d, dtype=float)))
+        out["/tracking/output"] = (shown, point(np.asarray(tracking.y, dtype=float)))
+        out["/tracking/error_norm"] = (shown, error_norm)
     return {t: out[t] for t in _topics(log, tracking)}
 
 

@@ -249,6 +249,32 @@ def test_bulk_writer_chunks_a_long_log(tmp_path, monkeypatch):
     assert all(a <= b for a, b in ends) and all(b1 < a2 for (_, b1), (a2, _) in zip(ends, ends[1:]))
 
 
+def test_standard_topics_show_at_most_the_rate(tmp_path):
+    """A 1 kHz log: every row on /a4wd1/log and, at 100 Hz, every 10th (per segment, from its first)
+    on the standard topics; every fix on /pose_fix; rate=None: every row everywhere."""
+    n = 60
+    t = np.concatenate([np.arange(30), np.arange(30)]) * 1e-3
+    pose, pose_time = np.full((n, 3), np.nan), np.full(n, np.nan)
+    pose[[3, 7]], pose_time[[3, 7]] = 0.5, t[[3, 7]]
+    log = logs.RobotLog(t, np.zeros((n, 2)), np.zeros((n, 2), dtype=int), np.zeros(n), pose, pose_time,
+                        segment=np.repeat([0, 1], 30))
+    assert mcap_logs.shown_rows(log).tolist() == [0, 10, 20, 30, 40, 50]
+    assert mcap_logs.shown_rows(log, 250.0).tolist() == [*range(0, 30, 4), *range(30, 60, 4)]
+    assert mcap_logs.shown_rows(log, 5000.0).tolist() == mcap_logs.shown_rows(log, None).tolist() == list(range(n))
+    for rate, shown in ((100.0, 6), (None, n)):
+        path = logs.write_mcap(log, tmp_path / "r.mcap", rate=rate)
+        assert_same(log, logs.read_mcap(path))
+        _, msgs = _decoded(path)
+        count = {}
+        for _, c, _, _ in msgs:
+            count[c.topic] = count.get(c.topic, 0) + 1
+        assert count == {"/a4wd1/log": n, "/pose_fix": 2, "/tf_static": 1, "/joint_states": shown, "/imu": shown,
+                         "/wheel_command": shown}
+        assert mcap_logs.metadata(path, logs.LOG_FILE_LIMIT)[mcap_logs.METADATA]["rate"] == ("" if rate is None else "100.0")
+    with pytest.raises(InputError, match="expected a number > 0"):
+        mcap_logs.shown_rows(log, 0.0)
+
+
 def test_read_mcap_is_the_log_written(stack_log):
     _, log, path = stack_log
     assert_same(log, logs.read_log(path))
@@ -364,7 +390,9 @@ def test_manipulator_run_as_mcap_has_the_arm_joints(tmp_path):
     _, msgs = _decoded(path)
     states = [d for _, c, _, d in msgs if c.topic == "/joint_states"]
     assert states[0].name == ["wheel_right", "wheel_left", *JOINTS]
-    assert [s.position[2:] for s in states] == res.x[:, 5:9].tolist()
+    rows = mcap_logs.shown_rows(log)
+    assert 1 < rows.size < log.n  # an RK4 step's log shows 100 Hz
+    assert [s.position[2:] for s in states] == res.x[rows, 5:9].tolist()
     assert len(set(mr.mcap_name(r) for r in mr.run_names())) == len(mr.run_names()) == 7
 
 
