@@ -207,25 +207,36 @@ class BulkWriter:
             rec[:, _MESSAGE_HEAD:] = data
             recs.append(rec)
         every = np.unique(np.concatenate([g[1] for g in groups]))
-        present = np.stack([np.isin(every, g[1]) for g in groups])
-        cuts = [0, *(np.flatnonzero((present[:, 1:] != present[:, :-1]).any(axis=0)) + 1).tolist(), every.size]
-        pieces: list[bytes] = []
-        at: list[list[np.ndarray]] = [[] for _ in groups]  # each message's offset in the chunk, per group
-        cursor = [0] * len(groups)
-        pos = 0
-        for u0, u1 in zip(cuts[:-1], cuts[1:]):  # runs of rows with the same groups: one block of bytes each
-            n = u1 - u0
-            here = [j for j in range(len(groups)) if present[j, u0]]
-            parts = [recs[j][cursor[j]:cursor[j] + n] for j in here]
-            width = sum(p.shape[1] for p in parts)
-            pieces.append(np.concatenate(parts, axis=1).tobytes())
-            off = pos
-            for j, p in zip(here, parts):
-                at[j].append(off + width * np.arange(n, dtype=np.int64))
-                off += p.shape[1]
-                cursor[j] += n
-            pos += n * width
-        raw = b"".join(pieces)
+        place = [np.searchsorted(every, g[1]) for g in groups]  # each message's row among the chunk's
+        if len(groups) > 62:
+            raise ValueError(f"chunk: {len(groups)} groups, at most 62")
+        mask = np.zeros(every.size, dtype=np.int64)
+        for j, u in enumerate(place):
+            mask[u] += 1 << j
+        masks, kind = np.unique(mask, return_inverse=True)  # the rows with the same groups
+        kind = kind.reshape(-1).astype(np.int64)
+        kinds = [[(int(b) >> j) & 1 for j in range(len(groups))] for b in masks]
+        column = np.zeros((len(groups), len(kinds)), dtype=np.int64)  # a group's message's offset in its row
+        width = np.zeros(len(kinds), dtype=np.int64)
+        blocks = []
+        for c, has in enumerate(kinds):
+            us = np.flatnonzero(kind == c)
+            parts = []
+            for j in np.flatnonzero(has).tolist():
+                column[j, c] = width[c]
+                parts.append(recs[j][np.searchsorted(place[j], us)])
+                width[c] += recs[j].shape[1]
+            blocks.append((us.tolist(), np.concatenate(parts, axis=1).tobytes(), int(width[c])))
+        if len(blocks) == 1:
+            raw = blocks[0][1]
+        else:  # the rows of each kind back in their order
+            pieces: list[bytes] = [b""] * every.size
+            for us, data, w in blocks:
+                for i, u in enumerate(us):
+                    pieces[u] = data[i * w:(i + 1) * w]
+            raw = b"".join(pieces)
+        row_start = np.cumsum(width[kind]) - width[kind]
+        at = [row_start[u] + column[j, kind[u]] for j, u in enumerate(place)]  # each message's offset in the chunk
         first = min(int(g[2][0]) for g in groups)
         last = max(int(g[2][-1]) for g in groups)
         packed = self._compress(raw)
@@ -239,7 +250,7 @@ class BulkWriter:
         offsets = {}
         for (cid, _, t, _), where in zip(groups, at):
             pairs = np.empty((len(t), 2), dtype="<u8")
-            pairs[:, 0], pairs[:, 1] = t, np.concatenate(where)
+            pairs[:, 0], pairs[:, 1] = t, where
             offsets[cid] = self._pos
             self._write(_record(MESSAGE_INDEX, struct.pack("<HI", cid, pairs.nbytes) + pairs.tobytes()))
             self._counts[cid] += pairs.shape[0]
