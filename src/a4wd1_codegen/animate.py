@@ -2,6 +2,7 @@
 (its ffmpeg writer, where ffmpeg is installed).
 
 >>> animate("run.csv", "run.gif")                       # a CSV of ``a4wd1 simulate --csv``
+>>> animate("run.mcap", "run.gif")                      # a run written by ``--mcap`` (docs/logs.md)
 >>> animate(simulate("test2"), "test2.gif", fps=10, speed=2)
 >>> animate(run_manipulator(), "manipulator.gif")       # with the arm's side view below
 
@@ -19,6 +20,14 @@ What is read from a CSV (:data:`REQUIRED`, the columns of ``a4wd1_codegen.simula
 and ``SKID_CSV_COLUMNS`` that the drawing needs, and optionally :data:`ARM_COLUMNS`): the robot's
 dimensions are those of the preset of the model whose columns the CSV has (the paper's, the
 skid-steer model's with ``dx_G``, the mobile manipulator's with the arm's joints), or of ``robot``.
+
+What is read from an MCAP file (:func:`read_mcap`; one run written by ``--mcap``,
+:mod:`~a4wd1_codegen.mcap_logs`): the rows that ``/joint_states`` shows (at most 100 Hz), at their
+log times; G and theta the truth's on ``/a4wd1/log`` (the estimate's in a log without the truth);
+F on ``/tracking/output`` (else the point ``f_G`` ahead of G), its reference on
+``/tracking/reference`` where the file has it (else no desired path is drawn); the arm's joints
+where ``/joint_states`` names all of :data:`ARM_COLUMNS` (then the preset mobile manipulator's
+dimensions), else the skid-steer model's preset (the paper's for a ``simulate`` run on it).
 """
 
 from __future__ import annotations
@@ -64,7 +73,7 @@ class Track:
     G: np.ndarray
     theta: np.ndarray
     F: np.ndarray
-    F_d: np.ndarray
+    F_d: np.ndarray | None  # None: a run without a reference (no desired path drawn)
     platform: Any
     q_a: np.ndarray | None = None
     arm: ArmParams | None = None
@@ -155,18 +164,78 @@ def _checked(track: Track, name: str) -> Track:
         raise InputError(f"run {name!r} has {t.size} sample{'s' if t.size != 1 else ''}: an animation needs at least two")
     if not np.all(np.isfinite(t)) or not np.all(np.diff(t) > 0):
         raise InputError(f"run {name!r}: its times t must be finite and increasing")
-    arrays = [track.G, track.theta, track.F, track.F_d] + ([track.q_a] if track.q_a is not None else [])
+    arrays = [track.G, track.theta, track.F] + [a for a in (track.F_d, track.q_a) if a is not None]
     if not all(np.all(np.isfinite(a)) for a in arrays):
         raise InputError(f"run {name!r} has non-finite positions or angles (a diverged run): nothing to draw")
     return track
 
 
+#: the topics :func:`read_mcap` reads beside the log's rows
+MCAP_TOPICS = ("/joint_states", "/tracking/output", "/tracking/reference")
+
+
+def read_mcap(path: str | os.PathLike, robot: Any = None) -> Track:
+    """The run in an MCAP file written by ``--mcap`` (see the module); a file that is not such a
+    log, a log without the truth or the estimate, or fewer than two samples is an :class:`InputError`."""
+    import io
+
+    from . import mcap_logs
+    from .iohelpers import read_input
+    from .logs import LOG_FILE_LIMIT
+    from .logs import read_mcap as read_log
+
+    name = str(path)
+    log = read_log(Path(path))
+    state = log.truth if log.truth is not None else log.estimate
+    if state is None:
+        raise InputError(f"run {name!r} has neither the truth nor the estimate on /a4wd1/log: no pose to draw")
+    make_reader, DecoderFactory = mcap_logs.require()
+    got: dict[str, dict[int, tuple[Any, int]]] = {t: {} for t in MCAP_TOPICS}
+    reader = make_reader(io.BytesIO(read_input(path, LOG_FILE_LIMIT, "log file")), decoder_factories=[DecoderFactory()])
+    for _, channel, message, decoded in reader.iter_decoded_messages(topics=list(MCAP_TOPICS)):
+        got[channel.topic][message.sequence] = (decoded, message.log_time)
+    states = got["/joint_states"]
+    rows = np.array(sorted(states), dtype=np.int64)
+    if rows.size and (rows[-1] >= log.n or rows[0] < 0):
+        raise InputError(f"run {name!r}: /joint_states names rows beyond the log's {log.n}")
+    t = np.array([states[k][1] for k in rows.tolist()], dtype=np.float64) * 1e-9
+
+    def points(topic: str) -> np.ndarray | None:
+        have = got[topic]
+        if not all(k in have for k in rows.tolist()):
+            return None
+        return np.array([[have[k][0].point.x, have[k][0].point.y] for k in rows.tolist()], dtype=np.float64)
+
+    q_a = None
+    if rows.size:
+        names = list(states[int(rows[0])][0].name)
+        if set(ARM_COLUMNS) <= set(names):
+            at = [names.index(c) for c in ARM_COLUMNS]
+            q_a = np.array([[states[k][0].position[i] for i in at] for k in rows.tolist()], dtype=np.float64)
+    if robot is None:
+        robot = (ManipulatorParams.paper() if q_a is not None else
+                 Params.paper() if log.meta.get("plant") == Params.MODEL else SkidSteerParams.paper())
+    platform, arm = _platform_and_arm(robot)
+    if q_a is not None and arm is None:
+        q_a = None  # the arm is drawn with ManipulatorParams only
+    G, theta = state[rows, :2], state[rows, 2]
+    F = points("/tracking/output")
+    if F is None:
+        f_G = float(getattr(platform, "f_G", 0.0))
+        F = G + f_G * np.column_stack([np.cos(theta), np.sin(theta)])
+    return _checked(Track(t, G, theta, F, points("/tracking/reference"), platform, q_a, arm if q_a is not None else None,
+                          title=Path(name).stem), name)
+
+
 def track_of(run: Any, robot: Any = None) -> Track:
-    """The :class:`Track` of a run: a CSV path, a ``SimResult`` (``a4wd1_codegen.simulate``) or a
-    ``ManipulatorResult`` (``a4wd1_codegen.manipulator``; its robot the preset unless ``robot``)."""
+    """The :class:`Track` of a run: a CSV or MCAP path (by its suffix), a ``SimResult``
+    (``a4wd1_codegen.simulate``) or a ``ManipulatorResult`` (``a4wd1_codegen.manipulator``; its
+    robot the preset unless ``robot``)."""
     if isinstance(run, Track):
         return run
     if isinstance(run, (str, os.PathLike)):
+        if Path(run).suffix.lower() == ".mcap":
+            return read_mcap(run, robot)
         return read_csv(run, robot)
     if isinstance(run, SimResult):
         platform, _ = _platform_and_arm(run.plant if robot is None else robot)
@@ -179,7 +248,7 @@ def track_of(run: Any, robot: Any = None) -> Track:
             raise InputError(f"robot = {type(robot).__name__}: a mobile manipulator's run needs ManipulatorParams")
         return _checked(Track(run.t, run.x[:, :2], run.x[:, 2], run.F, run.F_d, platform, run.x[:, 5:9], arm,
                               run.gripper_d[:, :3], title=run.label or "mobile manipulator"), run.label or "manipulator")
-    raise InputError(f"run = {type(run).__name__}: expected a CSV path, a SimResult or a ManipulatorResult")
+    raise InputError(f"run = {type(run).__name__}: expected a CSV or MCAP path, a SimResult or a ManipulatorResult")
 
 
 # --- the output ------------------------------------------------------------------------------------
@@ -282,7 +351,8 @@ def _layout(track: Track, width: int) -> dict[str, Any]:
     f_G, r = float(p.f_G), float(p.r)
     pad = 0.5 * math.hypot(shape.length, shape.width + shape.wheel_width) + 0.05
     arm = track.arm if track.q_a is not None else None
-    pts = [track.G - pad, track.G + pad, track.F_d - 0.05, track.F_d + 0.05]
+    ref = track.F if track.F_d is None else track.F_d
+    pts = [track.G - pad, track.G + pad, ref - 0.05, ref + 0.05]
     if arm is not None and track.q_a is not None:  # the arm's reach over the run, seen from above
         rho, z = _arm_points(arm, track.q_a.T)
         heading = track.theta + track.q_a[:, 0]
@@ -344,7 +414,8 @@ def _render(track: Track, layout: dict[str, Any], step: float):
     (lo, hi) = layout["top_lim"]
     top = axes(layout["top_box"], (lo[0], hi[0]), (lo[1], hi[1]), "x [m]", "y [m]")
     static.append(top.set_title(track.title, fontsize=small + 1))
-    static += top.plot(track.F_d[:, 0], track.F_d[:, 1], "--", color="0.35", lw=1.0, label="desired path")
+    if track.F_d is not None:
+        static += top.plot(track.F_d[:, 0], track.F_d[:, 1], "--", color="0.35", lw=1.0, label="desired path")
     trail, = top.plot([], [], color="tab:blue", lw=1.4, label="F's trail")
     body = top.add_patch(Polygon(_rect(0, 0, shape.length, shape.width), closed=True, fc=body_colour, ec="0.2", lw=0.8))
     wheels = []
@@ -353,7 +424,8 @@ def _render(track: Track, layout: dict[str, Any], step: float):
             corners = _rect(x, y, 2 * r, shape.wheel_width)
             wheels.append((top.add_patch(Polygon(corners, closed=True, fc="0.1", ec="0.1")), corners))
     F_dot, = top.plot([], [], "o", color="tab:blue", ms=4, zorder=5, label="F")
-    F_ref, = top.plot([], [], "x", color="tab:red", ms=6, mew=1.5, zorder=5, label="desired F")
+    F_ref, = top.plot([], [], "x", color="tab:red", ms=6, mew=1.5, zorder=5,
+                      label="desired F" if track.F_d is not None else None)
     arm_top, = top.plot([], [], "-", color="0.45", lw=2.5, solid_capstyle="round", zorder=4)
     stamp = top.text(0.02, 0.97, "", transform=top.transAxes, va="top", fontsize=small + 1, family="monospace")
     static.append(top.legend(loc="lower right", fontsize=small - 1, framealpha=0.8))
@@ -406,7 +478,8 @@ def _render(track: Track, layout: dict[str, Any], step: float):
         past = keep[:np.searchsorted(keep, i)]
         trail.set_data(np.r_[track.F[past, 0], track.F[i, 0]], np.r_[track.F[past, 1], track.F[i, 1]])
         F_dot.set_data([track.F[i, 0]], [track.F[i, 1]])
-        F_ref.set_data([track.F_d[i, 0]], [track.F_d[i, 1]])
+        if track.F_d is not None:
+            F_ref.set_data([track.F_d[i, 0]], [track.F_d[i, 1]])
         stamp.set_text(f"t = {at:{digits + 4}.{digits}f} s")
         if arm is not None and track.q_a is not None:
             assert arm_side is not None and target is not None and angle is not None
@@ -455,7 +528,7 @@ def frame_samples(track: Track, fps: float, speed: float) -> np.ndarray:
 
 def animate(run: Any, out: str | os.PathLike, fps: int = 15, speed: float = 1.0, width: int = 480,
             robot: Any = None) -> Animation:
-    """Draw ``run`` (a CSV path, a ``SimResult`` or a ``ManipulatorResult``) into ``out`` (.gif, or
+    """Draw ``run`` (a CSV or MCAP path, a ``SimResult`` or a ``ManipulatorResult``) into ``out`` (.gif, or
     .mp4 where ffmpeg is installed): ``fps`` frames per second of playback, ``speed`` seconds of
     the run per second of playback, frames ``width`` pixels wide. ``robot``: the parameters whose
     dimensions are drawn (default: the run's plant, or the preset of the CSV's model). The output
@@ -494,5 +567,5 @@ def animate(run: Any, out: str | os.PathLike, fps: int = 15, speed: float = 1.0,
     return Animation(path, int(samples.size), w, h, fps)
 
 
-__all__ = ["animate", "read_csv", "track_of", "Track", "Animation", "frame_count", "frame_size",
+__all__ = ["animate", "read_csv", "read_mcap", "track_of", "Track", "Animation", "frame_count", "frame_size",
            "frame_samples", "check_animation_output", "REQUIRED", "ARM_COLUMNS", "FORMATS"]

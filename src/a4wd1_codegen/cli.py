@@ -359,7 +359,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_simulate)
 
     an = sub.add_parser("animate", help="a run you can watch: the robot from above (and the arm's side view) as a GIF or MP4")
-    an.add_argument("run", help="the run's CSV (a4wd1 simulate --csv; the arm's joints psi, alpha, beta, gamma if present)")
+    an.add_argument("run", help="the run's CSV (a4wd1 simulate --csv; the arm's joints psi, alpha, beta, gamma if present) "
+                    "or MCAP (a run written by --mcap; docs/logs.md)")
     an.add_argument("--out", required=True, help="the animation: .gif, or .mp4 where ffmpeg is installed")
     an.add_argument("--fps", type=int, default=15, help="frames per second of playback (default 15)")
     an.add_argument("--speed", type=float, default=1.0, help="seconds of the run per second of playback (default 1)")

@@ -218,7 +218,7 @@ class BulkWriter:
         kinds = [[(int(b) >> j) & 1 for j in range(len(groups))] for b in masks]
         column = np.zeros((len(groups), len(kinds)), dtype=np.int64)  # a group's message's offset in its row
         width = np.zeros(len(kinds), dtype=np.int64)
-        blocks = []
+        blocks: list[tuple[list[int], bytes, int]] = []
         for c, has in enumerate(kinds):
             us = np.flatnonzero(kind == c)
             parts = []
@@ -231,9 +231,9 @@ class BulkWriter:
             raw = blocks[0][1]
         else:  # the rows of each kind back in their order
             pieces: list[bytes] = [b""] * every.size
-            for us, data, w in blocks:
-                for i, u in enumerate(us):
-                    pieces[u] = data[i * w:(i + 1) * w]
+            for where, block, w in blocks:
+                for i, row in enumerate(where):
+                    pieces[row] = block[i * w:(i + 1) * w]
             raw = b"".join(pieces)
         row_start = np.cumsum(width[kind]) - width[kind]
         at = [row_start[u] + column[j, kind[u]] for j, u in enumerate(place)]  # each message's offset in the chunk

@@ -114,6 +114,56 @@ def test_a_manipulator_csv_with_the_arms_joints_draws_the_arm(tmp_path):
     assert opened(tmp_path / "mm.gif")[:2] == (6, (480, a.height))
 
 
+def test_a_short_mcap_run_to_a_small_gif(tmp_path):
+    """A run written by --mcap: the truth's pose on the rows /joint_states shows (100 Hz of a 1 kHz
+    run), F and the reference from /tracking/*; the same frames as the run itself gives."""
+    pytest.importorskip("mcap_ros2.decoder")
+    res = simulate("test2", duration=1.0)
+    path = tmp_path / "run.mcap"
+    res.to_mcap(str(path))
+    track = an.track_of(path)
+    assert track.t.size == 101 and track.q_a is None and track.F_d is not None
+    np.testing.assert_allclose(track.t, np.arange(101) * 0.01, atol=1e-9)
+    np.testing.assert_array_equal(track.G, res.x[::10, :2])
+    np.testing.assert_array_equal(track.F, res.y[::10])
+    np.testing.assert_array_equal(track.F_d, res.y_d[::10])
+    a = an.animate(path, tmp_path / "run.gif", fps=5, width=200)
+    assert opened(tmp_path / "run.gif")[:2] == (an.frame_count(1.0, 5, 1.0), (200, a.height)) == (6, (200, a.height))
+    r = cli("animate", str(path), "--out", str(tmp_path / "cli.gif"), "--fps", "4", "--width", "160")
+    assert r.returncode == 0, r.stderr
+    assert opened(tmp_path / "cli.gif")[0] == 5
+
+
+def test_an_mcap_manipulator_run_draws_the_arm_and_a_bare_log_no_reference(tmp_path):
+    """The arm's joints on /joint_states draw the arm (the mobile manipulator's preset); a log
+    without /tracking/* draws F the point f_G ahead of G and no desired path."""
+    pytest.importorskip("mcap_ros2.decoder")
+    from a4wd1_codegen import logs
+    from a4wd1_codegen.manipulator import GripperTask, run_manipulator
+    from a4wd1_codegen.studies import manipulator_report as mr
+    from a4wd1_codegen.whole_body import ManipulatorParams
+
+    res = run_manipulator(GripperTask(), duration=0.5)
+    path = mr.write_run_mcap(res, tmp_path / "mm.mcap", "moving, compensated")
+    track = an.track_of(path)
+    assert track.q_a is not None and isinstance(track.arm, type(ManipulatorParams.paper().arm))
+    rows = np.searchsorted(res.t, track.t - track.t[0] + res.t[0] - 1e-12)
+    np.testing.assert_array_equal(track.q_a, res.x[rows, 5:9])
+    a = an.animate(path, tmp_path / "mm.gif", fps=4, width=160)
+    assert opened(tmp_path / "mm.gif")[:2] == (3, (160, a.height))
+    log = logs.read_log(path)
+    bare = logs.write_mcap(logs.RobotLog(log.t, log.u, log.encoder, log.gyro, log.pose, log.pose_time, log.inputs,
+                                         truth=log.truth), tmp_path / "bare.mcap")
+    track = an.track_of(bare)
+    assert track.F_d is None and track.q_a is None
+    f_G = track.platform.f_G
+    np.testing.assert_allclose(track.F, track.G + f_G * np.column_stack([np.cos(track.theta), np.sin(track.theta)]))
+    an.animate(bare, tmp_path / "bare.gif", fps=4, width=160)
+    with pytest.raises(InputError, match="neither the truth nor the estimate"):
+        an.track_of(logs.write_mcap(logs.RobotLog(log.t, log.u, log.encoder, log.gyro, log.pose, log.pose_time,
+                                                  log.inputs), tmp_path / "none.mcap"))
+
+
 def test_simulate_animate_writes_the_gif(tmp_path):
     out = tmp_path / "run.gif"
     r = cli("simulate", "--scenario", "test2", "--duration", "1", "--animate", str(out))
