@@ -1,7 +1,7 @@
 """MCAP files of many messages of a fixed layout, laid out with numpy a block of rows at a time.
 
 The generic writers (``mcap.writer.Writer``, ``mcap_ros2.writer.Writer``) encode and record one
-message per Python call, about 2 ms per sample of a log's 10 to 14 messages. A log's messages on
+message per Python call, about 1 ms per row of a log's 10 to 14 messages. A log's messages on
 one topic all have one layout (the same fields, the same sequence lengths, the same strings), so
 their CDR bytes are a fixed template with the numbers at fixed offsets: :class:`Cdr` builds the
 template once per block and writes each field's column for every row at once; :class:`BulkWriter`
