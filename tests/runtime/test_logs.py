@@ -192,6 +192,89 @@ def test_mcap_messages_are_their_ros2_types(stack_log):
     assert [r.encoder for r in rows] == log.encoder.tolist() and [r.t for r in rows] == log.t.tolist()
 
 
+def _reencoded(schema, decoded) -> bytes:
+    """``decoded`` encoded again by mcap_ros2's own writer (its generic per-message CDR encoder)."""
+    import io
+
+    from mcap_ros2.writer import Writer
+
+    buf = io.BytesIO()
+    w = Writer(buf)
+    w.write_message("/x", w.register_msgdef(schema.name, schema.data.decode()), decoded, log_time=0)
+    w.finish()
+    buf.seek(0)
+    (_, _, message), = make_reader(buf).iter_messages()
+    return message.data
+
+
+@pytest.mark.parametrize("case", ["stack", "segments", "bare", "joints"])
+def test_mcap_bytes_are_the_generic_encoders(stack_log, tmp_path, case):
+    """The bulk layout writes each message's bytes exactly as mcap_ros2 encodes its content, and the
+    file is one the mcap reader streams with every CRC checked and whose summary counts it."""
+    from mcap.reader import NonSeekingReader
+
+    if case == "stack":
+        path = stack_log[2]
+    else:
+        log = synthetic(segments=case != "bare", extra=case != "bare")
+        joints = None
+        if case == "joints":
+            rng = np.random.default_rng(5)
+            joints = mcap_logs.Joints(("psi", "alpha"), rng.normal(size=(log.n, 2)), rng.normal(size=(log.n, 2)))
+        path = logs.write_mcap(log, tmp_path / "x.mcap", mcap_logs.Tracking(np.ones((log.n, 2)), np.zeros((log.n, 2))),
+                               joints)
+    summary, msgs = _decoded(path)
+    seen: dict[int, int] = {}
+    for schema, channel, message, decoded in msgs:
+        assert message.data == _reencoded(schema, decoded), channel.topic
+        assert message.publish_time == message.log_time
+        seen[channel.id] = seen.get(channel.id, 0) + 1
+    assert summary.statistics.channel_message_counts == seen
+    assert summary.statistics.message_count == len(msgs) and len(summary.chunk_indexes) >= 1
+    with open(path, "rb") as f:
+        streamed = [m for _, _, m in NonSeekingReader(f, validate_crcs=True).iter_messages()]
+    assert [m.log_time for m in streamed] == sorted(m.log_time for m in streamed)
+    assert sorted((m.channel_id, m.sequence) for m in streamed) == sorted((m.channel_id, m.sequence) for _, _, m, _ in msgs)
+
+
+def test_bulk_writer_chunks_a_long_log(tmp_path, monkeypatch):
+    """A log of many chunks reads back exactly, each chunk's messages in time order."""
+    monkeypatch.setattr(mcap_logs, "CHUNK_BYTES", 4096)
+    log = synthetic(n=400)
+    path = logs.write_mcap(log, tmp_path / "long.mcap")
+    assert_same(log, logs.read_mcap(path))
+    summary, _ = _decoded(path)
+    assert len(summary.chunk_indexes) > 10
+    ends = [(c.message_start_time, c.message_end_time) for c in summary.chunk_indexes]
+    assert all(a <= b for a, b in ends) and all(b1 < a2 for (_, b1), (a2, _) in zip(ends, ends[1:]))
+
+
+def test_standard_topics_show_at_most_the_rate(tmp_path):
+    """A 1 kHz log: every row on /a4wd1/log and, at 100 Hz, every 10th (per segment, from its first)
+    on the standard topics; every fix on /pose_fix; rate=None: every row everywhere."""
+    n = 60
+    t = np.concatenate([np.arange(30), np.arange(30)]) * 1e-3
+    pose, pose_time = np.full((n, 3), np.nan), np.full(n, np.nan)
+    pose[[3, 7]], pose_time[[3, 7]] = 0.5, t[[3, 7]]
+    log = logs.RobotLog(t, np.zeros((n, 2)), np.zeros((n, 2), dtype=int), np.zeros(n), pose, pose_time,
+                        segment=np.repeat([0, 1], 30))
+    assert mcap_logs.shown_rows(log).tolist() == [0, 10, 20, 30, 40, 50]
+    assert mcap_logs.shown_rows(log, 250.0).tolist() == [*range(0, 30, 4), *range(30, 60, 4)]
+    assert mcap_logs.shown_rows(log, 5000.0).tolist() == mcap_logs.shown_rows(log, None).tolist() == list(range(n))
+    for rate, shown in ((100.0, 6), (None, n)):
+        path = logs.write_mcap(log, tmp_path / "r.mcap", rate=rate)
+        assert_same(log, logs.read_mcap(path))
+        _, msgs = _decoded(path)
+        count = {}
+        for _, c, _, _ in msgs:
+            count[c.topic] = count.get(c.topic, 0) + 1
+        assert count == {"/a4wd1/log": n, "/pose_fix": 2, "/tf_static": 1, "/joint_states": shown, "/imu": shown,
+                         "/wheel_command": shown}
+        assert mcap_logs.metadata(path, logs.LOG_FILE_LIMIT)[mcap_logs.METADATA]["rate"] == ("" if rate is None else "100.0")
+    with pytest.raises(InputError, match="expected a number > 0"):
+        mcap_logs.shown_rows(log, 0.0)
+
+
 def test_read_mcap_is_the_log_written(stack_log):
     _, log, path = stack_log
     assert_same(log, logs.read_log(path))
@@ -231,7 +314,7 @@ def test_foreign_or_broken_mcap_is_one_line(tmp_path):
 
 
 def test_missing_packages_name_the_extra(monkeypatch):
-    monkeypatch.setitem(sys.modules, "mcap_ros2.writer", None)
+    monkeypatch.setitem(sys.modules, "mcap_ros2.decoder", None)
     with pytest.raises(InputError, match=r"pip install 'a4wd1-codegen\[mcap\]'"):
         mcap_logs.require()
 
@@ -307,7 +390,9 @@ def test_manipulator_run_as_mcap_has_the_arm_joints(tmp_path):
     _, msgs = _decoded(path)
     states = [d for _, c, _, d in msgs if c.topic == "/joint_states"]
     assert states[0].name == ["wheel_right", "wheel_left", *JOINTS]
-    assert [s.position[2:] for s in states] == res.x[:, 5:9].tolist()
+    rows = mcap_logs.shown_rows(log)
+    assert 1 < rows.size < log.n  # an RK4 step's log shows 100 Hz
+    assert [s.position[2:] for s in states] == res.x[rows, 5:9].tolist()
     assert len(set(mr.mcap_name(r) for r in mr.run_names())) == len(mr.run_names()) == 7
 
 
