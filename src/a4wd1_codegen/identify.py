@@ -48,6 +48,8 @@ import hashlib
 import json
 import math
 import os
+import shutil
+import tempfile
 import time
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -81,6 +83,8 @@ ADDITIVE = {"d": 0.01, "f_G": 0.01}
 #: log cannot determine
 UNIDENTIFIABLE_SPREAD = 0.3
 _DEBUG = bool(os.environ.get("A4WD1_ID_DEBUG"))
+#: the free parameters' weak prior: one standard deviation of their (log or additive) change
+PRIOR_SPREAD = 1.0
 #: the sensors' channels, as the residuals name them
 CHANNELS = ("encoder", "gyro", "pose_xy", "pose_theta")
 #: the starting standard deviations of the process noise: the model's error over one shooting
@@ -239,12 +243,16 @@ def _native_step(inputs: str) -> NativeFunction:
     where = cache_dir() / f"a4wd1_identify_{inputs}_{key[:16]}"
     src = where / "a4wd1_identify_step.c"
     if not src.is_file():
-        where.mkdir(parents=True, exist_ok=True)
-        tmp = where / f"tmp_{time.time_ns()}.c"  # CasADi takes a C identifier as the file's name
-        gen = ca.CodeGenerator(tmp.name, {"with_header": False})
-        gen.add(_step_function(inputs))
-        gen.generate(str(where) + "/")
-        tmp.replace(src)
+        where.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(dir=where.parent, prefix=f".{where.name}."))
+        try:
+            gen = ca.CodeGenerator(src.stem, {"with_header": False})  # the file's name prefixes its symbols
+            gen.add(_step_function(inputs))
+            gen.generate(str(tmp) + "/")
+            where.mkdir(exist_ok=True)
+            os.replace(tmp / src.name, src)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
     digest = hashlib.sha256(src.read_bytes()).hexdigest()
     lib = build_library(src, where / f"a4wd1_identify_step_{digest[:16]}.so", DERIVATIVE_CFLAGS)
     return NativeFunction(ctypes.CDLL(str(lib)), "a4wd1_identify_step")
@@ -574,6 +582,12 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
                 g += Cw.T @ rc
         elif jac:
             H[iz:iz + nz, iz:iz + nz] += 1e12 * np.eye(nz)  # the parameters held
+        # a weak prior on the free parameters (one standard deviation: a factor e, or PRIOR_SPREAD
+        # steps of an additive one) keeps a direction the log cannot see where it started
+        cost += float(z @ z) / PRIOR_SPREAD**2
+        if jac:
+            H[iz:iz + nz, iz:iz + nz] += np.eye(nz) / PRIOR_SPREAD**2
+            g[iz:iz + nz] += z / PRIOR_SPREAD**2
         return cost, H, g, raw
 
     def gauss_newton(coupled: bool, weights: Any, sigma: dict[str, float], sigma_c: np.ndarray, limit: int) -> int:

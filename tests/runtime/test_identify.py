@@ -1,0 +1,131 @@
+"""Identification: the fit recovers a model robot's parameters, reports what a log cannot tell,
+reads CSV and MCAP alike, and refuses bad input with one line."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from a4wd1_codegen import InputError
+from a4wd1_codegen.identify import identify
+from a4wd1_codegen.logs import read_log, write_csv, write_log
+from a4wd1_codegen.studies.identification import (
+    Plan,
+    draw_truth,
+    measured,
+    multisine_plan,
+    naive_plan,
+    run_plan,
+)
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return draw_truth(seed=1)
+
+
+@pytest.fixture(scope="module")
+def model_log(robot):
+    """8 s of a multisine program on the model robot (the truth drawn by the test, not the code)."""
+    return run_plan("model", robot, multisine_plan(8.0, seed=2))
+
+
+def test_recovers_model_robot(robot, model_log):
+    free = ("mu", "k_t", "R")
+    p0, d0 = measured(robot, free)
+    est = identify(model_log, free=free, params=p0, drive=d0)
+    truth = {"mu": robot.params.mu, "k_t": robot.drive.k_t, "R": robot.drive.R}
+    for n in free:
+        lo, hi = est.ci95[n]
+        assert lo < est.estimate[n] < hi
+        # the error is small; the intervals are not asserted to cover it (docs/identification.md:
+        # on this log they are narrower than the error)
+        assert abs(est.estimate[n] / truth[n] - 1) < 0.05, (n, est.estimate[n], truth[n])
+        assert est.start[n] != truth[n]
+    v, lo, hi = est.derived["k_t/R"]
+    assert abs(v / (robot.drive.k_t / robot.drive.R) - 1) < 0.02
+    assert est.params.mu == est.estimate["mu"] and est.drive.R == est.estimate["R"]
+    assert est.drive.k_e / est.drive.k_t == pytest.approx(d0.k_e / d0.k_t)  # one constant in SI
+    assert est.unidentifiable == []
+    # the fitted trajectory follows the sensors to millimetres
+    assert est.residual_rms["pose_xy"] < 0.006
+    assert est.residual_rms["encoder"] < 0.01
+
+
+def test_straight_runs_cannot_tell_the_yaw_inertia(robot):
+    """Driving only straight, the yaw inertia never acts: the fit says so and leaves it alone."""
+    t = np.arange(400) * 0.01
+    V = np.where((t // 1.0)[:, None] % 2 == 0, 6.0, -6.0) * np.ones((1, 2))
+    log = run_plan("model", robot, Plan(t, V, "straight"))
+    p0, d0 = measured(robot, ("mu", "I_c"))
+    est = identify(log, free=("mu", "I_c"), params=p0, drive=d0)
+    assert "I_c" in est.unidentifiable
+    assert est.estimate["I_c"] == pytest.approx(p0.I_c, rel=0.05)
+    assert est.identifiability["rank"] < 2
+    assert any("I_c" in d["names"] and d["std"] > 0.3 for d in est.identifiability["directions"])
+
+
+def test_csv_and_mcap_give_the_same_fit(robot, model_log, tmp_path):
+    short = model_log.rows(slice(0, 300))
+    write_csv(short, tmp_path / "run.csv")
+    write_log(short, tmp_path / "run.mcap")
+    p0, d0 = measured(robot, ("mu",))
+    a = identify(read_log(tmp_path / "run.csv"), free=("mu",), params=p0, drive=d0)
+    b = identify(read_log(tmp_path / "run.mcap"), free=("mu",), params=p0, drive=d0)
+    assert a.estimate == b.estimate and a.ci95 == b.ci95
+
+
+@pytest.mark.parametrize("kwargs, words", [
+    ({"free": ("mu", "mass")}, "unknown parameter name(s) mass"),
+    ({"free": ("mu", "mu")}, "mu named twice"),
+    ({"free": ()}, "name at least one parameter"),
+    ({"model": "tricycle"}, "model = 'tricycle'"),
+    ({"loss": "cauchy"}, "loss = 'cauchy'"),
+    ({"chunk": 0.0}, "chunk = 0: must be in (0.02, 10]"),
+])
+def test_bad_input(model_log, kwargs, words):
+    with pytest.raises(InputError) as exc:
+        identify(model_log, **kwargs)
+    assert words in str(exc.value)
+
+
+def test_torque_log_has_no_drive(model_log):
+    log = model_log.rows(slice(0, 50))
+    log.inputs = "torque"
+    with pytest.raises(InputError, match="this log holds torques"):
+        identify(log, free=("mu", "R"))
+
+
+def test_not_a_log():
+    with pytest.raises(InputError, match="expected a RobotLog"):
+        identify({"t": [0, 1]})
+
+
+def test_naive_plan_is_runs_and_spins():
+    plan = naive_plan(6.0, volts=6.0, block=1.5)
+    assert plan.V.shape == (600, 2)
+    assert set(map(tuple, plan.V.tolist())) == {(6.0, 6.0), (-6.0, -6.0), (6.0, -6.0), (-6.0, 6.0)}
+
+
+def _cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "a4wd1_codegen", *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=900)
+
+
+def test_cli_identify_and_excite(model_log, tmp_path):
+    write_csv(model_log.rows(slice(0, 300)), tmp_path / "run.csv")
+    res = _cli("identify", "--log", str(tmp_path / "run.csv"), "--free", "mu", "--out", str(tmp_path / "id"))
+    assert res.returncode == 0, res.stderr
+    for name in ("identification.md", "identification.json", "params.toml", "residuals.png"):
+        assert (tmp_path / "id" / name).stat().st_size > 0
+    res = _cli("excite", "--naive", "--duration", "3", "--out", str(tmp_path / "plan.csv"))
+    assert res.returncode == 0, res.stderr
+    rows = (tmp_path / "plan.csv").read_text().splitlines()
+    assert rows[0] == "t,V_R,V_L" and len(rows) == 301
+    res = _cli("identify", "--log", str(tmp_path / "missing.csv"), "--out", str(tmp_path / "id2"))
+    assert res.returncode == 2 and "Traceback" not in res.stderr
