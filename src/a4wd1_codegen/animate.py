@@ -165,7 +165,7 @@ def track_of(run: Any, robot: Any = None) -> Track:
     """The :class:`Track` of a run: a CSV path, a ``SimResult`` (``a4wd1_codegen.simulate``) or a
     ``ManipulatorResult`` (``a4wd1_codegen.manipulator``; its robot the preset unless ``robot``)."""
     if isinstance(run, Track):
-        return run
+        return _checked(run, run.title or "run")
     if isinstance(run, (str, os.PathLike)):
         return read_csv(run, robot)
     if isinstance(run, SimResult):

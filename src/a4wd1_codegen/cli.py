@@ -38,13 +38,15 @@ from .plan import plan_run
 from .plots import plot_run
 from .scenarios import SCENARIOS
 from .simulate import simulate
-from .studies.manipulator_report import METRIC_NAMES, write_report
+from .studies.manipulator_report import MAIN_RUN, METRIC_NAMES, write_report
 from .studies.montecarlo import monte_carlo
 from .studies.report import run_report, table_markdown
 from .studies.robot import PLANTS, criteria, write_stack_report
 from .studies.tuning import report_markdown, tune
 from .studies.validate import BREAKAWAY_TOL, STRAIGHT_TOL, write_validation
 
+#: the run of ``a4wd1 manipulator`` that ``--animate`` draws (the report's main run)
+ANIMATED = MAIN_RUN
 #: the report ``a4wd1 tune`` writes into its folder
 TUNE_REPORT = "tune.md"
 #: the most floors one ``a4wd1 validate`` takes
@@ -209,7 +211,12 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     if len(mus) > MAX_VALIDATE_MUS:
         raise InputError(f"--mu: {len(mus)} floors; at most {MAX_VALIDATE_MUS} (each takes minutes of MuJoCo runs)")
     duration = None if args.duration is None else in_range(args.duration, "--duration", 3.0, 600.0, unit="s")
+    if args.animate:
+        check_animation_output(args.animate)
     v = write_validation(args.out, mus, duration, progress=not args.quiet)  # checks the folder before any run
+    if args.animate:
+        a = animate(v.animation_track(), args.animate)
+        print(f"{a.path}: the skid-steer controller on MuJoCo at mu = {v.representative().mu:g}, {a.frames} frames")
     for mu, ex, eb in v.model_errors():
         print(f"mu = {mu:g}: skid_steer vs MuJoCo: x_G(2 s) {100 * ex:.2f} % (limit {STRAIGHT_TOL:.0%}), "
               f"breakaway {100 * eb:.1f} % (limit {BREAKAWAY_TOL:.0%})")
@@ -287,6 +294,8 @@ def _cmd_manipulator(args: argparse.Namespace) -> int:
     mu = None if args.mu is None else friction(args.mu, "--mu")
     robot = ManipulatorParams.paper() if mu is None else ManipulatorParams.paper().replace(mu=mu)
     dt = whole_body_step(robot, args.dt)  # a step beyond RK4's limit on this floor: refused before any work
+    if args.animate:
+        check_animation_output(args.animate)
     print(f"whole-body model: RK4 step {dt:g} s" + ("" if args.dt is not None else
           f" (the default on a floor of mu = {robot.platform.mu:g}: h |lambda| <= 2 on the friction's fastest mode)"))
     token = STEP.set(dt)
@@ -297,6 +306,9 @@ def _cmd_manipulator(args: argparse.Namespace) -> int:
     for name, r in runs.items():
         m = r.metrics()
         print(f"{r.label or name}: " + ", ".join(f"{h} {m[k]:.2f}" for k, h in METRIC_NAMES[:4]))
+    if args.animate:
+        a = animate(runs[ANIMATED], args.animate, robot=robot)
+        print(f"{a.path}: the run {ANIMATED!r}, {a.frames} frames")
     print(f"report written to {Path(args.out) / 'manipulator.md'}")
     return 0
 
@@ -385,6 +397,9 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--out", default="out/validate", type=FOLDER)
     v.add_argument("--mu", default="0.3,0.6,1.0", help="floor friction coefficients, comma-separated")
     v.add_argument("--duration", default=None, type=float, help="closed-loop runs [s] (default: each path's own: 20 s, 30 s)")
+    v.add_argument("--animate", type=FILE, metavar="FILE",
+                   help="also write an animation (.gif, or .mp4 where ffmpeg is installed) of one run: the skid-steer "
+                   "controller on the MuJoCo robot along Test 2's ellipse, on the first --mu")
     v.add_argument("--quiet", action="store_true")
     v.add_argument("--force", action="store_true", help="replace read-only output files")
     v.set_defaults(func=_cmd_validate)
@@ -431,6 +446,9 @@ def build_parser() -> argparse.ArgumentParser:
     mm.add_argument("--sweep", type=float, default=g0.sweep, help="the sideways sweep's amplitude [m]")
     mm.add_argument("--period", type=float, default=g0.period, help="the circle's period [s]")
     mm.add_argument("--pitch", type=float, default=g0.pitch, help="the tool's pitch [rad]")
+    mm.add_argument("--animate", type=FILE, metavar="FILE",
+                    help=f"also write an animation (.gif, or .mp4 where ffmpeg is installed) of one run: {ANIMATED!r} "
+                    "(the whole-body model, the arm's reaction compensated)")
     mm.add_argument("--force", action="store_true", help="replace read-only output files")
     mm.set_defaults(func=_cmd_manipulator)
 

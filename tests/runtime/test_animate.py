@@ -200,3 +200,66 @@ def test_a_bad_csv_is_one_line(tmp_path, text, rule):
     with pytest.raises(InputError, match=rule) as e:
         an.animate(path, tmp_path / "x.gif")
     assert "\n" not in str(e.value) and not (tmp_path / "x.gif").exists()
+
+
+# --- validate --animate and manipulator --animate: one representative run each ----------------------
+
+def test_validate_animates_the_skid_steer_controller_on_mujoco(tmp_path, monkeypatch, capsys):
+    """``a4wd1 validate --animate`` draws the skid-steer controller on the MuJoCo robot (the first
+    floor, the first path), not the generated model's run beside it. The validation is one short
+    MuJoCo run here (3.2 s: the criteria need samples after 3 s), and a copy of it standing for the
+    generated model's; the command line's own work is unchanged."""
+    import dataclasses
+
+    import a4wd1_codegen.cli as cli_mod
+    from a4wd1_codegen.studies import validate as val
+
+    mu, T = 0.6, 3.2
+    run = val.track(val.robot("MuJoCo", mu), "skid_steer", mu, "MuJoCo", duration=T)
+    tracks = [dataclasses.replace(run, robot="skid_steer"), run]  # the generated model's run first: not the one drawn
+    v = val.Validation((), {}, {}, {}, tracks, [], 0.0)
+    assert v.representative() is tracks[1]
+    track = v.animation_track()
+    np.testing.assert_array_equal(track.G, tracks[1].x[:, :2])
+    assert track.platform.mu == mu
+    seen = []
+    monkeypatch.setattr(cli_mod, "write_validation", lambda *a, **k: seen.append(a) or v)
+    out = tmp_path / "validate.gif"
+    code = cli_mod.main(["validate", "--out", str(tmp_path / "v"), "--mu", "0.6", "--quiet", "--animate", str(out)])
+    assert seen and code in (0, 1)  # 1: the short runs' criteria (printed) are not the point here
+    frames, (width, _), _ = opened(out)
+    assert (frames, width) == (an.frame_count(T, 15, 1.0), 480) == (49, 480)
+    assert f"{out}: the skid-steer controller on MuJoCo at mu = 0.6, 49 frames" in capsys.readouterr().out
+
+
+def test_manipulator_animates_its_main_run(tmp_path, monkeypatch, capsys):
+    import a4wd1_codegen.cli as cli_mod
+    from a4wd1_codegen.manipulator import run_manipulator
+    from a4wd1_codegen.studies.manipulator_report import MAIN_RUN
+
+    res = run_manipulator(duration=1.0)
+    monkeypatch.setattr(cli_mod, "write_report", lambda *a, **k: {"arm still": run_manipulator(duration=0.2), MAIN_RUN: res})
+    out = tmp_path / "mm.gif"
+    assert cli_mod.main(["manipulator", "--out", str(tmp_path / "m"), "--no-mujoco", "--animate", str(out)]) == 0
+    frames, (width, height), _ = opened(out)
+    assert (frames, width) == (an.frame_count(1.0, 15, 1.0), 480)
+    assert height == an.frame_size(an.track_of(res), 480)[1]  # the arm's side view: the main run, not the still one
+    assert f"the run {MAIN_RUN!r}, {frames} frames" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("command, work", [(["validate", "--quiet"], "write_validation"),
+                                           (["manipulator", "--no-mujoco"], "write_report")])
+def test_validate_and_manipulator_check_the_animation_before_any_work(tmp_path, monkeypatch, capsys, command, work):
+    import a4wd1_codegen.cli as cli_mod
+
+    started = []
+    monkeypatch.setattr(cli_mod, work, lambda *a, **k: started.append(work))
+    monkeypatch.setattr(an, "ffmpeg_available", lambda: False)
+    base = [*command, "--out", str(tmp_path / "o")]
+    assert cli_mod.main([*base, "--animate", str(tmp_path / "run.mp4")]) == 2
+    err = capsys.readouterr().err
+    assert "MP4 needs ffmpeg" in err and len(err.strip().splitlines()) == 1
+    assert cli_mod.main([*base, "--animate", str(tmp_path / "run.avi")]) == 2
+    assert "unknown file type '.avi'" in capsys.readouterr().err
+    assert cli_mod.main([*base, "--animate", str(tmp_path / "no" / "dir" / "run.gif")]) == 2
+    assert started == [] and not (tmp_path / "o").exists()

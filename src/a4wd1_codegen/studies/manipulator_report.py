@@ -42,6 +42,8 @@ METRIC_NAMES = (("platform_rms_mm", "F: RMS ‖e‖ [mm]"), ("platform_max_mm", 
                 ("servo_peak_Nm", "peak servo torque [N m]"), ("limit_margin_deg", "closest to a joint limit [deg]"))
 
 
+#: the report's main run (its joints' and strip figures; what ``a4wd1 manipulator --animate`` draws)
+MAIN_RUN = "moving, compensated"
 #: the servos' runs: the platform sampled every 1 ms, the servos commanded every ``ServoParams.period``
 SERVO_RUNS = (("model", "servos 50 Hz, generated model"), ("mujoco", "servos 50 Hz, MuJoCo"))
 
@@ -74,7 +76,7 @@ def table(runs: dict[str, ManipulatorResult], after: float = 5.0) -> str:
 
 
 def plot_gripper(runs: dict[str, ManipulatorResult], path: Path) -> str:
-    main = runs["moving, compensated"]
+    main = runs[MAIN_RUN]
     fig, axes = new_figure(1, 3, figsize=(16, 4.8))
     ax = axes[0]
     ax.plot(main.F_d[:, 0], main.F_d[:, 1], color="0.6", lw=3, label="F desired")
@@ -268,7 +270,7 @@ def write_report(out: str | Path, duration: float = 20.0, mujoco: bool = True, t
     every name in it are checked before the first run (:class:`~a4wd1_codegen.iohelpers.ReportFolder`)."""
     with ReportFolder(out, FILES) as rep:
         runs = run_all(duration, mujoco, task, mu, servos)
-        main = runs["moving, compensated"]
+        main = runs[MAIN_RUN]
         plot_gripper(runs, rep.path(FIGURES["gripper"]))
         plot_platform(runs, rep.path(FIGURES["platform"]))
         plot_joints(main, rep.path(FIGURES["joints"]))

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import animate
 from ..artifacts import load
 from ..checks import friction
 from ..contract import MU_ESTIMATE
@@ -192,6 +193,21 @@ class Validation:
 
     def passed(self) -> bool:
         return all(ex <= STRAIGHT_TOL and eb <= BREAKAWAY_TOL for _, ex, eb in self.model_errors())
+
+    def representative(self) -> Track:
+        """The run ``a4wd1 validate --animate`` draws: the skid-steer controller on the MuJoCo
+        robot along the first path (Test 2's ellipse), on the first floor of ``mus``."""
+        for tr in self.tracks:
+            if tr.robot == "MuJoCo" and tr.controller == "skid_steer" and tr.scenario == self.tracks[0].scenario:
+                return tr
+        raise InputError("the validation has no run of the skid-steer controller on MuJoCo to animate")
+
+    def animation_track(self) -> animate.Track:
+        """:meth:`representative` as :func:`a4wd1_codegen.animate.animate` draws it: the robot of
+        its floor (the skid-steer preset's dimensions), F and its reference."""
+        tr = self.representative()
+        return animate.Track(tr.t, tr.x[:, :2], tr.x[:, 2], tr.y, tr.y_d, SkidSteerParams.paper().replace(mu=tr.mu),
+                             title=f"skid-steer controller on MuJoCo, {tr.scenario}, mu = {tr.mu:g}")
 
     def controller_criteria(self) -> list[tuple[str, float, dict, bool]]:
         """The skid-steer controller's done criteria on each robot, at each mu, on the first path:
