@@ -2,10 +2,12 @@
 the section of the performance page (``docs/performance.md``) between ``<!-- bench:start -->``
 and ``<!-- bench:end -->``.
 
-    python -m benchmarks.run [--quick] [--only stack] [--update docs/performance.md]
+    python -m benchmarks.run [--quick] [--only stack|derivatives] [--update docs/performance.md]
 
 ``--only stack`` runs the stack's section alone and rewrites only its table (between
-``<!-- bench:stack:start -->`` and ``<!-- bench:stack:end -->``).
+``<!-- bench:stack:start -->`` and ``<!-- bench:stack:end -->``). ``--only derivatives`` times the
+first build of each model's generated derivatives, the table of ``docs/usage.md`` (``--update
+docs/usage.md``).
 
 Every number is the median of repeated runs on this machine (the count is in the table).
 """
@@ -421,6 +423,53 @@ def update_section(path: Path, md: str, tag: str) -> bool:
     return True
 
 
+#: the models whose derivative libraries the tests build (``tests/runtime/test_c_artifacts.py``)
+DERIVATIVE_MODELS = ("paper", "rigid_body", "skid_steer")
+#: run in a child process by :func:`bench_derivatives`: the first ``load("c", derivatives=True)``
+_FIRST_USE = ("import json, sys, time; import a4wd1_codegen as a; from a4wd1_codegen import artifacts; "
+              "t = time.perf_counter(); a.load('c', model=sys.argv[1], derivatives=True); t = time.perf_counter() - t; "
+              "src = artifacts.derivative_source(sys.argv[1]); paths = src[0] if isinstance(src[0], list) else [src[0]]; "
+              "print(json.dumps({'seconds': t, 'bytes': sum(p.stat().st_size for p in paths), 'files': len(paths), "
+              "'cflags': ' '.join(artifacts.DERIVATIVE_CFLAGS)}))")
+
+
+def bench_derivatives(models: tuple[str, ...] = DERIVATIVE_MODELS) -> dict:
+    """The first use of each model's generated derivatives, ``load("c", model, derivatives=True)``
+    in a fresh process on an empty cache: writing their C with CasADi and compiling it (with the
+    model's functions) into one library. Per model: the wall time, the CPU time of the process and
+    the compilers it ran, the C's size and its number of files."""
+    import json
+    import resource
+
+    rows = []
+    load = os.getloadavg()[0]
+    for model in models:
+        with tempfile.TemporaryDirectory() as tmp:
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            t0 = time.perf_counter()
+            res = subprocess.run([sys.executable, "-c", _FIRST_USE, model], capture_output=True, text=True, check=True,
+                                 env={**os.environ, "A4WD1_CACHE": str(Path(tmp) / "cache")})
+            wall = time.perf_counter() - t0
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        got = json.loads(res.stdout.strip().splitlines()[-1])
+        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+        rows.append((model, wall, cpu, got["bytes"], got["files"], got["cflags"]))
+    return {"rows": rows, "load": load}
+
+
+def derivatives_section(d: dict) -> str:
+    """The first-use table of the derivatives, between ``<!-- bench:derivatives:start -->`` and
+    ``<!-- bench:derivatives:end -->`` (``docs/usage.md``)."""
+    lines = ["<!-- bench:derivatives:start -->", "",
+             f"**First use of the derivatives** (`load(\"c\", model, derivatives=True)` in a fresh process on an empty "
+             f"cache; measured by `python -m benchmarks.run --only derivatives` on: {machine()}; load average "
+             f"{d['load']:.1f} on {os.cpu_count()} cores when it started):", "",
+             "| model | derivatives' C | files | flags | wall time | CPU time (with the compilers) |", "|---|---|---|---|---|---|"]
+    lines += [f"| {m} | {b / 1e6:.1f} MB | {n} | `{fl}` | {fmt(w)} | {fmt(c)} |" for m, w, c, b, n, fl in d["rows"]]
+    lines += ["", "<!-- bench:derivatives:end -->"]
+    return "\n".join(lines)
+
+
 def bench_make_derive(reps: int) -> float:
     def once():
         with tempfile.TemporaryDirectory() as tmp:
@@ -487,9 +536,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="fewer repetitions and runs")
     ap.add_argument("--update", type=Path, metavar="FILE",
                     help="rewrite FILE's section between <!-- bench:start --> and <!-- bench:end --> (make bench: docs/performance.md)")
-    ap.add_argument("--only", choices=("stack",),
-                    help="run one section only (stack: the stack's step) and rewrite only its table")
+    ap.add_argument("--only", choices=("stack", "derivatives"),
+                    help="run one section only (stack: the stack's step; derivatives: the first build of the generated "
+                    "derivatives, whose table is in docs/usage.md) and rewrite only its table")
     args = ap.parse_args(argv)
+    if args.only == "derivatives":
+        md = derivatives_section(bench_derivatives())
+        print(md)
+        return 0 if not args.update or update_section(args.update, md, "bench:derivatives") else 1
     stack_md = stack_section(bench_stack(args.quick), args.quick)
     if args.only == "stack":
         print(stack_md)

@@ -34,9 +34,14 @@ BACKENDS = ("casadi", "c")
 # load time, so calls between them are direct) and -fno-plt (libm's functions called through the
 # GOT, without the PLT's extra jump).
 CFLAGS = ("-O3", "-std=c99", "-fPIC", "-fno-semantic-interposition", "-fno-plt", "-shared")
-# The derivatives are about ten times the functions' C; -O1 compiles them in half the time of
-# -O3 (about 30 s instead of 65 s for skid_steer on this machine).
-DERIVATIVE_CFLAGS = ("-O1", "-std=c99", "-fPIC", "-shared")
+# The derivatives are about ten times the functions' C, in functions of up to 60 000 operations
+# whose register allocation is most of a compiler's time. -Og runs as fast as -O1 on them (the
+# paper's 89 derivatives, one call each: 110 ms against 124 ms; -O0: 240-420 ms) and compiles in
+# less time (26 s of CPU against 45 s for the paper's on this machine).
+DERIVATIVE_CFLAGS = ("-Og", "-std=c99", "-fPIC", "-shared")
+#: the derivatives' C is split into files of about this many CasADi operations (a function is
+#: never split), compiled on all cores, one compiler per file
+DERIVATIVE_PART = 40_000
 REGENERATE = "run `make derive` (or reinstall the package)"
 
 
@@ -353,7 +358,7 @@ def _sweep(folder: Path, older_than: float = STALE_SECONDS) -> None:
     for e in entries:
         name = e.name
         lock = name.endswith(".so.lock") and not os.path.exists(os.path.join(folder, name[:-5]))
-        if not (lock or name.endswith((".so.tmp", ".sha256.tmp"))
+        if not (lock or name.endswith((".so.tmp", ".o.tmp", ".sha256.tmp"))
                 or (name.startswith(".a4wd1_") and "_derivatives_" in name)):
             continue
         try:
@@ -558,6 +563,80 @@ def _build(sources: list[Path], out: Path, cflags: tuple[str, ...], check: Mappi
                     os.unlink(t)
 
 
+def _run_many(argvs: list[list[str]], jobs: int) -> list[subprocess.CompletedProcess]:
+    """:func:`_run` (supervised) of every command of ``argvs``, ``jobs`` at a time; if this returns
+    by an exception (an interrupt, a signal raised as one), every group still running is killed."""
+    import sys
+
+    done: list[subprocess.CompletedProcess] = []
+    running: list[subprocess.Popen] = []
+    try:
+        for at in range(0, len(argvs), jobs):
+            running = []
+            for argv in argvs[at:at + jobs]:
+                exe = shutil.which(argv[0])
+                if exe is None:
+                    raise FileNotFoundError(2, "No such file or directory", argv[0])
+                wrapped = [sys.executable, "-I", "-S", "-c", _SUPERVISOR, str(os.getpid()), exe, *argv[1:]] \
+                    if sys.platform.startswith("linux") and sys.executable else argv
+                running.append(subprocess.Popen(wrapped, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                                stderr=subprocess.PIPE, text=True, errors="replace",
+                                                start_new_session=True))
+            for proc in running:
+                out, err = proc.communicate()
+                done.append(subprocess.CompletedProcess(proc.args, proc.returncode, out, err))
+    except BaseException:
+        for proc in running:
+            _kill_group(proc)
+        raise
+    return done
+
+
+def _build_objects(pairs: list[tuple[Path, Path]], cflags: tuple[str, ...], lock: Path) -> None:
+    """Compile each C source of ``pairs`` into its object (``cc -c``), as many at once as there
+    are cores, one builder at a time per set (the lock file ``lock``.lock); each object and its
+    stamp are written to temporary files and renamed into place."""
+    cmd = compiler()
+    identity = _compiler_identity(tuple(cmd))
+    _sweep(lock.parent)
+    with _build_lock(lock):
+        todo = [(s, o) for s, o in pairs if not library_ok(o)]  # built by the builder this one waited for
+        tmps: list[str] = []
+        try:
+            for _, o in todo:
+                fd, tmp = tempfile.mkstemp(dir=o.parent, prefix=f".{o.stem}.", suffix=".o.tmp")
+                os.close(fd)
+                tmps.append(tmp)
+            try:
+                results = _run_many([[*cmd, *cflags, "-c", str(s), "-o", t] for (s, _), t in zip(todo, tmps)],
+                                    max(1, min(len(todo), os.cpu_count() or 1)))
+            except OSError as exc:
+                raise StaleArtifactError(f"cannot run the C compiler {' '.join(cmd)!r}: {exc.strerror or exc}; "
+                                         "set CC, or use backend='casadi'") from None
+            for (src, obj), tmp, res in zip(todo, tmps, results):
+                if res.returncode != 0:
+                    why = _compiler_error(res.stderr + "\n" + res.stdout, res.returncode)
+                    raise StaleArtifactError(f"compiling {src} with {' '.join(cmd)!r} failed: {why}")
+                if os.path.getsize(tmp) == 0:
+                    raise StaleArtifactError(f"the C compiler {' '.join(cmd)!r} exited 0 on {src} but wrote no object "
+                                             "(is CC a C compiler?)")
+                stamp = {"sha256": _sha256(Path(tmp)), "compiler": cmd, "identity": identity, "cflags": list(cflags),
+                         "sources": [_sha256(src)], "checked": []}
+                fd, tmp_stamp = tempfile.mkstemp(dir=obj.parent, prefix=f".{obj.stem}.", suffix=".sha256.tmp")
+                tmps.append(tmp_stamp)
+                with os.fdopen(fd, "w") as fh:
+                    fh.write(STAMP_FORMAT + "\n" + json.dumps(stamp, indent=1) + "\n")
+                os.replace(tmp, obj)
+                os.replace(tmp_stamp, _stamp(obj))
+        except OSError as exc:
+            raise StaleArtifactError(f"cannot write the compiled derivatives into {lock.parent}: "
+                                     f"{exc.strerror or exc}") from None
+        finally:
+            for t in tmps:
+                if os.path.exists(t):
+                    os.unlink(t)
+
+
 def _source_check(sources: list[Path]) -> dict[str, Any]:
     """What any library built from CasADi's C must answer, read from the sources: the sizes of
     casadi_int and casadi_real that the ``*_casadi_int_size`` / ``*_casadi_real_size``
@@ -591,7 +670,7 @@ def _derivative_key(model: str, folder: Path) -> str:
     """What shapes a model's derivative C: its committed functions (the manifest, which holds
     every file's hash and the CasADi that wrote them, the one that can read them) and the code
     that chooses and assembles the derivatives."""
-    h = hashlib.sha256(f"{model}\0".encode())
+    h = hashlib.sha256(f"{model}\0parts of {DERIVATIVE_PART}\0".encode())
     h.update((folder / "manifest.json").read_bytes())
     for mod in (c_code, loops):
         h.update(Path(str(mod.__file__)).read_bytes())
@@ -601,9 +680,29 @@ def _derivative_key(model: str, folder: Path) -> str:
 _DERIVATIVE_LOCK = threading.Lock()
 
 
-def derivative_source(model: str = "paper", folder: Path | None = None) -> tuple[Path, dict[str, Any]]:
-    """The C source of every derivative of ``model``'s functions, and its plan (per function, the
-    derivatives it holds, ``kept``, and the kinds left out as too large, ``omitted``).
+def _parts(derivs: list[ca.Function], budget: int = DERIVATIVE_PART) -> list[list[ca.Function]]:
+    """``derivs`` in files of about ``budget`` operations each: as many files as the total over
+    the budget, each function (by size, the largest first) into the file that holds the fewest
+    operations; a loop (an MX function, whose C holds the step it repeats) counts as its largest
+    SX neighbour. Each file keeps the functions' order."""
+    cost = [d.n_instructions() if d.is_a("SXFunction") else 0 for d in derivs]
+    biggest = max(cost, default=0)
+    cost = [c if d.is_a("SXFunction") else biggest for c, d in zip(cost, derivs)]
+    n = max(1, min(len(derivs), -(-sum(cost) // budget)))
+    load = [0] * n
+    parts: list[list[int]] = [[] for _ in range(n)]
+    for i in sorted(range(len(derivs)), key=lambda i: (-cost[i], i)):
+        k = load.index(min(load))
+        load[k] += cost[i]
+        parts[k].append(i)
+    return [[derivs[i] for i in sorted(p)] for p in parts if p]
+
+
+def derivative_source(model: str = "paper", folder: Path | None = None) -> tuple[list[Path], dict[str, Any]]:
+    """The C sources of every derivative of ``model``'s functions (files of about
+    :data:`DERIVATIVE_PART` operations, each with its header and CasADi's internal symbols under
+    its own prefix, ``a4wd1_<model>_d<k>_``), and their plan (per function, the derivatives it
+    holds, ``kept``, and the kinds left out as too large, ``omitted``).
 
     The derivatives are not committed: they are generated on first use from the committed
     functions by CasADi (:func:`a4wd1_codegen.c_code.derivative_functions`, a few seconds per
@@ -616,8 +715,8 @@ def derivative_source(model: str = "paper", folder: Path | None = None) -> tuple
     with _DERIVATIVE_LOCK:
         try:
             plan = json.loads(plan_path.read_text())
-            if plan.get("key") == key and (where / plan["source"]).is_file():
-                return where / plan["source"], plan
+            if plan.get("key") == key and plan["sources"] and all((where / n).is_file() for n in plan["sources"]):
+                return [where / n for n in plan["sources"]], plan
         except (OSError, ValueError, KeyError, TypeError):
             pass
         try:
@@ -633,11 +732,16 @@ def derivative_source(model: str = "paper", folder: Path | None = None) -> tuple
             raise StaleArtifactError(f"cannot use the library cache {where.parent} ({exc.strerror or exc}); "
                                      "set A4WD1_CACHE to a writable folder") from None
         try:
-            banner = ("/*\n * GENERATED FILE - DO NOT EDIT BY HAND.\n * The derivatives of the committed "
-                      f"functions of model {model!r}, written on first use by a4wd1_codegen.c_code\n"
-                      f" * (casadi {casadi_version()}); the cache key is {key[:16]}.\n */\n")
-            c_code.write_c(tmp / f"{c_code.C_NAME}_derivatives", derivs, entry["c_prefix"] + "d_", banner)
-            plan = {"key": key, "source": f"{c_code.C_NAME}_derivatives.c", "budget": c_code.DERIVATIVE_BUDGET,
+            parts = _parts(derivs)
+            names = []
+            for k, part in enumerate(parts):
+                stem = f"{c_code.C_NAME}_derivatives_{k}"
+                banner = ("/*\n * GENERATED FILE - DO NOT EDIT BY HAND.\n * The derivatives of the committed "
+                          f"functions of model {model!r} (file {k + 1} of {len(parts)}), written on first use by "
+                          f"a4wd1_codegen.c_code\n * (casadi {casadi_version()}); the cache key is {key[:16]}.\n */\n")
+                c_code.write_c(tmp / stem, part, entry["c_prefix"] + f"d{k}_", banner)
+                names.append(f"{stem}.c")
+            plan = {"key": key, "sources": names, "budget": c_code.DERIVATIVE_BUDGET, "part": DERIVATIVE_PART,
                     "kept": kept, "omitted": omitted}
             (tmp / "plan.json").write_text(json.dumps(plan, indent=1, sort_keys=True) + "\n")
             if where.exists():
@@ -648,7 +752,27 @@ def derivative_source(model: str = "paper", folder: Path | None = None) -> tuple
         finally:
             if tmp.exists():
                 shutil.rmtree(tmp, ignore_errors=True)
-        return where / plan["source"], plan
+        return [where / n for n in plan["sources"]], plan
+
+
+def derivative_objects(model: str = "paper", folder: Path | None = None,
+                       cflags: tuple[str, ...] = DERIVATIVE_CFLAGS) -> list[Path]:
+    """The derivatives' C (:func:`derivative_source`) compiled with ``cflags`` into one object
+    per file, beside the files (cached: keyed by the flags and the compiler, like a library; a
+    stamp records each object's hash). The files are compiled at once, as many compilers as
+    there are cores; the libraries with derivatives link these objects."""
+    sources, _ = derivative_source(model, folder)
+    cmd = compiler()
+    tag = hashlib.sha256(json.dumps([list(cflags), cmd, _compiler_identity(tuple(cmd))]).encode()).hexdigest()[:16]
+    pairs = [(src, src.with_name(f"{src.stem}.{tag}.o")) for src in sources]
+    if all(library_ok(o) for _, o in pairs):
+        return [o for _, o in pairs]
+    try:
+        with _cleanup_on_signals():
+            _build_objects(pairs, tuple(f for f in cflags if f != "-shared"), sources[0].with_name(f"objects.{tag}"))
+    except _Signalled as sig:
+        _die_by(sig.signum)
+    return [o for _, o in pairs]
 
 
 def derivative_plan(model: str = "paper", folder: Path | None = None) -> dict[str, Any]:
@@ -663,8 +787,8 @@ def compile_library(model: str = "paper", folder: Path | None = None, derivative
 
     ``derivatives=True``: the library also holds every function's derivatives (``fwd1_``,
     ``adj1_``, ``jac_``, ``jac_adj1_`` symbols), which ``casadi.external`` finds. Their C is
-    generated on first use (:func:`derivative_source`) and compiled at -O1; the first build of
-    a model takes tens of seconds."""
+    generated on first use (:func:`derivative_source`) and compiled at -Og, its files in
+    parallel (:func:`derivative_objects`); the first build of a model takes tens of seconds."""
     folder = folder or generated_dir()
     entry = model_entry(model, folder)
     if "c_source" not in entry:
@@ -672,9 +796,9 @@ def compile_library(model: str = "paper", folder: Path | None = None, derivative
     sources = [verify_file(folder, entry["c_source"])]
     digest = manifest(folder)["files"][entry["c_source"]]
     if derivatives:
-        src, _ = derivative_source(model, folder)
-        sources.append(src)
-        digest = hashlib.sha256((digest + _sha256(src)).encode()).hexdigest()
+        srcs, _ = derivative_source(model, folder)
+        sources += derivative_objects(model, folder)
+        digest = hashlib.sha256("".join([digest, *map(_sha256, srcs)]).encode()).hexdigest()
     name = model + ("_derivatives" if derivatives else "")
     cflags = DERIVATIVE_CFLAGS if derivatives else CFLAGS
     return build_library(sources, library_path(name, digest, cflags), cflags, check=_library_check(entry))
@@ -834,7 +958,8 @@ def load(backend: str = "casadi", model: str = "paper", derivatives: bool = Fals
 
     The CasADi VM differentiates its functions itself. On ``"c"``, ``derivatives=True`` loads a
     library that also holds the generated derivatives (exact Jacobians and directional
-    derivatives through ``casadi.external``; built once, in about half a minute); without it the
+    derivatives through ``casadi.external``; built once, in about half a minute to two minutes
+    per model, its files on all cores); without it the
     C functions evaluate but cannot be differentiated."""
     if not isinstance(backend, str) or backend not in BACKENDS:
         raise InputError(f"unknown backend {backend!r}: expected one of {', '.join(BACKENDS)}")

@@ -21,6 +21,7 @@ from a4wd1_codegen.artifacts import (
     build_library,
     c_symbol,
     check_casadi_version,
+    derivative_objects,
     derivative_plan,
     derivative_source,
     generated_dir,
@@ -53,11 +54,14 @@ def test_every_exported_symbol_names_the_project_and_the_model():
 
 @pytest.fixture(scope="module")
 def one_library(tmp_path_factory):
-    """Every model's functions and derivatives compiled and linked into one shared library (at -O0:
-    the link is what is tested; a duplicate global symbol fails it)."""
+    """Every model's functions and derivatives linked into one shared library: the functions' C
+    compiled at -O0 and the derivatives' objects, every file of them, those the derivative
+    libraries link (compiled once, cached; the link is what is tested: a duplicate global symbol
+    among any of the files fails it)."""
     gen = generated_dir()
     man = manifest()
-    sources = [p for m in MODELS for p in (gen / man["models"][m]["c_source"], derivative_source(m)[0])]
+    sources = [p for m in MODELS for p in (gen / man["models"][m]["c_source"], *derivative_objects(m))]
+    assert all(len(derivative_source(m)[0]) == len(derivative_objects(m)) > 1 for m in MODELS)  # split into files
     out = tmp_path_factory.mktemp("onelib") / "liball.so"
     return build_library(sources, out, ("-O0", "-std=c99", "-fPIC", "-shared"))
 

@@ -25,7 +25,7 @@ MODEL = "al5a"  # the smallest generated C: a build takes well under a second
 FAKE_CC = '#!/bin/bash\nfor a in "$@"; do [ "$p" = -o ] && o=$a; p=$a; done; echo garbage > "$o"\n'
 #: a compiler driver that starts a long child (as gcc starts cc1), records both pids, and waits
 SLOW_CC = ('#!/bin/bash\n[ "$1" = --version ] && {{ echo slowcc 1.0; exit 0; }}\nsleep 600 &\n'
-           'echo "$$ $!" > "{pids}.part"; mv "{pids}.part" "{pids}"\nwait\n')
+           'echo "$$ $!" >> "{pids}.all"; echo "$$ $!" > "{pids}.part"; mv "{pids}.part" "{pids}"\nwait\n')
 GCC = shutil.which("gcc")
 
 
@@ -257,6 +257,8 @@ def _wait_for(cond, what: str, limit: float = 60.0) -> None:
 
 
 BUILD = ("import sys; from a4wd1_codegen.artifacts import compile_library; compile_library(sys.argv[1])")
+#: the derivatives' files, compiled at once (one compiler per file)
+OBJECTS = ("import sys; from a4wd1_codegen.artifacts import derivative_objects; derivative_objects(sys.argv[1])")
 CLI = ("import sys; from a4wd1_codegen.cli import main; sys.exit(main(['simulate', '--scenario', 'test2', "
        "'--duration', '0.2']))")
 
@@ -268,17 +270,22 @@ CLI = ("import sys; from a4wd1_codegen.cli import main; sys.exit(main(['simulate
     ("library", signal.SIGINT, -signal.SIGINT),  # KeyboardInterrupt, then Python ends by the signal
     ("cli", signal.SIGTERM, 143),  # raised by the command line's handler
     ("cli", signal.SIGINT, 130),
+    ("derivatives", signal.SIGTERM, -signal.SIGTERM),  # every compiler of the derivatives' files
 ])
 def test_an_interrupted_build_kills_the_compiler_and_leaves_no_temporary_file(cache, tmp_path, how, sig, code):
     cc, pids = _slow_compiler(tmp_path)
     env = {**os.environ, "A4WD1_CACHE": str(cache), "CC": cc, "PYTHONPATH": str(ROOT / "src")}
-    proc = subprocess.Popen([sys.executable, "-c", BUILD if how == "library" else CLI, "paper"], env=env,
+    script = {"library": BUILD, "cli": CLI, "derivatives": OBJECTS}[how]
+    proc = subprocess.Popen([sys.executable, "-c", script, "paper"], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         _wait_for(pids.exists, "the compiler to start")
         driver, child = map(int, pids.read_text().split())
         assert _alive(driver) and _alive(child)
+        every = pids.with_name(pids.name + ".all")
+        jobs = 2 if how == "derivatives" and (os.cpu_count() or 1) > 1 else 1  # compilers at once
+        _wait_for(lambda: len(every.read_text().split()) >= 2 * jobs, "the compilers to start")
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
     finally:
@@ -287,7 +294,11 @@ def test_an_interrupted_build_kills_the_compiler_and_leaves_no_temporary_file(ca
             proc.wait()
     assert proc.returncode == code, err
     _wait_for(lambda: not _alive(driver) and not _alive(child), "the compiler and its child to end", 10)
-    assert _left(cache) == []
+    assert _left(cache) == [] if how != "derivatives" else \
+        [p.name for p in cache.rglob("*") if p.name.endswith((".o", ".tmp", ".sha256"))] == []
+    if how == "derivatives":  # every compiler started, of every file, has ended too
+        started = [int(p) for p in every.read_text().split()]
+        _wait_for(lambda: not any(map(_alive, started)), "every compiler to end", 10)
     if how == "cli":
         assert err.strip().splitlines()[-1] in ("a4wd1: terminated", "a4wd1: interrupted"), err
 
