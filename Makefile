@@ -28,8 +28,8 @@ check-units: $(INSTALLED)  ## dimensional analysis of every derived and printed 
 build: $(INSTALLED)  ## compile the generated C into the runtime's cached shared library
 	$(PYTHON) -c "from a4wd1_codegen.artifacts import compile_library; print(compile_library())"
 
-test: lint typecheck  ## lint, types, then the whole test suite on both cores (what CI runs)
-	$(PYTHON) -m pytest -n 2
+test: lint typecheck  ## lint, types, then the whole test suite on both cores (what CI runs; a group of tests that share a long build runs on one core)
+	$(PYTHON) -m pytest -n 2 --dist loadgroup
 
 lint: $(INSTALLED)  ## ruff over the code (rules in pyproject.toml)
 	$(VENV)/bin/ruff check src derive tests benchmarks examples docs/hooks

@@ -326,8 +326,9 @@ def _run(argv: list[str], timeout: float | None = None, supervised: bool = False
 
 
 @contextlib.contextmanager
-def _build_lock(out: Path) -> Iterator[None]:
-    """One builder at a time per library (processes and threads): a later one then finds it built."""
+def build_lock(out: Path) -> Iterator[None]:
+    """One builder at a time per library or object ``out`` (processes and threads; the lock file
+    ``out``.lock beside it): a later one then finds it built."""
     try:
         import fcntl
     except ImportError:  # not POSIX: builders race, each on its own temporary file
@@ -526,7 +527,7 @@ def build_library(sources: Path | list[Path], out: Path, cflags: tuple[str, ...]
 def _build(sources: list[Path], out: Path, cflags: tuple[str, ...], check: Mapping[str, Any] | None, src: str,
            cmd: list[str], identity: str) -> None:
     tmp = tmp_stamp = None
-    with _build_lock(out):
+    with build_lock(out):
         if library_ok(out):  # built by the builder this one waited for
             return
         try:
@@ -599,7 +600,7 @@ def _build_objects(pairs: list[tuple[Path, Path]], cflags: tuple[str, ...], lock
     cmd = compiler()
     identity = _compiler_identity(tuple(cmd))
     _sweep(lock.parent)
-    with _build_lock(lock):
+    with build_lock(lock):
         todo = [(s, o) for s, o in pairs if not library_ok(o)]  # built by the builder this one waited for
         tmps: list[str] = []
         try:

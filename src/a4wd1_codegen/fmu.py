@@ -42,7 +42,7 @@ import casadi as ca
 import numpy as np
 
 from . import __version__, manipulator
-from .artifacts import cache_dir, compiler, generated_dir, load, manifest, model_entry, verify_file
+from .artifacts import build_lock, cache_dir, compiler, generated_dir, load, manifest, model_entry, verify_file
 from .engine import RK4_LIMIT, RK4_MARGIN, round_step
 from .errors import InputError, StaleArtifactError
 from .iohelpers import atomic_write, prepare_folder
@@ -518,17 +518,24 @@ def generated_object(model: str) -> Path:
         return out
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".o.tmp")
-        os.close(fd)
     except OSError as exc:
         raise StaleArtifactError(f"cannot use the cache {out.parent} ({exc.strerror or exc}); "
                                  "set A4WD1_CACHE to a writable folder") from None
-    try:
-        _run([*cmd, *FMU_CFLAGS, "-c", str(src), "-o", tmp], str(src))
-        os.replace(tmp, out)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with build_lock(out):  # one compiler per object (processes and threads): a later builder finds it built
+        if out.is_file() and out.stat().st_size > 0:
+            return out
+        try:
+            fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".o.tmp")
+            os.close(fd)
+        except OSError as exc:
+            raise StaleArtifactError(f"cannot use the cache {out.parent} ({exc.strerror or exc}); "
+                                     "set A4WD1_CACHE to a writable folder") from None
+        try:
+            _run([*cmd, *FMU_CFLAGS, "-c", str(src), "-o", tmp], str(src))
+            os.replace(tmp, out)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
     return out
 
 

@@ -14,26 +14,36 @@ from derive.check import compare
 
 ROOT = Path(__file__).resolve().parents[2]
 
+#: the tests of fresh derivations share one (on one worker)
+pytestmark = pytest.mark.xdist_group("derive")
+
 
 def _derive(out: Path, seed: str) -> None:
     env = {**os.environ, "PYTHONHASHSEED": seed}
     subprocess.run([sys.executable, "-m", "derive", "--out", str(out), "--quiet"], cwd=ROOT, env=env, check=True)
 
 
+@pytest.fixture(scope="module")
+def fresh(tmp_path_factory):
+    """generated/ written afresh under a fixed hash seed other than 0 (a derivation takes tens of
+    seconds: the two tests below share it)."""
+    out = tmp_path_factory.mktemp("derive") / "b"
+    _derive(out, "12345")
+    return out
+
+
 @pytest.mark.slow
-def test_derive_is_byte_identical_across_runs_and_hash_seeds(tmp_path):
-    """Two more runs under other hash seeds give the committed files byte for byte (the next test
-    shows the committed files are a run under seed 0)."""
-    _derive(tmp_path / "b", "12345")
+def test_derive_is_byte_identical_across_runs_and_hash_seeds(fresh, tmp_path):
+    """Runs under two other hash seeds (a fixed one and a random one) give the committed files
+    byte for byte."""
     _derive(tmp_path / "c", "random")
-    assert compare(ROOT / "generated", tmp_path / "b") == []
+    assert compare(ROOT / "generated", fresh) == []
     assert compare(ROOT / "generated", tmp_path / "c") == []
 
 
 @pytest.mark.slow
-def test_committed_generated_matches_the_derivation(tmp_path):
-    _derive(tmp_path / "fresh", "0")
-    problems = compare(ROOT / "generated", tmp_path / "fresh")
+def test_committed_generated_matches_the_derivation(fresh):
+    problems = compare(ROOT / "generated", fresh)
     assert problems == [], "generated/ is stale: run `make derive`\n" + "\n".join(problems)
 
 

@@ -35,6 +35,8 @@ from a4wd1_codegen.registry import params_class
 ROOT = Path(__file__).resolve().parents[2]
 MODELS = ("paper", "rigid_body", "skid_steer")
 DERIVATIVE_PREFIXES = ("fwd1_", "adj1_", "jac_adj1_", "jac_")
+#: one worker builds the derivative libraries (minutes of compiling) while the other runs other tests
+pytestmark = pytest.mark.xdist_group("derivatives")
 
 
 @pytest.mark.slow

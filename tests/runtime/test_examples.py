@@ -53,6 +53,7 @@ def nmpc():
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("derivatives")  # the paper's derivative library, built by that group's worker
 def test_nmpc_tracks_within_torque_limits(nmpc):
     res = nmpc.run(3.0)
     assert np.abs(res["tau"]).max() <= nmpc.TAU_MAX + 1e-7
@@ -104,6 +105,7 @@ def test_embedded_skid_steer_controller_matches_python(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("derivatives")
 def test_nmpc_on_the_compiled_c_with_generated_derivatives_finds_the_same_solution(nmpc):
     vm, c = nmpc.run(1.0, "casadi"), nmpc.run(1.0, "c")
     np.testing.assert_allclose(c["tau"], vm["tau"], atol=1e-7)

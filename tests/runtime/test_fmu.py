@@ -30,6 +30,9 @@ KINDS = ("ModelExchange", "CoSimulation")
 STEPS = {"a4wd1_paper": 1e-3, "a4wd1_rigid_body": 1e-3, "a4wd1_paper_closed_loop": 1e-3, "a4wd1_skid_steer": 2e-4,
          "a4wd1_mobile_manipulator": 2e-4}
 
+#: one worker builds the FMUs (each model's C compiled once) while the other runs other tests
+pytestmark = pytest.mark.xdist_group("fmu")
+
 
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory):

@@ -451,17 +451,18 @@ def _nothing_cached(d: Path, err: str) -> str | None:
 
 
 def _cached_library(d: Path, damage: Callable[[Path], None]) -> dict:
-    from a4wd1_codegen.artifacts import compile_library
+    """The paper's library and its stamp in the case's own cache ``d``/cache, as a build there
+    leaves them (copied from the suite's cache, where it is built once: a library's name does
+    not depend on the cache it is in), then damaged."""
+    import shutil
 
-    old = os.environ.get("A4WD1_CACHE")
-    os.environ["A4WD1_CACHE"] = str(d / "cache")
-    try:
-        lib = compile_library("paper")
-    finally:
-        if old is None:
-            os.environ.pop("A4WD1_CACHE")
-        else:
-            os.environ["A4WD1_CACHE"] = old
+    from a4wd1_codegen.artifacts import _stamp, compile_library
+
+    built = compile_library("paper")
+    lib = d / "cache" / built.name
+    lib.parent.mkdir(parents=True)
+    shutil.copyfile(built, lib)
+    shutil.copyfile(_stamp(built), _stamp(lib))
     damage(lib)
     return {}
 
