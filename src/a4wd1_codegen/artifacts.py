@@ -593,6 +593,16 @@ def _run_many(argvs: list[list[str]], jobs: int) -> list[subprocess.CompletedPro
     return done
 
 
+def _object_ok(source: Path, obj: Path) -> bool:
+    """The object ``obj`` is as :func:`library_ok` says of a library, and was compiled from
+    ``source`` as it is now."""
+    stamp = _read_stamp(obj)
+    try:
+        return library_ok(obj) and stamp is not None and stamp.get("sources") == [_sha256(source)]
+    except OSError:
+        return False
+
+
 def _build_objects(pairs: list[tuple[Path, Path]], cflags: tuple[str, ...], lock: Path) -> None:
     """Compile each C source of ``pairs`` into its object (``cc -c``), as many at once as there
     are cores, one builder at a time per set (the lock file ``lock``.lock); each object and its
@@ -601,7 +611,7 @@ def _build_objects(pairs: list[tuple[Path, Path]], cflags: tuple[str, ...], lock
     identity = _compiler_identity(tuple(cmd))
     _sweep(lock.parent)
     with build_lock(lock):
-        todo = [(s, o) for s, o in pairs if not library_ok(o)]  # built by the builder this one waited for
+        todo = [(s, o) for s, o in pairs if not _object_ok(s, o)]  # built by the builder this one waited for
         tmps: list[str] = []
         try:
             for _, o in todo:
@@ -681,11 +691,13 @@ def _derivative_key(model: str, folder: Path) -> str:
 _DERIVATIVE_LOCK = threading.Lock()
 
 
-def _parts(derivs: list[ca.Function], budget: int = DERIVATIVE_PART) -> list[list[ca.Function]]:
+def _parts(derivs: list[ca.Function], budget: int | None = None) -> list[list[ca.Function]]:
     """``derivs`` in files of about ``budget`` operations each: as many files as the total over
     the budget, each function (by size, the largest first) into the file that holds the fewest
     operations; a loop (an MX function, whose C holds the step it repeats) counts as its largest
-    SX neighbour. Each file keeps the functions' order."""
+    SX neighbour (``budget``: :data:`DERIVATIVE_PART` unless given). Each file keeps the functions'
+    order."""
+    budget = DERIVATIVE_PART if budget is None else budget
     cost = [d.n_instructions() if d.is_a("SXFunction") else 0 for d in derivs]
     biggest = max(cost, default=0)
     cost = [c if d.is_a("SXFunction") else biggest for c, d in zip(cost, derivs)]
@@ -766,7 +778,7 @@ def derivative_objects(model: str = "paper", folder: Path | None = None,
     cmd = compiler()
     tag = hashlib.sha256(json.dumps([list(cflags), cmd, _compiler_identity(tuple(cmd))]).encode()).hexdigest()[:16]
     pairs = [(src, src.with_name(f"{src.stem}.{tag}.o")) for src in sources]
-    if all(library_ok(o) for _, o in pairs):
+    if all(_object_ok(s, o) for s, o in pairs):
         return [o for _, o in pairs]
     try:
         with _cleanup_on_signals():

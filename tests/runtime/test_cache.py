@@ -374,3 +374,22 @@ def test_a_build_killed_by_sigkill_takes_its_compiler_along_and_its_file_is_swep
     os.utime(left[0], (old, old))
     _good_run_works(monkeypatch)
     assert not left[0].exists()
+
+
+@pytest.mark.slow
+def test_derivative_objects_are_built_once_and_a_damaged_one_again(cache, monkeypatch):
+    """The derivatives' files compile into one cached object each: a second call builds nothing,
+    and an object that no longer matches its stamp is compiled again, alone (the arm's
+    derivatives, in files of 5000 operations here)."""
+    monkeypatch.setattr(artifacts, "DERIVATIVE_PART", 5000)
+    objs = artifacts.derivative_objects(MODEL)
+    srcs, _ = artifacts.derivative_source(MODEL)
+    assert len(objs) > 2 and [o.name.split(".")[0] for o in objs] == [s.stem for s in srcs]
+    built = [o.stat().st_mtime_ns for o in objs]
+    assert artifacts.derivative_objects(MODEL) == objs and [o.stat().st_mtime_ns for o in objs] == built
+    objs[0].write_bytes(b"\x7fELF" + os.urandom(100))
+    assert not artifacts.library_ok(objs[0])
+    assert artifacts.derivative_objects(MODEL) == objs and artifacts.library_ok(objs[0])
+    assert [o.stat().st_mtime_ns for o in objs[1:]] == built[1:]
+    lib = artifacts.compile_library(MODEL, derivatives=True)  # links them
+    assert artifacts.library_ok(lib)

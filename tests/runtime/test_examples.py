@@ -66,7 +66,9 @@ def test_non_editable_install_loads_both_backends_anywhere(tmp_path):
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
     py = venv / "bin" / "python"
-    inst = subprocess.run([str(py), "-m", "pip", "install", "-q", str(ROOT)], capture_output=True, text=True)
+    # --no-compile: no .pyc written for the dependencies' thousands of modules (Python compiles what it imports)
+    inst = subprocess.run([str(py), "-m", "pip", "install", "-q", "--no-compile", "--disable-pip-version-check", str(ROOT)],
+                          capture_output=True, text=True)
     assert inst.returncode == 0, inst.stderr[-2000:]
     code = ("import sys, numpy as np, a4wd1_codegen as a; "
             "assert 'site-packages' in a.__file__, a.__file__; "
