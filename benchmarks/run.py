@@ -539,9 +539,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", choices=("stack", "derivatives"),
                     help="run one section only (stack: the stack's step; derivatives: the first build of the generated "
                     "derivatives, whose table is in docs/usage.md) and rewrite only its table")
+    ap.add_argument("--models", default=",".join(DERIVATIVE_MODELS),
+                    help=f"with --only derivatives: the models, comma-separated (default {','.join(DERIVATIVE_MODELS)})")
     args = ap.parse_args(argv)
     if args.only == "derivatives":
-        md = derivatives_section(bench_derivatives())
+        md = derivatives_section(bench_derivatives(tuple(m.strip() for m in args.models.split(",") if m.strip())))
         print(md)
         return 0 if not args.update or update_section(args.update, md, "bench:derivatives") else 1
     stack_md = stack_section(bench_stack(args.quick), args.quick)

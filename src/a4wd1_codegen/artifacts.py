@@ -35,9 +35,10 @@ BACKENDS = ("casadi", "c")
 # GOT, without the PLT's extra jump).
 CFLAGS = ("-O3", "-std=c99", "-fPIC", "-fno-semantic-interposition", "-fno-plt", "-shared")
 # The derivatives are about ten times the functions' C, in functions of up to 60 000 operations
-# whose register allocation is most of a compiler's time. -Og runs as fast as -O1 on them (the
-# paper's 89 derivatives, one call each: 110 ms against 124 ms; -O0: 240-420 ms) and compiles in
-# less time (26 s of CPU against 45 s for the paper's on this machine).
+# whose register allocation is most of a compiler's time (about 10 s of CPU per MB of C at -Og).
+# -Og runs as fast as -O1 on them (the paper's 89 derivatives, one call each: 110 ms against
+# 124 ms; -O0: 240-420 ms) and compiles in less time (the largest of skid_steer's files: 9.6 s
+# against 11.8 s at -O1; -O0: 3.7 s).
 DERIVATIVE_CFLAGS = ("-Og", "-std=c99", "-fPIC", "-shared")
 #: the derivatives' C is split into files of about this many CasADi operations (a function is
 #: never split), compiled on all cores, one compiler per file
