@@ -274,13 +274,12 @@ def test_open_loop_fmu_matches_the_generated_dynamics(fmus, model, version):
         assert np.abs(res["y_F"] - y[:, 1]).max() < 1e-7, kind
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("version", VERSIONS)
-def test_whole_body_fmu_matches_the_generated_dynamics(fmus, version):
-    """The mobile manipulator's FMU from its start (the arm on its first target): the servos hold
-    the arm against gravity plus a little, the sides push unequally; F and the gripper as an
-    independent integration (Radau) of the generated whole-body dynamics gives them, in ME and
-    in CS (RK4 with the FMU's step)."""
+@pytest.fixture(scope="module")
+def whole_body_reference():
+    """The mobile manipulator from its start (the arm on its first target) under constant torques:
+    the servos hold the arm against gravity plus a little, the sides push unequally; F and the
+    gripper every 10 ms over 0.5 s by an independent integration (Radau) of the generated
+    whole-body dynamics (computed once, for both FMI versions)."""
     from scipy.integrate import solve_ivp
 
     from a4wd1_codegen.manipulator import GripperTask, ManipulatorParams, initial_state
@@ -292,15 +291,25 @@ def test_whole_body_fmu_matches_the_generated_dynamics(fmus, version):
     x0 = initial_state(GripperTask(), Ellipse(a=1.0, b=0.6, period=20.0), robot)
     G = np.asarray(F.gravity(x0[:9], p)).ravel()
     tau = np.r_[0.05, 0.03, G[5:] + np.array([0.002, 0.01, -0.005, 0.002])]
-    names = ["tau_R", "tau_L", "tau_psi", "tau_alpha", "tau_beta", "tau_gamma"]
     stop = 0.5
-    inp = np.array([(0.0, *tau), (stop, *tau)], dtype=[("time", float)] + [(n, float) for n in names])
-    out = ["x_F", "y_F", "x_gripper", "y_gripper", "z_gripper"]
     t = np.arange(51) * 0.01
     sol = solve_ivp(lambda t, x: np.asarray(F.forward_dynamics(x, tau, p)).ravel(), (0, stop), x0,
                     method="Radau", rtol=1e-11, atol=1e-13, t_eval=t)
     want = np.array([np.r_[np.asarray(F.output(x[:9], p)).ravel(), np.asarray(F.gripper_pose(x[:9], p)).ravel()[:3]]
                      for x in sol.y.T])
+    return tau, stop, t, want
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("version", VERSIONS)
+def test_whole_body_fmu_matches_the_generated_dynamics(fmus, version, whole_body_reference):
+    """The mobile manipulator's FMU from its start, under the reference's torques: F and the
+    gripper as the independent integration of the generated whole-body dynamics gives them, in
+    ME and in CS (RK4 with the FMU's step)."""
+    tau, stop, t, want = whole_body_reference
+    names = ["tau_R", "tau_L", "tau_psi", "tau_alpha", "tau_beta", "tau_gamma"]
+    inp = np.array([(0.0, *tau), (stop, *tau)], dtype=[("time", float)] + [(n, float) for n in names])
+    out = ["x_F", "y_F", "x_gripper", "y_gripper", "z_gripper"]
     assert np.hypot(*(want[-1, :2] - want[0, :2])) > 0.005 and abs(want[-1, 4] - want[0, 4]) > 1e-3  # it moved
     for kind in KINDS:
         opts = {"relative_tolerance": 1e-10} if kind == "ModelExchange" else {}
