@@ -232,7 +232,7 @@ def track_of(run: Any, robot: Any = None) -> Track:
     (``a4wd1_codegen.simulate``) or a ``ManipulatorResult`` (``a4wd1_codegen.manipulator``; its
     robot the preset unless ``robot``)."""
     if isinstance(run, Track):
-        return run
+        return _checked(run, run.title or "run")
     if isinstance(run, (str, os.PathLike)):
         if Path(run).suffix.lower() == ".mcap":
             return read_mcap(run, robot)

@@ -53,6 +53,7 @@ def nmpc():
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("derivatives")  # the paper's derivative library, built by that group's worker
 def test_nmpc_tracks_within_torque_limits(nmpc):
     res = nmpc.run(3.0)
     assert np.abs(res["tau"]).max() <= nmpc.TAU_MAX + 1e-7
@@ -65,7 +66,9 @@ def test_non_editable_install_loads_both_backends_anywhere(tmp_path):
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
     py = venv / "bin" / "python"
-    inst = subprocess.run([str(py), "-m", "pip", "install", "-q", str(ROOT)], capture_output=True, text=True)
+    # --no-compile: no .pyc written for the dependencies' thousands of modules (Python compiles what it imports)
+    inst = subprocess.run([str(py), "-m", "pip", "install", "-q", "--no-compile", "--disable-pip-version-check", str(ROOT)],
+                          capture_output=True, text=True)
     assert inst.returncode == 0, inst.stderr[-2000:]
     code = ("import sys, numpy as np, a4wd1_codegen as a; "
             "assert 'site-packages' in a.__file__, a.__file__; "
@@ -104,6 +107,7 @@ def test_embedded_skid_steer_controller_matches_python(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("derivatives")
 def test_nmpc_on_the_compiled_c_with_generated_derivatives_finds_the_same_solution(nmpc):
     vm, c = nmpc.run(1.0, "casadi"), nmpc.run(1.0, "c")
     np.testing.assert_allclose(c["tau"], vm["tau"], atol=1e-7)
