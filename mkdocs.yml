@@ -77,6 +77,7 @@ nav:
       - Sensors: sensors.md
       - The estimator: estimator.md
       - Logs (CSV, MCAP): logs.md
+      - Identification: identification.md
   - Validation against MuJoCo: validation.md
   - Performance: performance.md
   - Using the artifacts: usage.md

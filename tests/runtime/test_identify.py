@@ -129,3 +129,18 @@ def test_cli_identify_and_excite(model_log, tmp_path):
     assert rows[0] == "t,V_R,V_L" and len(rows) == 301
     res = _cli("identify", "--log", str(tmp_path / "missing.csv"), "--out", str(tmp_path / "id2"))
     assert res.returncode == 2 and "Traceback" not in res.stderr
+
+
+def test_radau_step_follows_the_model(robot):
+    """One Radau IIA step per 10 ms sample against the plant's RK4 at its own substep, over 1 s of
+    a turn: the fit's integrator is the model's, to a few micrometres and microradians."""
+    from a4wd1_codegen.identify import _Stepper
+
+    t = np.arange(100) * 0.01
+    log = run_plan("model", robot, Plan(t, np.tile([7.0, 3.0], (100, 1)), "turn"))
+    step = _Stepper("volts", "c")
+    x = log.truth[0].copy()
+    p, pd = robot.params.as_vector(), robot.drive.as_vector()
+    for k in range(99):
+        x = step(x, log.u[k], p, pd, 0.01)[0]
+    assert np.max(np.abs(x[:5] - log.truth[-1, :5])) < 5e-5
