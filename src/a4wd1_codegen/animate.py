@@ -33,6 +33,7 @@ dimensions), else the skid-steer model's preset (the paper's for a ``simulate`` 
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 import shutil
@@ -43,11 +44,14 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from . import mcap_logs
 from .arm import ArmParams, PlatformShape, platform_shape
 from .checks import in_range
 from .contract import JOINTS
 from .errors import InputError
-from .iohelpers import atomic_write, check_output
+from .iohelpers import atomic_write, check_output, read_input
+from .logs import LOG_FILE_LIMIT
+from .logs import read_mcap as read_log
 from .manipulator import ManipulatorResult
 from .params import Params, RigidBodyParams, SkidSteerParams
 from .plots import _figure
@@ -177,13 +181,6 @@ MCAP_TOPICS = ("/joint_states", "/tracking/output", "/tracking/reference")
 def read_mcap(path: str | os.PathLike, robot: Any = None) -> Track:
     """The run in an MCAP file written by ``--mcap`` (see the module); a file that is not such a
     log, a log without the truth or the estimate, or fewer than two samples is an :class:`InputError`."""
-    import io
-
-    from . import mcap_logs
-    from .iohelpers import read_input
-    from .logs import LOG_FILE_LIMIT
-    from .logs import read_mcap as read_log
-
     name = str(path)
     log = read_log(Path(path))
     state = log.truth if log.truth is not None else log.estimate

@@ -140,8 +140,9 @@ def test_rigid_and_skid_presets_entry_by_entry():
 
 
 RULES = [(Params, n, v) for n, v in (("r", 0.0), ("L", 0.0), ("m_c", 0.0), ("m_w", 0.0), ("I_c", 0.0),
-                                        ("I_w", 0.0), ("m_m", -1e-3), ("d", -1e-3), ("f_G", 0.0))]
-RULES += [(RigidBodyParams, n, v) for n, v in (("a", 0.0), ("I_wz", 0.0), ("I_c", 1e-5))]  # I_c < m_c d^2
+                                        ("I_w", 0.0), ("m_m", -1e-3), ("f_G", 0.0))]
+RULES += [(RigidBodyParams, n, v) for n, v in (("a", 0.0), ("I_wz", 0.0), ("I_c", 1e-5),  # I_c < m_c d^2
+                                                ("d", -0.05))]  # behind G, but I_c < m_c d^2 again
 RULES += [(SkidSteerParams, n, v) for n, v in (("mu", 0.0), ("v_s", 0.0), ("f_G", 0.6))]
 
 

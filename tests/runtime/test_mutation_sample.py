@@ -15,6 +15,7 @@ SAMPLE = {
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("mutation")  # a mutant is applied in the tree: no other test of this file beside it
 @pytest.mark.parametrize("what", list(SAMPLE))
 def test_sampled_mutant_is_killed(what):
     mutant = next(m for m in MUTANTS if m.what == what)
@@ -22,6 +23,7 @@ def test_sampled_mutant_is_killed(what):
     assert killed, f"the mutant '{what}' survives {SAMPLE[what]}"
 
 
+@pytest.mark.xdist_group("mutation")
 def test_every_mutant_applies_to_exactly_one_place():
     from mutation import ROOT
 
