@@ -15,16 +15,16 @@ and a gyro bias per segment. The residuals are the sensors' (:class:`~a4wd1_code
 * the gyro against the model's yaw rate plus the segment's bias;
 * each pose fix against the model's pose **at the time it was taken** (``pose_time``).
 
-Each channel is weighted by its residual RMS (never below the sensor's own figure), re-estimated
-until it settles: the model never fits a real robot to the sensors' noise, and the weights then
+The intervals' end-state defects are process noise of fixed standard deviations
+(:data:`SIGMA_PROCESS`). Each channel is weighted by its residual RMS (never below the sensor's
+own figure), re-estimated until it settles: the model never fits a real robot to the sensors' noise, and the weights then
 state how well it does. ``loss="huber"`` down-weights residuals beyond three of their RMS
 (iteratively reweighted), for logs with outliers (a bad fix, a slipping encoder).
 
 **Why this method.** The skid-steer model is stiff: its friction law's slope gives modes near
 10^4 1/s, which an explicit integrator must resolve with 0.1 ms steps (5000 per second of log).
-The fit steps the model once per sample with a two-stage Radau IIA step (order 3, L-stable: the
-stiff slip modes settle as they do on the robot, the slow ones are followed to 1e-5 rad over a
-second), solved by Newton's method; its sensitivities follow from the implicit-function theorem
+The fit steps the model with :data:`SUBSTEPS` two-stage Radau IIA steps per sample (order 3,
+L-stable: the stiff slip modes settle as they do on the robot), each solved by Newton's method; its sensitivities follow from the implicit-function theorem
 (CasADi's rootfinder). The step and its Jacobians are one CasADi function of the committed
 ``forward_dynamics_volts`` (or ``forward_dynamics``, for a log of torques), compiled to C on first
 use into the cache. Gauss-Newton on those sensitivities needs only first derivatives, converges
@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import inspect
 import json
 import math
 import os
@@ -87,15 +88,20 @@ _DEBUG = bool(os.environ.get("A4WD1_ID_DEBUG"))
 PRIOR_SPREAD = 1.0
 #: the sensors' channels, as the residuals name them
 CHANNELS = ("encoder", "gyro", "pose_xy", "pose_theta")
-#: the starting standard deviations of the process noise: the model's error over one shooting
-#: interval, as a kick to each state at its end (x, y [m], theta, phi_R, phi_L [rad], their rates),
-#: re-estimated from the fit's own defects, never below :data:`SIGMA_PROCESS_FLOOR`
+#: the standard deviations of the process noise: the model's error over one shooting interval, as
+#: a kick to each state at its end (x, y [m], theta, phi_R, phi_L [rad], their rates). They are
+#: held, not estimated: estimated from the defects of a fit that has not yet converged, they grow
+#: with its misfit and let the trajectory drift from the model (the fit then stalls away from the
+#: truth); a fit of a log of the model itself ends with defects far below them
 SIGMA_PROCESS = np.array([1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-2, 1e-2, 1e-2, 1e-1, 1e-1])
-SIGMA_PROCESS_FLOOR = 1e-3 * SIGMA_PROCESS
 #: Radau IIA, two stages: the Butcher tableau's A (its second row is the step's weights)
 RADAU_A = ((5.0 / 12.0, -1.0 / 12.0), (3.0 / 4.0, 1.0 / 4.0))
 #: the Newton solve of a step has converged when the collocation residual is below this
 STEP_TOLERANCE = 1e-9
+#: Radau steps per sample of the log: the drive's current limit and its gear friction's sign change
+#: bend the right-hand side sharply, and one 10 ms step then errs by millimetres over half a second
+#: (2.5 ms steps: tens of micrometres; tests/runtime/test_identify.py)
+SUBSTEPS = 4
 #: a step whose Newton solve does not converge is taken as two halves, at most this many times over
 MAX_HALVINGS = 6
 #: threads that step the shooting intervals (the compiled step runs without the interpreter's lock)
@@ -232,7 +238,8 @@ def _step_key(inputs: str) -> str:
     """What shapes the step's C: the committed functions (the manifest) and this module."""
     h = hashlib.sha256(f"identify-step\0{inputs}\0{casadi_version()}\0".encode())
     h.update(json.dumps(manifest()["files"], sort_keys=True).encode())
-    h.update(Path(__file__).read_bytes())
+    h.update(inspect.getsource(_step_function).encode())
+    h.update(repr((RADAU_A, PREDICTOR_STEPS)).encode())
     return h.hexdigest()
 
 
@@ -282,13 +289,23 @@ class _Stepper:
                 float(out[4]))
 
     def __call__(self, x: np.ndarray, u: np.ndarray, p: np.ndarray, pd: np.ndarray, h: float, depth: int = 0):
-        """The step over ``h``; where Newton's method does not converge in one step, two halves
+        """The step over ``h`` in :data:`SUBSTEPS` Radau steps, their Jacobians chained."""
+        if depth == 0 and SUBSTEPS > 1:
+            out = self._solve(x, u, p, pd, h / SUBSTEPS)
+            for _ in range(SUBSTEPS - 1):
+                x2, A2, Bp2, Bd2, r2 = self._solve(out[0], u, p, pd, h / SUBSTEPS)
+                out = (x2, A2 @ out[1], A2 @ out[2] + Bp2, A2 @ out[3] + Bd2, max(out[4], r2))
+            return out
+        return self._solve(x, u, p, pd, h, depth)
+
+    def _solve(self, x: np.ndarray, u: np.ndarray, p: np.ndarray, pd: np.ndarray, h: float, depth: int = 0):
+        """One Radau step over ``h``; where Newton's method does not converge, two halves
         (recursively, down to h / 2^MAX_HALVINGS), their Jacobians chained."""
         out = self._once(x, u, p, pd, h)
         if out[4] <= STEP_TOLERANCE or depth >= MAX_HALVINGS:
             return out
-        x1, A1, Bp1, Bd1, r1 = self(x, u, p, pd, 0.5 * h, depth + 1)
-        x2, A2, Bp2, Bd2, r2 = self(x1, u, p, pd, 0.5 * h, depth + 1)
+        x1, A1, Bp1, Bd1, r1 = self._solve(x, u, p, pd, 0.5 * h, depth + 1)
+        x2, A2, Bp2, Bd2, r2 = self._solve(x1, u, p, pd, 0.5 * h, depth + 1)
         return x2, A2 @ A1, A2 @ Bp1 + Bp2, A2 @ Bd1 + Bd2, max(r1, r2)
 
 
@@ -639,7 +656,7 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
         S = np.array([log.truth[c.a] for c in chunks])
         sim, worst = simulate(S, z)
         state.update(S=S, sim=sim, worst=worst)
-        sigma, sigma_c = dict(sigma0), SIGMA_PROCESS_FLOOR.copy()
+        sigma = dict(sigma0)
     iterations = 0 if at_truth else gauss_newton(False, weights, sigma, sigma_c, 4)
     if _DEBUG:
         raw = residuals(state["sim"], state["S"], state["z"], state["bias"], sigma, weights)[3]
@@ -650,14 +667,11 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
     for _round in range(0 if at_truth else 4):  # the noise figures re-estimated from the residuals until they settle
         iterations += gauss_newton(True, weights, sigma, sigma_c, max_iter)
         S, z, bias, sim, worst = state["S"], state["z"], state["bias"], state["sim"], state["worst"]
-        cvec = continuity(sim, S)[0].reshape(-1, 10)
-        new_c = np.maximum(np.sqrt(np.mean(cvec**2, axis=0)), SIGMA_PROCESS_FLOOR) if cvec.size else sigma_c
         raw = residuals(sim, S, z, bias, sigma, weights)[3]
         new_sigma = {c: max(sigma0[c], float(np.sqrt(np.mean(np.square([v for _, v in raw[c]])))))
                      if raw[c] else sigma[c] for c in CHANNELS}
-        settled = all(abs(new_sigma[c] / sigma[c] - 1.0) < 0.2 for c in CHANNELS) and \
-            bool(np.all(np.abs(new_c / sigma_c - 1.0) < 0.2))
-        sigma, sigma_c = new_sigma, new_c
+        settled = all(abs(new_sigma[c] / sigma[c] - 1.0) < 0.2 for c in CHANNELS)
+        sigma = new_sigma
         weights = huber_weights(sim, bias, sigma)
         if settled:
             break

@@ -43,18 +43,20 @@ def test_recovers_model_robot(robot, model_log):
     for n in free:
         lo, hi = est.ci95[n]
         assert lo < est.estimate[n] < hi
-        # the error is small; the intervals are not asserted to cover it (docs/identification.md:
-        # on this log they are narrower than the error)
-        assert abs(est.estimate[n] / truth[n] - 1) < 0.05, (n, est.estimate[n], truth[n])
-        assert est.start[n] != truth[n]
+        # the model is the plant: the estimate is the truth to within its own interval's width
+        # (about four standard deviations), and close
+        assert abs(est.estimate[n] - truth[n]) < (hi - lo), (n, est.estimate[n], truth[n], est.ci95[n])
+        assert abs(est.estimate[n] / truth[n] - 1) < 0.005, (n, est.estimate[n], truth[n])
+        assert abs(est.start[n] / truth[n] - 1) > 0.01
     v, lo, hi = est.derived["k_t/R"]
-    assert abs(v / (robot.drive.k_t / robot.drive.R) - 1) < 0.02
+    assert lo < robot.drive.k_t / robot.drive.R < hi
     assert est.params.mu == est.estimate["mu"] and est.drive.R == est.estimate["R"]
     assert est.drive.k_e / est.drive.k_t == pytest.approx(d0.k_e / d0.k_t)  # one constant in SI
     assert est.unidentifiable == []
-    # the fitted trajectory follows the sensors to millimetres
-    assert est.residual_rms["pose_xy"] < 0.006
-    assert est.residual_rms["encoder"] < 0.01
+    # the residuals are the sensors' noise: the encoders' quantization (one count / sqrt(12) =
+    # 1.5e-4 rad), the fixes' 2 mm
+    assert est.residual_rms["encoder"] < 2.5e-4
+    assert est.residual_rms["pose_xy"] < 0.0025
 
 
 def test_straight_runs_cannot_tell_the_yaw_inertia(robot):

@@ -26,6 +26,7 @@ preset parameters.
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 from collections.abc import Sequence
@@ -38,7 +39,7 @@ from ..checks import in_range, positive
 from ..drive import DriveParams
 from ..errors import InputError
 from ..identify import CHANNELS, DEFAULT_FREE, Identification, identify
-from ..iohelpers import ReportFolder, show
+from ..iohelpers import ReportFolder, atomic_write_text, show
 from ..logs import RobotLog, from_samples, read_log
 from ..mujoco_plant import ModelRobot, MujocoRobot
 from ..params import SkidSteerParams, load_params
@@ -340,3 +341,29 @@ def write_identification(log_path: str, out: str, free: str | Sequence[str] = DE
         plot_residuals(est, rep.path("residuals.png"))
         rep.commit()
     return est
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m a4wd1_codegen.studies.identification``: the study on MuJoCo robots (a table)."""
+    ap = argparse.ArgumentParser(prog="python -m a4wd1_codegen.studies.identification")
+    ap.add_argument("--robots", type=int, default=20, help="robots (seeds 1, 2, ...)")
+    ap.add_argument("--duration", type=float, default=60.0, help="length of each excitation log [s]")
+    ap.add_argument("--plan", choices=("designed", "naive"), default="designed")
+    ap.add_argument("--plant", choices=("mujoco", "model"), default="mujoco")
+    ap.add_argument("--no-track", action="store_true", help="skip the Test 2 tracking runs")
+    ap.add_argument("--out", default=None, help="write the table (Markdown) here too")
+    args = ap.parse_args(argv)
+    plan = design_plan(args.duration, progress=print) if args.plan == "designed" else naive_plan(args.duration)
+    rows = []
+    for seed in range(1, args.robots + 1):
+        rows.append(study_robot(seed, plan, track=not args.no_track, plant=args.plant))
+        print(study_markdown(rows[-1:], DEFAULT_FREE, plan).splitlines()[-1], flush=True)
+    md = study_markdown(rows, DEFAULT_FREE, plan)
+    print(md)
+    if args.out:
+        atomic_write_text(args.out, md)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
