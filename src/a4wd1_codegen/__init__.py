@@ -14,6 +14,8 @@ from .drive import DriveParams
 from .errors import InputError, SimulationError, StaleArtifactError
 from .estimator import Estimator, EstimatorNoise
 from .gains import GainAnalysis, Gains, analyse
+from .identify import Identification, identify
+from .logs import RobotLog, read_log, write_log
 from .params import (
     PARAM_NAMES,
     PARAM_UNITS,
@@ -45,12 +47,12 @@ from .stack import Stack, make_stack
 __all__ = [
     "PARAM_NAMES", "PARAM_UNITS", "SCENARIOS",
     "Circle", "ConstantPerturbation", "Controller", "DriveParams", "Ellipse", "Estimator", "EstimatorNoise", "FigureEight",
-    "FunctionPerturbation", "FunctionTrajectory",
+    "FunctionPerturbation", "FunctionTrajectory", "Identification", "RobotLog",
     "Functions", "GainAnalysis", "Gains", "InputError", "Line", "NoPerturbation", "Params", "RandomPerturbation",
     "RigidBodyParams", "RunPlan", "Scenario", "SensorSpec", "ServoParams", "SimResult", "SimulationError", "SinusoidalPerturbation",
     "SkidSteerParams",
     "Stack", "StaleArtifactError",
     "analyse", "controller_params_class", "get_scenario", "load", "load_params", "make_controller", "make_stack", "params_class",
-    "plan_run", "simulate", "start_pose",
+    "identify", "plan_run", "read_log", "simulate", "start_pose", "write_log",
 ]
 __version__ = "0.1.0"

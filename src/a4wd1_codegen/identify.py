@@ -24,12 +24,12 @@ state how well it does. ``loss="huber"`` down-weights residuals beyond three of 
 **Why this method.** The skid-steer model is stiff: its friction law's slope gives modes near
 10^4 1/s, which an explicit integrator must resolve with 0.1 ms steps (5000 per second of log).
 The fit steps the model with :data:`SUBSTEPS` two-stage Radau IIA steps per sample (order 3,
-L-stable: the stiff slip modes settle as they do on the robot), each solved by Newton's method; its sensitivities follow from the implicit-function theorem
-(CasADi's rootfinder). The step and its Jacobians are one CasADi function of the committed
-``forward_dynamics_volts`` (or ``forward_dynamics``, for a log of torques), compiled to C on first
-use into the cache. Gauss-Newton on those sensitivities needs only first derivatives, converges
-in a few iterations from the estimator's trajectory, and its normal matrix is the Fisher
-information the confidence intervals come from.
+L-stable: the stiff slip modes settle as they do on the robot), each solved by Newton's method
+(CasADi's rootfinder) from a linearly implicit Euler pass; their sensitivities follow from the
+implicit-function theorem at the solution. The step and its Jacobians are one CasADi function of
+the committed ``forward_dynamics_volts`` (or ``forward_dynamics``, for a log of torques),
+compiled to C on first use into the cache. Gauss-Newton on those sensitivities needs only first
+derivatives, and its normal matrix is the Fisher information the confidence intervals come from.
 
 **What comes out.** The estimates; 95 % intervals from the Fisher information (in each
 parameter's log for a positive one, so the interval stays positive), with the residuals' own

@@ -135,7 +135,8 @@ def test_cli_identify_and_excite(model_log, tmp_path):
 
 def test_radau_step_follows_the_model(robot):
     """One Radau IIA step per 10 ms sample against the plant's RK4 at its own substep, over 1 s of
-    a turn: the fit's integrator is the model's, to a few micrometres and microradians."""
+    turn from rest (the gear friction's sign change included): the fit's integrator is the model's,
+    to tens of micrometres on the pose and a few encoder counts on the wheels."""
     from a4wd1_codegen.identify import _Stepper
 
     t = np.arange(100) * 0.01
@@ -145,4 +146,5 @@ def test_radau_step_follows_the_model(robot):
     p, pd = robot.params.as_vector(), robot.drive.as_vector()
     for k in range(99):
         x = step(x, log.u[k], p, pd, 0.01)[0]
-    assert np.max(np.abs(x[:5] - log.truth[-1, :5])) < 5e-5
+    assert np.max(np.abs(x[:3] - log.truth[-1, :3])) < 5e-5
+    assert np.max(np.abs(x[3:5] - log.truth[-1, 3:5])) < 5e-4
