@@ -83,7 +83,6 @@ ADDITIVE = {"d": 0.01, "f_G": 0.01}
 #: a direction of the free parameters whose relative standard deviation exceeds this is one the
 #: log cannot determine
 UNIDENTIFIABLE_SPREAD = 0.3
-_DEBUG = bool(os.environ.get("A4WD1_ID_DEBUG"))
 #: the free parameters' weak prior: one standard deviation of their (log or additive) change
 PRIOR_SPREAD = 1.0
 #: the sensors' channels, as the residuals name them
@@ -350,7 +349,8 @@ def _check_free(free: Any) -> tuple[str, ...]:
     return free
 
 
-def _measurements(log: RobotLog, sensors: SensorSpec):
+def _measurements(log: RobotLog, sensors: SensorSpec, dt: float):
+    """The encoders' angles at each sample, and each fix as (the sample it was taken at, its row)."""
     q = 2.0 * math.pi / sensors.encoder_cpr
     enc = (log.encoder + 0.5) * q
     segment = np.asarray(log.segment)
@@ -363,7 +363,7 @@ def _measurements(log: RobotLog, sensors: SensorSpec):
         k = min(max(k, 0), log.n - 1)
         if k > 0 and abs(log.t[k - 1] - tf) < abs(log.t[k] - tf):
             k -= 1
-        if segment[k] == seg and abs(log.t[k] - tf) <= 0.5 * max(np.median(np.diff(log.t)), 1e-9):
+        if segment[k] == seg and abs(log.t[k] - tf) <= 0.5 * dt:
             fixes.append((k, int(row)))
     return enc, fixes
 
@@ -438,7 +438,7 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
                 D[je, i] = v[je]
         return v[:13], v[13:], D
 
-    enc, fixes = _measurements(log, sensors)
+    enc, fixes = _measurements(log, sensors, dt)
     fix_at: dict[int, list[int]] = {}
     for k, row in fixes:
         fix_at.setdefault(k, []).append(row)
@@ -497,12 +497,15 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
         out = [(X, Sx, Sz) for _, (X, Sx, Sz, _) in done]
         return out, max(r[1][3] for r in done)
 
-    def residuals(sim, S, z, bias, sigma, weights=None, jac=False):
-        """Weighted residuals, their Gram matrix and gradient (when ``jac``), the continuity."""
+    def residuals(sim, bias, sigma, weights=None, jac=False):
+        """The sensors' residuals: their weighted sum of squares, its Gauss-Newton matrix and
+        gradient (when ``jac``), each channel's raw residuals and each chunk's residuals scaled
+        by their channels' figures (before the weights)."""
         cost = 0.0
         H = np.zeros((nw, nw)) if jac else None
         g = np.zeros(nw) if jac else None
         raw: dict[str, list] = {c: [] for c in CHANNELS}
+        scaled = []
         for j, (c, (X, Sx, Sz)) in enumerate(zip(chunks, sim)):
             rows = range(c.a, c.b + 1 if c.last else c.b)
             r_list, J_list = [], []
@@ -535,6 +538,7 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
                             Jr[-1] = 1.0 / sg
                         J_list.append(Jr)
             r = np.asarray(r_list)
+            scaled.append(r)
             wv = np.ones_like(r) if weights is None else weights[j]
             cost += float(np.sum(wv * r * r))
             if jac:
@@ -543,7 +547,7 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
                 cols = np.r_[np.arange(10 * j, 10 * j + 10), iz + np.arange(nz), ib + c.seg]
                 H[np.ix_(cols, cols)] += Jl.T @ Jl
                 g[cols] += Jl.T @ rl
-        return cost, H, g, raw
+        return cost, H, g, raw, scaled
 
     def continuity(sim, S, jac=False):
         rows = [j for j, c in enumerate(chunks) if not c.last]
@@ -559,23 +563,11 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
         return cvec, C
 
     def huber_weights(sim, bias, sigma):
+        """Each chunk's Huber weights: 1 within three of its channel's figure, falling as 3 / |r| beyond."""
         if loss != "huber":
             return None
-        out = []
-        for c, (X, _, _) in zip(chunks, sim):
-            rows = range(c.a, c.b + 1 if c.last else c.b)
-            r = []
-            for k in rows:
-                x = X[k - c.a]
-                r += list((x[3:5] - enc[k]) / sigma["encoder"])
-                r.append((x[7] + bias[c.seg] - log.gyro[k]) / sigma["gyro"])
-                for row in fix_at.get(k, []):
-                    d = x[0:3] - log.pose[row]
-                    d[2] = _wrap(np.array([d[2]]))[0]
-                    r += [d[0] / sigma["pose_xy"], d[1] / sigma["pose_xy"], d[2] / sigma["pose_theta"]]
-            a = np.abs(np.asarray(r))
-            out.append(np.where(a <= 3.0, 1.0, 3.0 / np.maximum(a, 1e-300)))
-        return out
+        return [np.where(np.abs(r) <= 3.0, 1.0, 3.0 / np.maximum(np.abs(r), 1e-300))
+                for r in residuals(sim, bias, sigma)[4]]
 
     sigma = {c: max(sigma0[c], floor) for c, floor in
              zip(CHANNELS, (1e-3, 1e-2, 3e-3, 5e-3))}  # a first guess of how well the model fits
@@ -587,7 +579,7 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
                   sigma_c: np.ndarray, weights: Any, coupled: bool, jac: bool):
         """The weighted sum of squares (the sensors' residuals and, ``coupled``, the intervals'
         end-state defects as process noise), with its Gauss-Newton matrix and gradient."""
-        cost, H, g, raw = residuals(sim, S, z, bias, sigma, weights, jac=jac)
+        cost, H, g, raw, _ = residuals(sim, bias, sigma, weights, jac=jac)
         if coupled:
             cvec, C = continuity(sim, S, jac=jac)
             wc = np.tile(1.0 / sigma_c, cvec.size // 10)
@@ -642,9 +634,6 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
                                  lam=max(lam / 10.0, 1e-9))
                     break
                 state["lam"] = lam * 10.0
-            if _DEBUG:
-                print(f"{'coupled' if coupled else 'free'} {done} cost {cost:.6g} -> {cost_new:.6g} "
-                      f"lam {state['lam']:.1e} z {np.round(state['z'], 4)}")
             if not accepted or (cost - cost_new) <= 1e-5 * max(cost, 1.0):
                 break
         return done
@@ -658,16 +647,10 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
         state.update(S=S, sim=sim, worst=worst)
         sigma = dict(sigma0)
     iterations = 0 if at_truth else gauss_newton(False, weights, sigma, sigma_c, 4)
-    if _DEBUG:
-        raw = residuals(state["sim"], state["S"], state["z"], state["bias"], sigma, weights)[3]
-        print({c: float(np.sqrt(np.mean(np.square([v for _, v in raw[c]])))) for c in CHANNELS if raw[c]})
-        if log.truth is not None:
-            xt = np.array([log.truth[c.a] for c in chunks])
-            print("start err", np.abs(state["S"] - xt).max(axis=0))
     for _round in range(0 if at_truth else 4):  # the noise figures re-estimated from the residuals until they settle
         iterations += gauss_newton(True, weights, sigma, sigma_c, max_iter)
         S, z, bias, sim, worst = state["S"], state["z"], state["bias"], state["sim"], state["worst"]
-        raw = residuals(sim, S, z, bias, sigma, weights)[3]
+        raw = residuals(sim, bias, sigma, weights)[3]
         new_sigma = {c: max(sigma0[c], float(np.sqrt(np.mean(np.square([v for _, v in raw[c]])))))
                      if raw[c] else sigma[c] for c in CHANNELS}
         settled = all(abs(new_sigma[c] / sigma[c] - 1.0) < 0.2 for c in CHANNELS)

@@ -38,7 +38,7 @@ import numpy as np
 from ..checks import in_range, positive
 from ..drive import DriveParams
 from ..errors import InputError
-from ..identify import CHANNELS, DEFAULT_FREE, Identification, identify
+from ..identify import ADDITIVE, CHANNELS, DEFAULT_FREE, Identification, identify
 from ..iohelpers import ReportFolder, atomic_write_text, show
 from ..logs import RobotLog, from_samples, read_log
 from ..mujoco_plant import ModelRobot, MujocoRobot
@@ -145,9 +145,10 @@ def score(log: RobotLog, free: Sequence[str], params: SkidSteerParams, drive: Dr
 
 
 def _rel_std(rep: Identification, name: str) -> float:
-    """A free parameter's standard deviation relative to its value (per cm for d)."""
-    if name in ("d", "f_G"):
-        return rep.std[name] / 0.01
+    """A free parameter's standard deviation relative to its value (per fitting step for an
+    additive one, such as d: per cm)."""
+    if name in ADDITIVE:
+        return rep.std[name] / ADDITIVE[name]
     return rep.std[name] / abs(rep.estimate[name])
 
 
@@ -231,11 +232,6 @@ def measured(robot: Robot, free: Sequence[str]) -> tuple[SkidSteerParams, DriveP
     return p, robot.drive.replace(**dch)
 
 
-def yaw_inertia(p: SkidSteerParams) -> float:
-    """The whole robot's yaw inertia about G [kg m^2]."""
-    return p.yaw_inertia
-
-
 @dataclass
 class StudyRow:
     """One robot of the study: the truth, the fit, and Test 2 tracked three ways."""
@@ -264,7 +260,7 @@ def study_robot(seed: int, plan: Plan, free: Sequence[str] = DEFAULT_FREE, track
     errors, covered = {}, {}
     for n in free:
         t, e = truth[n], est.estimate[n]
-        errors[n] = (e - t) if n in ("d", "f_G") else (e - t) / abs(t)
+        errors[n] = (e - t) if n in ADDITIVE else (e - t) / abs(t)
         lo, hi = est.ci95[n]
         covered[n] = bool(lo <= t <= hi)
     errors["yaw_inertia"] = (est.params.yaw_inertia - robot.params.yaw_inertia) / robot.params.yaw_inertia
@@ -293,7 +289,7 @@ def study_markdown(rows: list[StudyRow], free: Sequence[str], plan: Plan, naive:
         for n in (*free, "k_t/R", "yaw_inertia"):
             e = r.errors.get(n, float("nan"))
             mark = "" if n not in r.covered or r.covered[n] else " (out)"
-            errs.append(f"{1e2 * e:+.2f} cm{mark}" if n in ("d", "f_G") else f"{1e2 * e:+.1f} %{mark}")
+            errs.append(f"{1e2 * e:+.2f} cm{mark}" if n in ADDITIVE else f"{1e2 * e:+.1f} %{mark}")
         tr = r.tracking
         trk = " / ".join(f"{tr[k]:.2f}" for k in ("identified", "true", "preset")) if tr else ""
         lines.append(f"| {r.seed} | " + " | ".join(errs) + f" | {r.seconds:.0f} | {trk} |")
