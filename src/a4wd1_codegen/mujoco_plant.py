@@ -24,9 +24,11 @@ Solver settings (the reasons are in the README's validation section): elliptic f
 
 With a drive train (``drive=DriveParams``), both robots take volts ``[V_R, V_L]`` (then the arm's
 torques) instead of side torques: ``ModelRobot`` integrates the generated ``forward_dynamics_volts``
-(the motors' law of ``a4wd1_codegen.drive``, the rotors' inertia on the wheels), ``MujocoRobot``
-drives each wheel with a MuJoCo DC actuator (:func:`dc_actuators`). Each gives the motors' last
-currents and powers (``drive_state()``).
+(the motors' law of ``a4wd1_codegen.drive``, the rotors' inertia on the wheels); ``MujocoRobot``
+sets each wheel's torque before every MuJoCo time step from the same law (the generated ``drive``,
+compiled C) at that wheel's own rate, the rotors as joint armature. The motors are the robot's,
+not what MuJoCo checks: what stays independent is the contact and the rigid bodies. Each gives
+the motors' last currents and powers (``drive_state()``).
 
 Both robots check what they are given, the same way (:func:`plant_torques`, :func:`plant_pose`):
 the torques a real vector of the plant's size, finite and within :data:`MAX_TORQUE` (otherwise a
@@ -224,39 +226,19 @@ def arm_mjcf(arm, f_G: float, r: float) -> tuple[str, str]:
     return body, acts
 
 
-def dc_actuators(drive: DriveParams) -> str:
-    """The four wheels' DC gear motors as MuJoCo general actuators, one per wheel, each commanded
-    with its side's volts (``ctrlrange`` +-V_bat): the torque at the wheel is
-
-        tau = eta n k_t (V - k_e n dphi) / R  =  gain V + bias dphi,   gain = eta n k_t / R,
-        bias = -eta n^2 k_t k_e / R,
-
-    the back-EMF as a velocity bias, clamped to ``forcerange`` +-eta n k_t I_max / 2 (each motor's
-    share of the channel's current limit). The rotor's inertia n^2 J_m is each wheel joint's
-    ``armature`` (:func:`mjcf`).
-
-    The gearbox's friction is represented as the efficiency on the motor's torque in every
-    quadrant: exactly the generated model's law while motoring (current and motion of one sign,
-    ``|dphi| >> omega_g``), not where the wheel drives the motor (braking: the generated model's
-    friction then adds to the motor's torque, (2 - eta) n k_t I against eta n k_t I here) nor
-    within ``omega_g`` of rest (the model's smoothed sign fades the loss: n k_t I at rest, the
-    datasheet's eta n k_t I here). ``tests/runtime/test_drive.py`` measures the difference: the
-    same straight-line speed (within 1e-4), and braking at 0 V from 6 V's speed MuJoCo coasts 1.85
-    times as far as the generated model ((2 - eta) / eta = 1.86)."""
-    g = drive.eta * drive.n * drive.k_t / drive.R
-    b = -drive.eta * drive.n**2 * drive.k_t * drive.k_e / drive.R
-    f = drive.eta * drive.n * drive.k_t * drive.I_max / MOTORS_PER_SIDE
-    return "\n".join(f'    <general name="{s}{e}" joint="wheel_{s}{e}" gaintype="fixed" gainprm="{g!r}" biastype="affine" '
-                     f'biasprm="0 0 {b!r}" ctrllimited="true" ctrlrange="{-drive.V_bat!r} {drive.V_bat!r}" '
-                     f'forcelimited="true" forcerange="{-f!r} {f!r}"/>' for s, e in WHEELS)
+def wheel_motors() -> str:
+    """The four wheels' actuators: a torque motor on each wheel's hinge (``gear`` 1). With a drive
+    train, :class:`MujocoRobot` sets each one's torque before every MuJoCo time step from the drive's
+    law at that wheel's rate (:meth:`MujocoRobot.step`)."""
+    return "\n".join(f'    <motor name="{s}{e}" joint="wheel_{s}{e}" gear="1"/>' for s, e in WHEELS)
 
 
 def mjcf(p: SkidSteerParams, timestep: float = TIMESTEP, solref: tuple[float, float] = SOLREF, arm=None,
          drive: DriveParams | None = None) -> str:
     """The MJCF text of the robot with parameters ``p`` (SI) on a floor of friction ``p.mu``;
     with ``arm`` (``ArmParams``), the arm's links as bodies in place of the point mass at F; with
-    ``drive`` (``DriveParams``), the wheels driven by DC gear motors in volts (:func:`dc_actuators`),
-    each wheel joint carrying its rotor's inertia n^2 J_m."""
+    ``drive`` (``DriveParams``), each wheel joint carries its rotor's inertia n^2 J_m (the motors'
+    torques are set by :class:`MujocoRobot`)."""
     if not isinstance(p, SkidSteerParams):
         raise InputError(f"params = {p!r}: the MuJoCo robot needs SkidSteerParams")
     l = p.L / 2
@@ -275,8 +257,7 @@ def mjcf(p: SkidSteerParams, timestep: float = TIMESTEP, solref: tuple[float, fl
         <geom name="{name}" type="sphere" size="{p.r!r}" contype="2" conaffinity="1" condim="3"
               friction="{p.mu!r} 0 0" rgba="0.1 0.1 0.1 1"/>
       </body>""")
-    acts = ("\n".join(f'    <motor name="{s}{e}" joint="wheel_{s}{e}" gear="1"/>' for s, e in WHEELS)
-            if drive is None else dc_actuators(drive))
+    acts = wheel_motors()
     arm_body = f"""
       <body name="arm" pos="{p.f_G!r} 0 0">
         <inertial pos="0 0 0" mass="{p.m_m!r}" diaginertia="{tiny!r} {tiny!r} {tiny!r}"/>
@@ -323,9 +304,12 @@ class MujocoRobot:
     whole-body layout (18: the joints after the platform's coordinates, their rates after the
     platform's rates), torques ``[tau_R, tau_L, tau_psi, tau_alpha, tau_beta, tau_gamma]``.
 
-    With ``drive`` (``DriveParams``), the wheels are driven by DC gear motors (:func:`dc_actuators`):
-    ``step`` takes volts ``[V_R, V_L]`` (then the arm's torques), and :meth:`drive_state` gives the
-    motors' currents and powers.
+    With ``drive`` (``DriveParams``), the wheels are driven by DC gear motors: ``step`` takes volts
+    ``[V_R, V_L]`` (then the arm's torques), and before every MuJoCo time step each wheel's motor
+    gets half its side's torque from the generated ``drive`` law (compiled C) at that wheel's rate:
+    the current limit, the back-EMF and the gear friction that opposes the motion (and so adds to
+    the torque when the wheel drives the motor) act as in the model. :meth:`drive_state` gives the
+    motors' currents and powers of the last time step.
 
     With ``servos`` (``ServoParams``) as well, the arm's joints are the servos': ``step`` takes
     ``[tau_R, tau_L, q_psi, q_alpha, q_beta, q_gamma]``, the side torques and the servos'
@@ -378,6 +362,15 @@ class MujocoRobot:
         self._arm_act = [mj.mj_name2id(self.model, mj.mjtObj.mjOBJ_ACTUATOR, j) for j in joints]
         self._wheel_v = [address(f"wheel_{s_}{e}")[1] for s_, e in WHEELS]
         self._volts = np.zeros(2)
+        if self.drive is not None:
+            # each wheel's motor: the law at [R, L] of the front wheels, then of the rear wheels
+            self._drive_law = native_function("drive", "skid_steer")
+            self._v_cmd, self._pd = np.zeros(2), self.drive.as_vector()
+            self._rates = np.zeros((2, 2))  # [front; rear] x [R, L]
+            self._motor = np.zeros((2, 6, 2))  # [front; rear] x the law's six outputs x [R, L]
+            self._drive_at = [self._drive_law.addresses([self._v_cmd, self._rates[k], self._pd], list(self._motor[k]))
+                              for k in range(2)]
+            self._wheel_order = np.array([self._wheel_v[0], self._wheel_v[2], self._wheel_v[1], self._wheel_v[3]])
         self.servos = plant_servos(self.servos, self.arm is not None, "MujocoRobot")
         if self.servos is not None:
             # the law's buffers, checked once: each time step reads the joints into them and calls the C
@@ -484,8 +477,7 @@ class MujocoRobot:
         else:
             tau = plant_volts(tau, size, self.time, who, angles=angles)
             self._volts = tau[:2].copy()
-            vR, vL = np.clip(tau[:2], -self.drive.V_bat, self.drive.V_bat)
-            self.data.ctrl[:4] = [vR, vR, vL, vL]
+            self._v_cmd[:] = tau[:2]
         if servo:
             self._q_cmd[:] = tau[2:]
         else:
@@ -497,21 +489,37 @@ class MujocoRobot:
         n = max(1, int(round((self._goal - self.data.time) / self.timestep)))
         mj, model, data = self._mj, self.model, self.data
 
-        def steps() -> None:
-            for _ in range(n):
-                mj.mj_step(model, data)
-
-        def servo_steps() -> None:
+        laws = []
+        if servo:
             qa, va, act, qs, dqs, ts = self._qa, self._va, self._arm_act, self._q_s, self._dq_s, self._tau_s
             call, (ins, outs) = self._law.call_at, self._law_at
-            for _ in range(n):
+
+            def servo_law() -> None:
                 np.take(data.qpos, qa, out=qs)
                 np.take(data.qvel, va, out=dqs)
                 call(ins, outs)
                 data.ctrl[act] = ts
+            laws.append(servo_law)
+        if self.drive is not None:
+            motor, rates, order, (front, rear) = self._motor, self._rates, self._wheel_order, self._drive_at
+            drive_call, ctrl = self._drive_law.call_at, data.ctrl
+
+            def drive_law() -> None:
+                np.take(data.qvel, order, out=rates.reshape(-1))
+                drive_call(*front)
+                drive_call(*rear)
+                # each wheel gets half the side's torque at its own rate: [RF, RR, LF, LR]
+                ctrl[0], ctrl[1] = 0.5 * motor[0, 0, 0], 0.5 * motor[1, 0, 0]
+                ctrl[2], ctrl[3] = 0.5 * motor[0, 0, 1], 0.5 * motor[1, 0, 1]
+            laws.append(drive_law)
+
+        def steps() -> None:
+            for _ in range(n):
+                for law in laws:
+                    law()
                 mj.mj_step(model, data)
 
-        self._guarded(servo_steps if servo else steps, "")
+        self._guarded(steps, "")
 
     def servo_torque(self) -> np.ndarray:
         """The servos' torques [N m] of the last MuJoCo time step (with ``servos``)."""
@@ -520,17 +528,14 @@ class MujocoRobot:
         return self._tau_s.copy()
 
     def drive_state(self) -> dict[str, np.ndarray]:
-        """The motors now, as MuJoCo drives them: ``V`` (the volts held, [R, L]), ``current`` (each
-        side's motors' mean current [A], from the actuators' forces ``eta n k_t I``), ``tau`` (each
-        side's torque [N m]) and ``P_elec`` (each side's electrical power [W], ``(k_e n dphi + R I) I``
-        summed over its motors)."""
+        """The motors of the last MuJoCo time step, [R, L]: ``V`` (the volts held, clamped to
+        +-V_bat), ``current`` (each side's motors' mean current [A]), ``tau`` (each side's torque at
+        its wheels [N m]) and ``P_elec``, ``P_mech``, ``P_copper``, ``P_gear`` (each side's powers [W]),
+        the law's figures at each wheel's own rate (its motor's), the side's two motors together."""
         d = self._drive_needed()
-        force = np.asarray(self.data.actuator_force[:4], dtype=float)
-        rates = np.asarray(self.data.qvel[self._wheel_v], dtype=float)
-        i = force / (d.eta * d.n * d.k_t)
-        p = (d.k_e * d.n * rates + d.R * i) * i
-        return {"V": np.clip(self._volts, -d.V_bat, d.V_bat), "current": i.reshape(2, 2).mean(axis=1),
-                "tau": force.reshape(2, 2).sum(axis=1), "P_elec": p.reshape(2, 2).sum(axis=1)}
+        law = self._motor.mean(axis=0)  # each side's two motors, each at its wheel's rate: the law's side figures / 2 each
+        out = dict(zip(("tau", "current", "P_elec", "P_mech", "P_copper", "P_gear"), law.copy()))
+        return {"V": np.clip(self._volts, -d.V_bat, d.V_bat), **out}
 
     def currents(self) -> np.ndarray:
         """Each side's motor current now [A, R then L] (``drive_state()["current"]``)."""

@@ -261,20 +261,35 @@ def test_the_whole_body_robot_runs_in_volts_as_its_mujoco_twin():
     np.testing.assert_allclose(mj.drive_state()["current"], bot.drive_state()["current"], rtol=2e-2)
 
 
-def test_mujoco_stall_torque_with_the_wheels_held():
+def test_mujoco_motors_follow_the_drive_law_at_each_wheels_own_rate():
+    """Before every MuJoCo time step each wheel's motor gets half its side's torque of the drive's
+    law at that wheel's rate: from rest, the law's torque at zero speed; after a run, at the rates
+    MuJoCo's wheels had when the last time step began. Each wheel carries its rotor's inertia."""
     import mujoco
 
     bot = MujocoRobot(SKID, drive=DRIVE)
     bot.reset()
-    bot.data.ctrl[:4] = [DRIVE.V_bat] * 2 + [-DRIVE.V_bat] * 2
-    bot.data.qvel[:] = 0.0  # held: the wheels at rest
-    mujoco.mj_forward(bot.model, bot.data)
-    tau = np.asarray(bot.data.actuator_force[:4]).reshape(2, 2).sum(axis=1)
-    np.testing.assert_allclose(tau, [DRIVE.stall_torque, -DRIVE.stall_torque], rtol=1e-12)
-    # each wheel carries its rotor's inertia; each motor's current-limited torque
+    V = np.array([DRIVE.V_bat, -DRIVE.V_bat])
+    bot.step(V, bot.timestep)  # one time step: the law at the wheels' rest
+    half = DRIVE.torque(V, [0.0, 0.0]) / 2
+    np.testing.assert_allclose(bot.data.ctrl[:4], [half[0], half[0], half[1], half[1]], rtol=1e-12)
+    np.testing.assert_allclose(bot.drive_state()["tau"], DRIVE.torque(V, [0.0, 0.0]), rtol=1e-12)
+    V = np.array([7.0, -2.0])
+    for _ in range(30):
+        bot.step(V, 0.01)
+    rates = np.array(bot._rates)  # [front; rear] x [R, L] as the last time step read them
+    qv_before = bot.data.qvel.copy()
+    bot.step(V, bot.timestep)
+    order = [bot._wheel_v[0], bot._wheel_v[2], bot._wheel_v[1], bot._wheel_v[3]]
+    front, rear = qv_before[order[:2]], qv_before[order[2:]]
+    assert np.abs(front).min() > 1.0 and not np.allclose(rates, bot._rates)  # the wheels turn; rates are re-read
+    law_f, law_r = DRIVE.torque(V, front) / 2, DRIVE.torque(V, rear) / 2
+    np.testing.assert_allclose(bot.data.ctrl[:4], [law_f[0], law_r[0], law_f[1], law_r[1]], rtol=1e-12)
+    st = bot.drive_state()
+    np.testing.assert_allclose(st["current"], (DRIVE.current(V, front) + DRIVE.current(V, rear)) / 2, rtol=1e-12)
+    np.testing.assert_allclose(st["tau"], law_f + law_r, rtol=1e-12)
     j = mujoco.mj_name2id(bot.model, mujoco.mjtObj.mjOBJ_JOINT, "wheel_Rfront")
     assert math.isclose(bot.model.dof_armature[bot.model.jnt_dofadr[j]], DRIVE.n**2 * DRIVE.J_m, rel_tol=1e-12)
-    assert math.isclose(bot.model.actuator_forcerange[0, 1], DRIVE.eta * DRIVE.n * DRIVE.k_t * DRIVE.I_max / 2, rel_tol=1e-12)
 
 
 def test_mujoco_no_load_speed_lifted_and_on_the_floor():
@@ -298,11 +313,12 @@ def test_mujoco_no_load_speed_lifted_and_on_the_floor():
         assert abs(speed - SKID.r * DRIVE.no_load_speed) < 2e-3 * SKID.r * DRIVE.no_load_speed, type(bot).__name__
 
 
-def test_mujoco_braking_leaves_out_the_gear_friction_of_a_back_driven_gearbox():
+def test_mujoco_brakes_as_the_model_with_the_back_driven_gearbox():
     """Braking from 6 V's speed at 0 V (the motors short-circuited through the driver) on a floor
-    that holds the wheels (mu = 2: no skid): the generated law's gear friction adds to the motors'
-    braking torque ((2 - eta) n k_t I), MuJoCo's actuator gives eta n k_t I, so MuJoCo coasts about
-    (2 - eta) / eta = 1.86 times as far; speeding up (motoring) they agree."""
+    that holds the wheels (mu = 2: no skid): the law's gear friction adds to the motors' braking
+    torque ((2 - eta) n k_t I) in MuJoCo as in the generated model, so both coast the same
+    distance; an efficiency on every quadrant (eta n k_t I) would coast (2 - eta) / eta = 1.86
+    times as far."""
     floor = SKID.replace(mu=2.0)
     dist, speed = {}, {}
     for name, bot in (("model", ModelRobot(floor, drive=DRIVE)), ("mujoco", MujocoRobot(floor, drive=DRIVE))):
@@ -318,7 +334,7 @@ def test_mujoco_braking_leaves_out_the_gear_friction_of_a_back_driven_gearbox():
     assert abs(speed["mujoco"] - speed["model"]) < 1e-3 * speed["model"]
     assert abs(speed["model"] - SKID.r * DRIVE.no_load_speed / 2) < 2e-3 * speed["model"]
     ratio = dist["mujoco"] / dist["model"]
-    assert abs(ratio - (2 - DRIVE.eta) / DRIVE.eta) < 0.05 * ratio, dist
+    assert abs(ratio - 1.0) < 0.02, dist
 
 
 def test_inductance_is_negligible_at_a_100_hz_loop():
