@@ -62,7 +62,7 @@ def show(d: Dim) -> str:
 
 def _base_dims() -> dict[sp.Symbol, Dim]:
     dims: dict[sp.Symbol, Dim] = {}
-    for sym in (s.r, s.L, s.f_G, s.d, s.a, s.x_G, s.y_G, s.x_P, s.y_P):
+    for sym in (s.r, s.L, s.f_G, s.d, s.a, s.h_c, s.x_G, s.y_G, s.x_P, s.y_P):
         dims[sym] = LENGTH
     for sym in (s.m_c, s.m_w, s.m_m):
         dims[sym] = MASS

@@ -41,6 +41,12 @@ class Converter:
         for sym, val in bindings.items():
             self._memo[sym] = val
 
+    def bind(self, more: Mapping[sp.Symbol, ca.SX]) -> Converter:
+        """A converter with this one's bindings (and what it has converted) and ``more``."""
+        out = Converter(more)
+        out._memo = {**self._memo, **out._memo}
+        return out
+
     def __call__(self, expr: sp.Basic | sp.MatrixBase) -> ca.SX:
         if isinstance(expr, sp.MatrixBase):
             rows, cols = expr.shape

@@ -95,7 +95,9 @@ def ddt(expr: sp.Expr | sp.Matrix) -> sp.Expr | sp.Matrix:
 # --- the skid-steer model: theta an independent coordinate, no slip constraints -----------------
 #: friction coefficient (wheel-ground) and the slip-speed scale of the regularized Coulomb law
 mu, v_s = _SYM["mu"], _SYM["v_s"]
-#: the skid-steer model's: the rigid-body model's, then mu and v_s
+#: height of the platform's and the arm's mass above the floor (the load transfer)
+h_c = _SYM["h_c"]
+#: the skid-steer model's: the rigid-body model's, then mu, v_s and h_c
 PARAMS_SKID: tuple[sp.Symbol, ...] = tuple(_SYM[n] for n in contract.SKID_PARAM_NAMES)
 #: standard gravity, a constant of the model (not a parameter): a symbol here, so that the units
 #: pass sees an acceleration, bound to :data:`G0_VALUE` when the code is generated

@@ -50,6 +50,7 @@ import json
 import math
 import os
 import shutil
+import sys
 import tempfile
 import time
 from collections.abc import Sequence
@@ -78,6 +79,8 @@ from .sensors import SensorSpec
 DEFAULT_FREE = ("mu", "I_c", "d", "k_t", "R")
 #: the models :func:`identify` fits
 MODELS = ("skid_steer",)
+#: the sizes of the model's parameter vector p and of the drive's pd
+N_P, N_D = len(contract.SKID_PARAM_NAMES), len(contract.DRIVE_NAMES)
 #: parameters that may take any sign: they are fitted additively, in steps of this many metres
 ADDITIVE = {"d": 0.01, "f_G": 0.01}
 #: a direction of the free parameters whose relative standard deviation exceeds this is one the
@@ -198,7 +201,7 @@ def _step_function(inputs: str) -> ca.Function:
     ``(x, u, p, pd, h) -> (x_next, dx_next/dx, dx_next/dp, dx_next/dpd, |collocation residual|)``."""
     F = load("casadi", model="skid_steer")["forward_dynamics_volts" if inputs == "volts" else "forward_dynamics"]
     x, Y, u = ca.SX.sym("x", 10), ca.SX.sym("Y", 20), ca.SX.sym("u", 2)
-    p, pd, h = ca.SX.sym("p", 13), ca.SX.sym("pd", 8), ca.SX.sym("h")
+    p, pd, h = ca.SX.sym("p", N_P), ca.SX.sym("pd", N_D), ca.SX.sym("h")
 
     def f(y: ca.SX) -> ca.SX:
         return F(y, u, p, pd) if inputs == "volts" else F(y, u, p)
@@ -215,7 +218,7 @@ def _step_function(inputs: str) -> ca.Function:
     J = ca.jacobian(f(x), x)
     hs = h / PREDICTOR_STEPS
     lin = ca.Function("lin", [x, u, p, pd, h], [x + ca.solve(ca.DM.eye(10) - hs * J, hs * f(x))])
-    X, U, P, PD, H = ca.MX.sym("x", 10), ca.MX.sym("u", 2), ca.MX.sym("p", 13), ca.MX.sym("pd", 8), ca.MX.sym("h")
+    X, U, P, PD, H = ca.MX.sym("x", 10), ca.MX.sym("u", 2), ca.MX.sym("p", N_P), ca.MX.sym("pd", N_D), ca.MX.sym("h")
     par_mx = ca.vertcat(X, U, P, PD, H)
     stages = [X]
     for _ in range(PREDICTOR_STEPS):
@@ -229,16 +232,15 @@ def _step_function(inputs: str) -> ca.Function:
     xn = sol[10:]
     res = ca.norm_inf(Gf(sol, par_mx))
     return ca.Function("a4wd1_identify_step", [X, U, P, PD, H],
-                       [xn, ca.densify(D[:, 0:10]), ca.densify(D[:, 12:25]), ca.densify(D[:, 25:33]), res],
+                       [xn, ca.densify(D[:, 0:10]), ca.densify(D[:, 12:12 + N_P]), ca.densify(D[:, 12 + N_P:12 + N_P + N_D]), res],
                        ["x", "u", "p", "pd", "h"], ["x_next", "A", "B_p", "B_pd", "residual"])
 
 
 def _step_key(inputs: str) -> str:
-    """What shapes the step's C: the committed functions (the manifest) and this module."""
+    """What shapes the step's C: the committed functions (the manifest) and this module's source."""
     h = hashlib.sha256(f"identify-step\0{inputs}\0{casadi_version()}\0".encode())
     h.update(json.dumps(manifest()["files"], sort_keys=True).encode())
-    h.update(inspect.getsource(_step_function).encode())
-    h.update(repr((RADAU_A, PREDICTOR_STEPS)).encode())
+    h.update(inspect.getsource(sys.modules[__name__]).encode())
     return h.hexdigest()
 
 
@@ -281,8 +283,8 @@ class _Stepper:
         if self.backend == "c":
             self._nf([x, u, p, pd, np.array([h])], self._out)
             o = self._out
-            return (o[0].copy(), o[1].reshape(10, 10).T.copy(), o[2].reshape(13, 10).T.copy(),
-                    o[3].reshape(8, 10).T.copy(), float(o[4][0]))  # CasADi's column-major layout
+            return (o[0].copy(), o[1].reshape(10, 10).T.copy(), o[2].reshape(N_P, 10).T.copy(),
+                    o[3].reshape(N_D, 10).T.copy(), float(o[4][0]))  # CasADi's column-major layout
         out = self._f(x, u, p, pd, h)
         return (np.asarray(out[0]).ravel(), np.asarray(out[1]), np.asarray(out[2]), np.asarray(out[3]),
                 float(out[4]))
@@ -436,7 +438,7 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
                 je = names.index("k_e")
                 v[je] = base[je] * math.exp(z[i])
                 D[je, i] = v[je]
-        return v[:13], v[13:], D
+        return v[:N_P], v[N_P:], D
 
     enc, fixes = _measurements(log, sensors, dt)
     fix_at: dict[int, list[int]] = {}
@@ -482,7 +484,7 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
         """Each chunk's states at its samples and their sensitivities to [s_j, z], on
         :data:`THREADS` threads (the compiled step releases the interpreter's lock)."""
         p, pd, D = full(z)
-        Dp, Dd = D[:13], D[13:]
+        Dp, Dd = D[:N_P], D[N_P:]
         parts = [range(w, len(chunks), len(steppers)) for w in range(len(steppers))]
 
         def work(w: int) -> list[tuple[int, tuple]]:

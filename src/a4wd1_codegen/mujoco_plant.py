@@ -7,14 +7,15 @@ project's derivation. What is shared is only the robot's description: the parame
 The robot:
 
 * ``chassis``: a free body whose frame sits at G at axle height; the platform's mass m_c at
-  (d, 0, 0) with yaw inertia I_c - m_c d^2 about its own centre (pitch and roll inertias set
-  equal to it, which the planar comparison does not use);
+  (d, 0, h_c - r), h_c above the floor, with yaw inertia I_c - m_c d^2 about its own centre
+  (pitch and roll inertias set equal to it: the platform does pitch and roll a little on its
+  soft contacts, which the planar model leaves out);
 * four ``wheel_<side><end>`` bodies at (+-a, +-L/2, 0), each on a hinge about the body's y axis
   (positive = forward), mass m_w, spin inertia I_w, yaw and roll inertia I_wz, colliding with the
   floor as a sphere of radius r: one contact point below the axle, like the model's;
 * the two wheels of a side tied by a joint equality (they turn together, as through the
   A4WD1's gearing and chain of one side), each driven by half of the side's torque;
-* the arm: a point mass m_m at F = (f_G, 0, 0), welded to the chassis;
+* the arm: a point mass m_m at F, h_c above the floor (f_G, 0, h_c - r), welded to the chassis;
 * a ground plane; wheel-floor friction mu (condim 3: sliding friction, no torsional or rolling
   friction, as in the model).
 
@@ -243,6 +244,7 @@ def mjcf(p: SkidSteerParams, timestep: float = TIMESTEP, solref: tuple[float, fl
         raise InputError(f"params = {p!r}: the MuJoCo robot needs SkidSteerParams")
     l = p.L / 2
     izz_c = p.I_c - p.m_c * p.d**2
+    z_c = p.h_c - p.r  # the platform's mass and the arm's at h_c above the floor (the frame is at the axles)
     tiny = 1e-7
     armature = "0" if drive is None else repr(drive.n**2 * drive.J_m)
     wheels = []
@@ -259,7 +261,7 @@ def mjcf(p: SkidSteerParams, timestep: float = TIMESTEP, solref: tuple[float, fl
       </body>""")
     acts = wheel_motors()
     arm_body = f"""
-      <body name="arm" pos="{p.f_G!r} 0 0">
+      <body name="arm" pos="{p.f_G!r} 0 {z_c!r}">
         <inertial pos="0 0 0" mass="{p.m_m!r}" diaginertia="{tiny!r} {tiny!r} {tiny!r}"/>
       </body>"""
     if arm is not None:
@@ -273,7 +275,7 @@ def mjcf(p: SkidSteerParams, timestep: float = TIMESTEP, solref: tuple[float, fl
     <geom name="floor" type="plane" size="20 20 0.1" contype="1" conaffinity="2" condim="3" friction="{p.mu!r} 0 0"/>
     <body name="chassis" pos="0 0 {p.r!r}">
       <freejoint name="chassis"/>
-      <inertial pos="{p.d!r} 0 0" mass="{p.m_c!r}" diaginertia="{izz_c!r} {izz_c!r} {izz_c!r}"/>
+      <inertial pos="{p.d!r} 0 {z_c!r}" mass="{p.m_c!r}" diaginertia="{izz_c!r} {izz_c!r} {izz_c!r}"/>
       <geom name="chassis" type="box" size="{p.a!r} {0.6 * l!r} 0.02" contype="0" conaffinity="0" mass="0"
             rgba="0.8 0.3 0.1 0.6"/>
 {arm_body}{''.join(wheels)}

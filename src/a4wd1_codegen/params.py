@@ -228,6 +228,10 @@ class SkidSteerParams(RigidBodyParams):
         Slip-speed scale of the regularized Coulomb law F = -mu N s / sqrt(|s|^2 + v_s^2)
         [m/s]. Below breakaway the wheels creep at slip speeds of order v_s; smaller is
         closer to dry friction and stiffer to integrate.
+    h_c : float
+        Height above the floor of the platform's mass centre and of the arm's lumped mass [m]
+        (the wheels' centres are at r): with the wheels' spin it sets how the normal loads shift
+        between the axles and the sides as the robot accelerates and turns (:attr:`mass_centre_height`).
     """
 
     QUANTITIES: ClassVar[tuple[contract.Quantity, ...]] = contract.SKID_STEER
@@ -238,6 +242,7 @@ class SkidSteerParams(RigidBodyParams):
 
     mu: float
     v_s: float
+    h_c: float
 
     def _validate_model(self) -> None:
         super()._validate_model()
@@ -254,6 +259,11 @@ class SkidSteerParams(RigidBodyParams):
         return (self.m_c * self.d + self.m_m * self.f_G) / self.m
 
     @property
+    def mass_centre_height(self) -> float:
+        """Height of the whole robot's mass centre above the floor [m]: ((m_c + m_m) h_c + 4 m_w r) / m."""
+        return ((self.m_c + self.m_m) * self.h_c + 4 * self.m_w * self.r) / self.m
+
+    @property
     def normal_loads(self) -> tuple[float, float]:
         """Static normal load on each front and each rear wheel [N]."""
         mom = self.m_c * self.d + self.m_m * self.f_G
@@ -261,9 +271,11 @@ class SkidSteerParams(RigidBodyParams):
 
     @classmethod
     def paper(cls) -> SkidSteerParams:
-        """The rigid-body preset plus mu = ``contract.MU_ESTIMATE`` (rubber on a typical indoor floor) and v_s = 0.003 m/s
-        (assumptions; tests/models/skid_steer/test_skid_steer.py shows the results converge as v_s shrinks)."""
-        return cls(**RigidBodyParams.paper().as_dict(), mu=MU_ESTIMATE, v_s=0.003)
+        """The rigid-body preset plus mu = ``contract.MU_ESTIMATE`` (rubber on a typical indoor floor), v_s = 0.003 m/s
+        (assumptions; tests/models/skid_steer/test_skid_steer.py shows the results converge as v_s shrinks) and
+        h_c = r (the platform's and the arm's mass at the axles' height: an assumption)."""
+        rigid = RigidBodyParams.paper()
+        return cls(**rigid.as_dict(), mu=MU_ESTIMATE, v_s=0.003, h_c=rigid.r)
 
 
 @parameters

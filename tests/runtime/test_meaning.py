@@ -134,7 +134,7 @@ def test_rigid_and_skid_presets_entry_by_entry():
     assert r.I_wz == pytest.approx(0.332 * (3 * 0.06**2 + 0.06**2) / 12, rel=1e-15)  # solid cylinder, 6 cm wide
     assert r.as_dict() == {**Params.paper().as_dict(), "a": r.a, "I_wz": r.I_wz}
     s = SkidSteerParams.paper()
-    assert s.as_dict() == {**r.as_dict(), "mu": 0.6, "v_s": 0.003}
+    assert s.as_dict() == {**r.as_dict(), "mu": 0.6, "v_s": 0.003, "h_c": r.r}
     c = SkidControllerParams.paper()
     assert (c.tau_max, c.dphi_max, c.k_u, c.k_omega, c.ki_u, c.ki_omega, c.k_x0) == (0.8, 20.0, 20.0, 20.0, 60.0, 60.0, 2.0)
 
@@ -143,7 +143,7 @@ RULES = [(Params, n, v) for n, v in (("r", 0.0), ("L", 0.0), ("m_c", 0.0), ("m_w
                                         ("I_w", 0.0), ("m_m", -1e-3), ("f_G", 0.0))]
 RULES += [(RigidBodyParams, n, v) for n, v in (("a", 0.0), ("I_wz", 0.0), ("I_c", 1e-5),  # I_c < m_c d^2
                                                 ("d", -0.05))]  # behind G, but I_c < m_c d^2 again
-RULES += [(SkidSteerParams, n, v) for n, v in (("mu", 0.0), ("v_s", 0.0), ("f_G", 0.6))]
+RULES += [(SkidSteerParams, n, v) for n, v in (("mu", 0.0), ("v_s", 0.0), ("f_G", 0.6), ("h_c", -0.01))]
 
 
 @pytest.mark.parametrize("cls, name, value", RULES, ids=[f"{c.__name__}-{n}" for c, n, _ in RULES])
@@ -354,12 +354,13 @@ def test_the_torque_limit_is_exactly_the_limit():
 
 def test_normal_loads_property_matches_the_generated_model():
     """SkidSteerParams.normal_loads (front, rear) against the generated friction_forces' N, and the
-    front carries more: the mass centre is ahead of G."""
+    front carries more: the mass centre is ahead of G. At rest there is no load transfer; the
+    loads' smooth clamp at zero adds (eps m g)^2 / (4 N), 2e-10 of a load."""
     p = SkidSteerParams.paper().replace(m_m=0.9)
     N = np.asarray(load("casadi", model="skid_steer")["friction_forces"](np.zeros(10), p.as_vector())[2]).reshape(-1)
     front, rear = p.normal_loads
-    assert N[[0, 2]] == pytest.approx([front, front], rel=1e-14)  # RF, LF
-    assert N[[1, 3]] == pytest.approx([rear, rear], rel=1e-14)  # RR, LR
+    assert N[[0, 2]] == pytest.approx([front, front], rel=1e-9)  # RF, LF
+    assert N[[1, 3]] == pytest.approx([rear, rear], rel=1e-9)  # RR, LR
     assert front > rear and front + rear == pytest.approx(p.m * 9.80665 / 2, rel=1e-14)
 
 

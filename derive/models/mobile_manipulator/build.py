@@ -52,8 +52,8 @@ ASSUMPTIONS = (
     "the arm's turntable a disc on the yaw axis at F, each link a uniform bar of square section w_link, "
     "its mass centre half-way along it; the turntable's mass m_m - m_1 - m_2 - m_3",
     "the joints torque-driven (tau_psi .. tau_gamma), frictionless, without backlash or gear inertia",
-    "static normal loads from the whole robot's mass centre, which the arm moves (its height, and so any "
-    "load transfer by acceleration, is neglected)",
+    "normal loads: static from the whole robot's mass centre, which the arm moves in the plane, plus the "
+    "skid-steer contact's load transfer with the arm's mass at h_c (the links' own heights are not followed)",
 )
 #: the arm controller's parameters, after the skid-steer controller's and the arm's own
 ARM_CONTROL = ("k_task", "k_p_arm", "k_d_arm", "tau_arm_max", "lambda_dls", "compensate")

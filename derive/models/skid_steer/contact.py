@@ -22,9 +22,25 @@ state, which an ODE solver and the derivatives for MPC need. A per-axis ``tanh``
 anisotropic: its force reaches ``sqrt(2) mu N`` for diagonal slip. ``v_s`` sets how much creep
 replaces static friction: below breakaway the wheels creep at a slip speed of order ``v_s``.
 
-Normal loads are static, from where the mass centre sits (platform at ``d``, the wheels
-symmetric, the arm at ``f_G``): no load transfer (the mass-centre height is not a parameter;
-the MuJoCo validation shows what that neglects).
+Normal loads: the static loads from where the mass centre sits (platform at ``d``, the wheels
+symmetric, the arm at ``f_G``), shifted by the quasi-static load transfer
+(:func:`transferred_loads`). The platform pitches and rolls on its wheels without moving (no
+pitch or roll coordinates); the moments of the contact forces about the mass centre, at height
+``h`` above the floor, then balance the rate of the wheels' spin momentum::
+
+    sum_i (x_i - x_c) N_i = -(h + 4 I_w / (m r)) F_x       (pitch: accelerating unloads the front;
+                                                            the wheels' spin as if rolling)
+    sum_i (y_i - y_c) N_i = -h F_y - 2 I_w dtheta (dphi_R + dphi_L)
+                                                           (roll: the centripetal force loads the
+                                                            outer side, the spinning wheels' gyroscopic
+                                                            moment adds to it)
+
+with ``F_x, F_y`` the sum of the friction forces (body frame) and the loads spread linearly over
+the four contacts (four equal vertical springs on a rigid platform). The friction forces depend
+on the loads and the loads on the forces: a 2x2 linear system in ``F_x, F_y``, solved in closed
+form. It is regular while ``mu sqrt((h_x/a)^2 + (h/l)^2) < 1``; past 0.9 of that (a mass centre
+so high on a floor so grippy that friction could tip the robot) the transfer is scaled down to
+stay there, and a load that would pull (a wheel lifting off) is held at zero (a smooth clamp).
 
 The generalized friction force follows by virtual work: the slip velocity is linear in qdot,
 ``s_i = J_i(q) qdot``, so ``Q = sum_i J_i^T F_i`` and the friction power is
@@ -40,13 +56,41 @@ from ...codegen.loops import CHUNK
 from ...codegen.spec import Spec
 from ...core.contact import Contact, by_virtual_work
 from ...core.sym2casadi import Converter
-from ...core.symbols import a, d, f_G, g0, l, m, m_c, m_m, mu, q_free, qdot_free, r, theta, v_s
+from ...core.symbols import (
+    I_w,
+    a,
+    d,
+    dphi_L,
+    dphi_R,
+    dtheta,
+    f_G,
+    g0,
+    h_c,
+    l,
+    m,
+    m_c,
+    m_m,
+    m_w,
+    mu,
+    q_free,
+    qdot_free,
+    r,
+    theta,
+    v_s,
+)
+
+#: the share of the transfer's regularity bound beyond which it is scaled down (see the module's text)
+TIP_MARGIN = 0.9
+#: the smooth clamp's scale on a load, relative to the weight: (N + sqrt(N^2 + (eps m g)^2)) / 2
+LIFT_EPS = 1e-5
 
 #: the model's assumptions, written to the manifest
 ASSUMPTIONS = (
     "one contact point per wheel, directly below the axle centre at (+-a, +-L/2) in the body frame",
     "isotropic regularized Coulomb friction F = -mu N s / sqrt(|s|^2 + v_s^2) on the slip velocity s",
-    "static normal loads from the mass centre (platform at d, arm at f_G ahead of G); no load transfer",
+    "normal loads: static from the mass centre (platform at d, arm at f_G ahead of G) plus the quasi-static load "
+    "transfer of the friction forces at the mass centre's height (no pitch or roll motion), the wheels' spin "
+    "momentum as if rolling; the platform's and the arm's mass at height h_c",
     "no rolling resistance, no torsional friction of the contact patch, no motor dynamics",
     "the two wheels of a side turn together (one coordinate, tau the side's total torque)",
     "standard gravity 9.80665 m/s^2",
@@ -80,6 +124,49 @@ def normal_loads_at(moment: tuple[sp.Expr, sp.Expr]) -> sp.Matrix:
     :func:`normal_loads`'s."""
     Mx, My = moment
     return sp.Matrix([g0 * (m + Mx * x / a**2 + My * y / l**2) / 4 for _, x, y, _ in WHEELS])
+
+
+def mass_centre_height() -> sp.Expr:
+    """Height of the whole robot's mass centre above the floor: the platform and the arm at
+    ``h_c``, the wheels at their centres ``r``."""
+    return ((m_c + m_m) * h_c + 4 * m_w * r) / m
+
+
+def transferred_loads(N0, g) -> tuple[list[sp.Expr], list[tuple[sp.Expr, sp.Expr]]]:
+    """The normal loads with the quasi-static load transfer, and the friction forces they give.
+
+    ``N0``: the four static loads (:data:`WHEELS`' order); ``g``: 2x4, each wheel's friction per
+    unit load, ``F_i = mu N_i g_i`` (``g_i = -s_i / sqrt(|s_i|^2 + v_s^2)``).
+    Returns ``(N, F)``: the loads (a list of 4) and the forces (a list of 4 pairs)."""
+    sqrt, fmax = sp.sqrt, sp.Max
+    xs = [x for _, x, _, _ in WHEELS]
+    ys = [y for _, _, y, _ in WHEELS]
+    h = mass_centre_height()
+    hx, hy = h + 4 * I_w / (m * r), h
+    # past TIP_MARGIN of the regularity bound, both heights scaled down together (mu is a parameter:
+    # the state's smoothness is kept)
+    scale = 1 / fmax(1, mu * sqrt((hx / a) ** 2 + (hy / l) ** 2) / TIP_MARGIN)
+    hx, hy = hx * scale, hy * scale
+    gyro = 2 * I_w * dtheta * (dphi_R + dphi_L)
+    cx = [-hx * x / (4 * a**2) for x in xs]
+    cy = [-hy * y / (4 * l**2) for y in ys]
+    n0 = [N0[i] - gyro * ys[i] / (4 * l**2) for i in range(4)]
+    gx = [g[0, i] for i in range(4)]
+    gy = [g[1, i] for i in range(4)]
+    a11 = 1 - mu * sum(cx[i] * gx[i] for i in range(4))
+    a12 = -mu * sum(cy[i] * gx[i] for i in range(4))
+    a21 = -mu * sum(cx[i] * gy[i] for i in range(4))
+    a22 = 1 - mu * sum(cy[i] * gy[i] for i in range(4))
+    b1 = mu * sum(n0[i] * gx[i] for i in range(4))
+    b2 = mu * sum(n0[i] * gy[i] for i in range(4))
+    det = a11 * a22 - a12 * a21
+    Fx, Fy = (b1 * a22 - a12 * b2) / det, (a11 * b2 - a21 * b1) / det
+    eps = LIFT_EPS * m * g0
+    N = []
+    for i in range(4):
+        n_lin = n0[i] + cx[i] * Fx + cy[i] * Fy
+        N.append((n_lin + sqrt(n_lin**2 + eps**2)) / 2)
+    return N, [(mu * N[i] * gx[i], mu * N[i] * gy[i]) for i in range(4)]
 
 
 def slip_velocities() -> sp.Matrix:
@@ -123,16 +210,36 @@ def resisting_moment_arms(x0: sp.Expr) -> sp.Matrix:
     return sp.Matrix([x - x0 for _, x, _, _ in WHEELS])
 
 
+#: placeholders of :func:`transferred_loads`' inputs, bound to SX by :func:`friction_sx`
+_N0 = sp.symbols("N0_0:4", real=True)
+_G = sp.Matrix(2, 4, sp.symbols("g_0:8", real=True))
+_TRANSFER: list = []
+
+
+def _transfer() -> tuple[list[sp.Expr], list[tuple[sp.Expr, sp.Expr]]]:
+    """:func:`transferred_loads` on the placeholders, built once."""
+    if not _TRANSFER:
+        _TRANSFER.append(transferred_loads(list(_N0), _G))
+    return _TRANSFER[0]
+
+
 def friction_sx(D, c2: Converter, slip: sp.Matrix, N: sp.Matrix, pp: ca.SX) -> dict[str, ca.SX]:
     """The contact of an unconstrained model on SX at the state bound in ``c2``: each wheel's slip,
-    normal load and regularized Coulomb force (the law of :func:`friction_forces`) and their
-    generalized force ``Q = sum J_i^T F_i``."""
+    normal load (the static loads ``N`` with the load transfer of :func:`transferred_loads`) and
+    regularized Coulomb force (the law of :func:`friction_forces`) and their generalized force
+    ``Q = sum J_i^T F_i``."""
     params = D.model.params
-    slip_, N_ = c2(slip), c2(N)
-    F = ca.SX(2, slip_.size2())
+    slip_, N0 = c2(slip), c2(N)
+    g = ca.SX(2, slip_.size2())
     for i in range(slip_.size2()):
         den = ca.sqrt(slip_[0, i] ** 2 + slip_[1, i] ** 2 + pp[params.index(v_s)] ** 2)
-        F[:, i] = -pp[params.index(mu)] * N_[i] * slip_[:, i] / den
+        g[:, i] = -slip_[:, i] / den
+    loads, forces = _transfer()
+    c3 = c2.bind({**{_N0[i]: N0[i] for i in range(4)}, **{_G[k, i]: g[k, i] for k in range(2) for i in range(4)}})
+    N_ = ca.vertcat(*[c3(n_) for n_ in loads])
+    F = ca.SX(2, slip_.size2())
+    for i, (fx, fy) in enumerate(forces):
+        F[0, i], F[1, i] = c3(fx), c3(fy)
     Q = ca.SX.zeros(len(D.model.q))
     for i, Ji in enumerate(D.contact.J):
         Q += ca.mtimes(c2(Ji).T, F[:, i])

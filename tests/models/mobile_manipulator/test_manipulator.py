@@ -122,9 +122,11 @@ def test_generated_whole_body_reduces_to_generated_skid_steer_with_the_arm_locke
         np.testing.assert_allclose(qdd, np.asarray(skid.forward_dynamics(xs, tau, pe)).ravel()[5:], rtol=1e-10, atol=1e-10)
     # the equivalent platform is the skid-steer preset when the arm is a point at F: all links massless
     lumped = ROBOT.as_vector().copy()
-    lumped[13 + 4:13 + 7] = 0.0  # m_1 = m_2 = m_3 = 0: the turntable (on the yaw axis at F) is all of m_m
+    n_skid = len(a4.params.SkidSteerParams.NAMES)
+    lumped[n_skid + 4:n_skid + 7] = 0.0  # m_1 = m_2 = m_3 = 0: the turntable (on the yaw axis at F) is all of m_m
     pe = np.asarray(wb.equivalent_platform(np.zeros(4), lumped)).ravel()
-    np.testing.assert_allclose(pe[[0, 1, 2, 3, 4, 5, 6, 9, 10, 11, 12]], PS[[0, 1, 2, 3, 4, 5, 6, 9, 10, 11, 12]])
+    same = [0, 1, 2, 3, 4, 5, 6, 9, 10, 11, 12, 13]
+    np.testing.assert_allclose(pe[same], PS[same])
     assert pe[3] == pytest.approx(PS[3], abs=1e-15)  # d unchanged
     r2 = ROBOT.arm.r_base ** 2  # I_c grows by the turntable's own yaw inertia only
     assert pe[7] - PS[7] == pytest.approx(ROBOT.platform.m_m * r2 / 2, rel=1e-12)
@@ -380,8 +382,8 @@ def test_cli_writes_the_report(tmp_path):
 
 def test_arm_params_preset_matches_the_whole_body_parameter_layout():
     man = a4.artifacts.model_entry("mobile_manipulator")
-    assert man["params"][13:] == ["h_0", "L_1", "L_2", "L_3", "m_1", "m_2", "m_3", "w_link", "r_base"]
-    assert man["params"][:13] == list(a4.params.SkidSteerParams.NAMES)
+    assert man["params"][14:] == ["h_0", "L_1", "L_2", "L_3", "m_1", "m_2", "m_3", "w_link", "r_base"]
+    assert man["params"][:14] == list(a4.params.SkidSteerParams.NAMES)
     assert len(man["controller_state"]) == 11
     assert man["inputs"] == ["tau_R", "tau_L", "tau_psi", "tau_alpha", "tau_beta", "tau_gamma"]
     assert man["state"] == list(a4.manipulator.STATE)

@@ -21,6 +21,7 @@ from a4wd1_codegen.simulate import SKID_CSV_COLUMNS
 from derive.core import symbols as s
 from derive.core.simplify import canon, is_zero
 from derive.models import derive
+from derive.models.skid_steer.contact import transferred_loads
 
 SKID = SkidSteerParams.paper()
 P = SKID.as_vector()
@@ -111,20 +112,35 @@ def _mp(expr, groups):
     return ref
 
 
+def _transferred(c):
+    """The friction forces and their generalized force with the load transfer, in SymPy: the
+    derivation's static loads and slips through :func:`transferred_loads`."""
+    g = sp.Matrix(2, 4, lambda k, i: -c.slip[k, i] / sp.sqrt(c.slip[0, i] ** 2 + c.slip[1, i] ** 2 + s.v_s**2))
+    _, forces = transferred_loads(list(c.N), g)
+    F = sp.Matrix(2, 4, lambda k, i: forces[i][k])
+    Q = sp.zeros(5, 1)
+    for i, J in enumerate(c.J):
+        Q += J.T * F[:, i]
+    return F, Q
+
+
 @pytest.mark.parametrize("name", ["mass_matrix", "coriolis", "forward_dynamics", "friction_forces", "output",
                                   "output_rate", "slip_speeds"])
 def test_sympy_vm_c_agree(DS, svm, sc, name):
+    """Each generated function against the SymPy derivation evaluated in 40-digit arithmetic; the
+    friction with the load transfer applied to the derivation's static loads."""
     rng = np.random.default_rng(7)
     c = DS.contact
     slip_speed = sp.Matrix([sp.sqrt(c.slip[0, i] ** 2 + c.slip[1, i] ** 2) for i in range(4)])
     tau = sp.Matrix(list(s.tau))
-    xdot = sp.Matrix.vstack(s.qdot_free, DS.M_inv * (DS.E * tau + DS.Q - DS.C))
+    F_tr, Q_tr = _transferred(c) if name in ("forward_dynamics", "friction_forces") else (None, None)
+    xdot = sp.Matrix.vstack(s.qdot_free, DS.M_inv * (DS.E * tau + Q_tr - DS.C)) if Q_tr is not None else None
     P_ = list(s.PARAMS_SKID)
     refs = {
         "mass_matrix": (DS.M, [list(s.q_free), P_]),
         "coriolis": (DS.C, [list(s.q_free), list(s.qdot_free), P_]),
         "forward_dynamics": (xdot, [XS, list(s.tau), P_]),
-        "friction_forces": (c.F, [XS, P_]),
+        "friction_forces": (F_tr, [XS, P_]),
         "output": (DS.h, [list(s.q_free), P_]),
         "output_rate": (DS.h_dot, [list(s.q_free), list(s.qdot_free), P_]),
         "slip_speeds": (slip_speed, [XS, P_]),
