@@ -54,7 +54,7 @@ from .arm import JOINTS as ARM_JOINTS
 from .arm import ArmParams
 from .artifacts import load
 from .checks import positive, real_vector
-from .contract import MAX_MAGNITUDE, MOTORS_PER_SIDE
+from .contract import MAX_MAGNITUDE
 from .drive import DriveParams
 from .engine import check_rk4_step, fastest_rate, stable_step
 from .errors import InputError, SimulationError
