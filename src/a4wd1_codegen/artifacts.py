@@ -525,9 +525,41 @@ def build_library(sources: Path | list[Path], out: Path, cflags: tuple[str, ...]
     return out
 
 
+def _cannot_run(cmd: list[str], exc: OSError) -> StaleArtifactError:
+    """The error of a C compiler that could not be started."""
+    return StaleArtifactError(f"cannot run the C compiler {' '.join(cmd)!r}: {exc.strerror or exc}; "
+                              "set CC, or use backend='casadi'")
+
+
+def _check_compiled(res: subprocess.CompletedProcess, tmp: str, src: Any, cmd: list[str], what: str) -> None:
+    """A compile of ``src`` into ``tmp`` (a ``what``: library or object) that failed, or exited 0
+    without writing it: a :class:`StaleArtifactError` that says which."""
+    if res.returncode != 0:
+        why = _compiler_error(res.stderr + "\n" + res.stdout, res.returncode)
+        raise StaleArtifactError(f"compiling {src} with {' '.join(cmd)!r} failed: {why}")
+    if os.path.getsize(tmp) == 0:
+        raise StaleArtifactError(f"the C compiler {' '.join(cmd)!r} exited 0 on {src} but wrote no {what} "
+                                 "(is CC a C compiler?)")
+
+
+def _install(tmp: str, out: Path, stamp: dict[str, Any]) -> None:
+    """Rename the built file ``tmp`` to ``out``, its stamp (with ``tmp``'s hash) beside it, the
+    stamp through a temporary file of its own (removed if anything fails)."""
+    stamp = {"sha256": _sha256(Path(tmp)), **stamp}
+    fd, tmp_stamp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.stem}.", suffix=".sha256.tmp")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(STAMP_FORMAT + "\n" + json.dumps(stamp, indent=1) + "\n")
+        os.replace(tmp, out)
+        os.replace(tmp_stamp, _stamp(out))
+    finally:
+        if os.path.exists(tmp_stamp):
+            os.unlink(tmp_stamp)
+
+
 def _build(sources: list[Path], out: Path, cflags: tuple[str, ...], check: Mapping[str, Any] | None, src: str,
            cmd: list[str], identity: str) -> None:
-    tmp = tmp_stamp = None
+    tmp = None
     with build_lock(out):
         if library_ok(out):  # built by the builder this one waited for
             return
@@ -541,28 +573,17 @@ def _build(sources: list[Path], out: Path, cflags: tuple[str, ...], check: Mappi
             try:
                 res = _run([*cmd, *cflags, *map(str, sources), "-o", tmp, "-lm"], supervised=True)
             except OSError as exc:
-                raise StaleArtifactError(f"cannot run the C compiler {' '.join(cmd)!r}: {exc.strerror or exc}; "
-                                         "set CC, or use backend='casadi'") from None
-            if res.returncode != 0:
-                why = _compiler_error(res.stderr + "\n" + res.stdout, res.returncode)
-                raise StaleArtifactError(f"compiling {src} with {' '.join(cmd)!r} failed: {why}")
-            if os.path.getsize(tmp) == 0:
-                raise StaleArtifactError(f"the C compiler {' '.join(cmd)!r} exited 0 on {src} but wrote no library "
-                                         "(is CC a C compiler?)")
+                raise _cannot_run(cmd, exc) from None
+            _check_compiled(res, tmp, src, cmd, "library")
             _check_library(tmp, check if check is not None else _source_check(sources), cmd, src)
-            stamp = {"sha256": _sha256(Path(tmp)), "compiler": cmd, "identity": identity, "cflags": list(cflags),
-                     "sources": [_sha256(s) for s in sources], "checked": sorted((check or {}).get("functions", {}))}
-            fd, tmp_stamp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.stem}.", suffix=".sha256.tmp")
-            with os.fdopen(fd, "w") as fh:
-                fh.write(STAMP_FORMAT + "\n" + json.dumps(stamp, indent=1) + "\n")
-            os.replace(tmp, out)
-            os.replace(tmp_stamp, _stamp(out))
+            _install(tmp, out, {"compiler": cmd, "identity": identity, "cflags": list(cflags),
+                                "sources": [_sha256(s) for s in sources],
+                                "checked": sorted((check or {}).get("functions", {}))})
         except OSError as exc:
             raise StaleArtifactError(f"cannot write the compiled library {out}: {exc.strerror or exc}") from None
         finally:
-            for t in (tmp, tmp_stamp):
-                if t is not None and os.path.exists(t):
-                    os.unlink(t)
+            if tmp is not None and os.path.exists(tmp):
+                os.unlink(tmp)
 
 
 def _run_many(argvs: list[list[str]], jobs: int) -> list[subprocess.CompletedProcess]:
@@ -623,23 +644,11 @@ def _build_objects(pairs: list[tuple[Path, Path]], cflags: tuple[str, ...], lock
                 results = _run_many([[*cmd, *cflags, "-c", str(s), "-o", t] for (s, _), t in zip(todo, tmps)],
                                     max(1, min(len(todo), os.cpu_count() or 1)))
             except OSError as exc:
-                raise StaleArtifactError(f"cannot run the C compiler {' '.join(cmd)!r}: {exc.strerror or exc}; "
-                                         "set CC, or use backend='casadi'") from None
+                raise _cannot_run(cmd, exc) from None
             for (src, obj), tmp, res in zip(todo, tmps, results):
-                if res.returncode != 0:
-                    why = _compiler_error(res.stderr + "\n" + res.stdout, res.returncode)
-                    raise StaleArtifactError(f"compiling {src} with {' '.join(cmd)!r} failed: {why}")
-                if os.path.getsize(tmp) == 0:
-                    raise StaleArtifactError(f"the C compiler {' '.join(cmd)!r} exited 0 on {src} but wrote no object "
-                                             "(is CC a C compiler?)")
-                stamp = {"sha256": _sha256(Path(tmp)), "compiler": cmd, "identity": identity, "cflags": list(cflags),
-                         "sources": [_sha256(src)], "checked": []}
-                fd, tmp_stamp = tempfile.mkstemp(dir=obj.parent, prefix=f".{obj.stem}.", suffix=".sha256.tmp")
-                tmps.append(tmp_stamp)
-                with os.fdopen(fd, "w") as fh:
-                    fh.write(STAMP_FORMAT + "\n" + json.dumps(stamp, indent=1) + "\n")
-                os.replace(tmp, obj)
-                os.replace(tmp_stamp, _stamp(obj))
+                _check_compiled(res, tmp, src, cmd, "object")
+                _install(tmp, obj, {"compiler": cmd, "identity": identity, "cflags": list(cflags),
+                                    "sources": [_sha256(src)], "checked": []})
         except OSError as exc:
             raise StaleArtifactError(f"cannot write the compiled derivatives into {lock.parent}: "
                                      f"{exc.strerror or exc}") from None
