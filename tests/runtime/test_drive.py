@@ -277,12 +277,15 @@ def test_mujoco_motors_follow_the_drive_law_at_each_wheels_own_rate():
     V = np.array([7.0, -2.0])
     for _ in range(30):
         bot.step(V, 0.01)
-    rates = np.array(bot._rates)  # [front; rear] x [R, L] as the last time step read them
     qv_before = bot.data.qvel.copy()
     bot.step(V, bot.timestep)
-    order = [bot._wheel_v[0], bot._wheel_v[2], bot._wheel_v[1], bot._wheel_v[3]]
-    front, rear = qv_before[order[:2]], qv_before[order[2:]]
-    assert np.abs(front).min() > 1.0 and not np.allclose(rates, bot._rates)  # the wheels turn; rates are re-read
+
+    def rate(name: str) -> float:  # a wheel's rate when the last time step began, found by its joint's name
+        return float(qv_before[bot.model.jnt_dofadr[mujoco.mj_name2id(bot.model, mujoco.mjtObj.mjOBJ_JOINT, name)]])
+
+    front = np.array([rate("wheel_Rfront"), rate("wheel_Lfront")])
+    rear = np.array([rate("wheel_Rrear"), rate("wheel_Lrear")])
+    assert np.abs(front).min() > 1.0 and not np.allclose(front, rear, rtol=0, atol=1e-12)  # the wheels turn, each its own
     law_f, law_r = DRIVE.torque(V, front) / 2, DRIVE.torque(V, rear) / 2
     np.testing.assert_allclose(bot.data.ctrl[:4], [law_f[0], law_r[0], law_f[1], law_r[1]], rtol=1e-12)
     st = bot.drive_state()
