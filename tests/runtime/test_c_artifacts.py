@@ -189,7 +189,7 @@ def test_under_casadi_3_7_the_c_backend_works_and_casadi_files_are_refused(tmp_p
     inst = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target),
                            "casadi==3.7.2"], capture_output=True, text=True)
     assert inst.returncode == 0, inst.stderr[-2000:]
-    env = {**os.environ, "PYTHONPATH": str(target)}
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(target), str(ROOT / "src")])}  # this tree's runtime
     run = subprocess.run([sys.executable, str(ROOT / "tests" / "tools" / "casadi_compat.py")], capture_output=True,
                          text=True, env=env)
     assert run.returncode == 0, run.stderr[-2000:]

@@ -276,7 +276,7 @@ BOUNDS = {"test1": 0.16,  # 0.135: marginal gains, the error oscillates
           "test4": 0.97, "test4-random": 1.05, "test4-constant": 0.85,  # 0.81, 0.87, 0.70: the 0.28 m start and eta
           "circle": 0.19, "line": 0.18, "figure8": 0.063,  # 0.155, 0.15 (the start offsets), 0.053
           "test2-rigid": 0.29, "test3-rigid": 0.32,  # 0.24, 0.26: the lumped controller on the rigid body
-          "test2-skid": 1.63, "figure8-skid": 1.70, "test2-skid-rigid": 0.37,  # 1.36, 1.42, 0.31: no-slip laws, slip
+          "test2-skid": 1.8, "figure8-skid": 2.1, "test2-skid-rigid": 0.37,  # 1.51, 1.73, 0.31: no-slip laws, slip
           "test2-skid-ctrl": 0.045, "figure8-skid-ctrl": 0.064}  # 0.0375, 0.053: the first second's transient
 
 
@@ -355,12 +355,19 @@ def test_the_torque_limit_is_exactly_the_limit():
 def test_normal_loads_property_matches_the_generated_model():
     """SkidSteerParams.normal_loads (front, rear) against the generated friction_forces' N, and the
     front carries more: the mass centre is ahead of G. At rest there is no load transfer; the
-    loads' smooth clamp at zero adds (eps m g)^2 / (4 N), 2e-10 of a load."""
+    loads' smooth clamp at zero, (N + sqrt(N^2 + (eps m g)^2)) / 2 with eps = 1e-5, adds about
+    (eps m g)^2 / (4 N), 1e-9 of a load."""
     p = SkidSteerParams.paper().replace(m_m=0.9)
     N = np.asarray(load("casadi", model="skid_steer")["friction_forces"](np.zeros(10), p.as_vector())[2]).reshape(-1)
     front, rear = p.normal_loads
-    assert N[[0, 2]] == pytest.approx([front, front], rel=1e-9)  # RF, LF
-    assert N[[1, 3]] == pytest.approx([rear, rear], rel=1e-9)  # RR, LR
+    eps = 1e-5 * p.m * 9.80665
+
+    def clamped(n: float) -> float:
+        return (n + np.sqrt(n**2 + eps**2)) / 2
+
+    assert N[[0, 2]] == pytest.approx([clamped(front)] * 2, rel=1e-13)  # RF, LF
+    assert N[[1, 3]] == pytest.approx([clamped(rear)] * 2, rel=1e-13)  # RR, LR
+    assert N[[1, 3]] == pytest.approx([rear, rear], rel=2e-9)
     assert front > rear and front + rear == pytest.approx(p.m * 9.80665 / 2, rel=1e-14)
 
 

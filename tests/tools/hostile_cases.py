@@ -475,7 +475,7 @@ def _foreign_library(d: Path) -> dict:
     return _cached_library(d, lambda lib: lib.write_bytes(b"\x7fELF" + os.urandom(4000)))
 
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _call(fn: Callable[[], object]) -> int:
