@@ -197,6 +197,19 @@ def compiler() -> list[str]:
     return [cc]
 
 
+def extra_cflags() -> tuple[str, ...]:
+    """``$A4WD1_CFLAGS`` split like a shell would: flags put after the project's own on every
+    library and object it compiles, and part of their cache keys. The last ``-O`` wins: ``-O0``
+    builds three times as fast and runs slower, ``-march=native`` runs faster on this machine only."""
+    import shlex
+
+    env = os.environ.get("A4WD1_CFLAGS", "")
+    try:
+        return tuple(shlex.split(env))
+    except ValueError as exc:
+        raise StaleArtifactError(f"A4WD1_CFLAGS = {env!r} cannot be parsed ({exc})") from None
+
+
 @cache
 def _compiler_identity(cmd: tuple[str, ...]) -> str:
     """What the compiler ``cmd`` is: the resolved path of its program (with its size and time)
@@ -779,12 +792,14 @@ def derivative_source(model: str = "paper", folder: Path | None = None) -> tuple
 
 
 def derivative_objects(model: str = "paper", folder: Path | None = None,
-                       cflags: tuple[str, ...] = DERIVATIVE_CFLAGS) -> list[Path]:
-    """The derivatives' C (:func:`derivative_source`) compiled with ``cflags`` into one object
+                       cflags: tuple[str, ...] | None = None) -> list[Path]:
+    """The derivatives' C (:func:`derivative_source`) compiled with ``cflags`` (default
+    :data:`DERIVATIVE_CFLAGS` and :func:`extra_cflags`) into one object
     per file, beside the files (cached: keyed by the flags and the compiler, like a library; a
     stamp records each object's hash). The files are compiled at once, as many compilers as
     there are cores; the libraries with derivatives link these objects."""
     sources, _ = derivative_source(model, folder)
+    cflags = DERIVATIVE_CFLAGS + extra_cflags() if cflags is None else cflags
     cmd = compiler()
     tag = hashlib.sha256(json.dumps([list(cflags), cmd, _compiler_identity(tuple(cmd))]).encode()).hexdigest()[:16]
     pairs = [(src, src.with_name(f"{src.stem}.{tag}.o")) for src in sources]
@@ -823,7 +838,7 @@ def compile_library(model: str = "paper", folder: Path | None = None, derivative
         sources += derivative_objects(model, folder)
         digest = hashlib.sha256("".join([digest, *map(_sha256, srcs)]).encode()).hexdigest()
     name = model + ("_derivatives" if derivatives else "")
-    cflags = DERIVATIVE_CFLAGS if derivatives else CFLAGS
+    cflags = (DERIVATIVE_CFLAGS if derivatives else CFLAGS) + extra_cflags()
     return build_library(sources, library_path(name, digest, cflags), cflags, check=_library_check(entry))
 
 

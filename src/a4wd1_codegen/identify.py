@@ -64,7 +64,7 @@ import casadi as ca
 import numpy as np
 
 from . import contract
-from .artifacts import DERIVATIVE_CFLAGS, build_library, cache_dir, casadi_version, load, manifest
+from .artifacts import DERIVATIVE_CFLAGS, build_library, cache_dir, casadi_version, extra_cflags, load, manifest
 from .checks import in_range, positive
 from .drive import DriveParams
 from .errors import InputError, SimulationError
@@ -261,8 +261,9 @@ def _native_step(inputs: str) -> NativeFunction:
             os.replace(tmp / src.name, src)
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
-    digest = hashlib.sha256(src.read_bytes()).hexdigest()
-    lib = build_library(src, where / f"a4wd1_identify_step_{digest[:16]}.so", DERIVATIVE_CFLAGS)
+    cflags = DERIVATIVE_CFLAGS + extra_cflags()
+    digest = hashlib.sha256(src.read_bytes() + " ".join(cflags).encode()).hexdigest()
+    lib = build_library(src, where / f"a4wd1_identify_step_{digest[:16]}.so", cflags)
     return NativeFunction(ctypes.CDLL(str(lib)), "a4wd1_identify_step")
 
 

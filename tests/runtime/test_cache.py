@@ -39,9 +39,11 @@ def _clear() -> None:
 
 @pytest.fixture
 def cache(tmp_path, monkeypatch):
-    """A private, empty library cache, and the default compiler."""
+    """A private, empty library cache, and the default compiler at -O0 (the cache's rules, not the
+    code's speed, are what these tests try: a build takes a third of the time)."""
     where = tmp_path / "cache"
     monkeypatch.setenv("A4WD1_CACHE", str(where))
+    monkeypatch.setenv("A4WD1_CFLAGS", "-O0")
     monkeypatch.delenv("CC", raising=False)
     _clear()
     yield where
@@ -205,7 +207,7 @@ def test_a_garbage_library_planted_under_the_key_with_an_old_stamp_is_not_loaded
 
     entry = artifacts.model_entry(MODEL)
     digest = artifacts.manifest()["files"][entry["c_source"]]
-    lib = artifacts.library_path(MODEL, digest)
+    lib = artifacts.library_path(MODEL, digest, artifacts.CFLAGS + artifacts.extra_cflags())
     lib.parent.mkdir(parents=True)
     _forge(lib, b"garbage\n", hashlib.sha256(b"garbage\n").hexdigest() + "\n")
     assert _good_run_works(monkeypatch) == lib
@@ -312,7 +314,7 @@ def test_cli_a_bad_cc_once_then_a_good_run(tmp_path, bad):
         pytest.skip("no gcc")
     cc = _fake_cc(tmp_path) if bad == "fake" else bad
     env = {k: v for k, v in os.environ.items() if k != "CC"}
-    env.update(A4WD1_CACHE=str(tmp_path / "cache"), PYTHONPATH=str(ROOT / "src"))
+    env.update(A4WD1_CACHE=str(tmp_path / "cache"), A4WD1_CFLAGS="-O0", PYTHONPATH=str(ROOT / "src"))
     argv = [sys.executable, "-m", "a4wd1_codegen", "simulate", "--duration", "0.5"]
     for _ in range(2):
         res = subprocess.run(argv, env={**env, "CC": cc}, capture_output=True, text=True, timeout=600)
@@ -393,3 +395,26 @@ def test_derivative_objects_are_built_once_and_a_damaged_one_again(cache, monkey
     assert [o.stat().st_mtime_ns for o in objs[1:]] == built[1:]
     lib = artifacts.compile_library(MODEL, derivatives=True)  # links them
     assert artifacts.library_ok(lib)
+
+
+def test_extra_cflags_come_last_are_in_the_key_and_a_bad_value_is_named(cache, tmp_path, monkeypatch):
+    """``$A4WD1_CFLAGS`` follows the project's flags on the compiler's command line (the last -O
+    wins) and keys the library; an unparsable value is refused with its name."""
+    log = tmp_path / "args"
+    cc = tmp_path / "argscc.sh"
+    real = artifacts.compiler()[0]
+    cc.write_text(f'#!/bin/bash\n[ "$1" = --version ] || echo "$@" >> "{log}"\nexec "{real}" "$@"\n')
+    cc.chmod(0o755)
+    monkeypatch.setenv("CC", str(cc))
+    monkeypatch.setenv("A4WD1_CFLAGS", "-O0 -DA4WD1_TEST_FLAG=1")
+    fast = artifacts.compile_library(MODEL)
+    args = log.read_text().split()
+    opts = [a for a in args if a.startswith("-O")]
+    assert opts[-1] == "-O0" and opts[0] == "-O3" and "-DA4WD1_TEST_FLAG=1" in args
+    monkeypatch.delenv("A4WD1_CFLAGS")
+    _clear()
+    default = artifacts.compile_library(MODEL)
+    assert default != fast and artifacts.library_ok(default) and artifacts.library_ok(fast)
+    monkeypatch.setenv("A4WD1_CFLAGS", "-DX='unclosed")
+    with pytest.raises(StaleArtifactError, match=r"A4WD1_CFLAGS = .*-DX='unclosed.* cannot be parsed"):
+        artifacts.compile_library(MODEL)

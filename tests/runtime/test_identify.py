@@ -76,10 +76,18 @@ def test_csv_and_mcap_give_the_same_fit(robot, model_log, tmp_path):
     short = model_log.rows(slice(0, 300))
     write_csv(short, tmp_path / "run.csv")
     write_log(short, tmp_path / "run.mcap")
+    a, b = read_log(tmp_path / "run.csv"), read_log(tmp_path / "run.mcap")
+    # the fit is a function of the log alone: the two formats give the same log, field by field
+    for name in ("t", "u", "encoder", "gyro", "pose", "pose_time", "segment", "truth", "estimate"):
+        va, vb = getattr(a, name), getattr(b, name)
+        assert (va is None) == (vb is None), name
+        if va is not None:
+            assert va.dtype == vb.dtype and np.array_equal(va, vb, equal_nan=va.dtype.kind == "f"), name
+    assert a.inputs == b.inputs  # (the CSV keeps no metadata, and the fit reads none)
     p0, d0 = measured(robot, ("mu",))
-    a = identify(read_log(tmp_path / "run.csv"), free=("mu",), params=p0, drive=d0)
-    b = identify(read_log(tmp_path / "run.mcap"), free=("mu",), params=p0, drive=d0)
-    assert a.estimate == b.estimate and a.ci95 == b.ci95
+    est = identify(b, free=("mu",), params=p0, drive=d0)
+    lo, hi = est.ci95["mu"]
+    assert lo < est.estimate["mu"] < hi and abs(est.estimate["mu"] / robot.params.mu - 1) < 0.01
 
 
 @pytest.mark.parametrize("kwargs, words", [

@@ -298,6 +298,7 @@ def test_regenerated_c_invalidates_the_compiled_library(tmp_path, monkeypatch):
     gen = tmp_path / "generated"
     shutil.copytree(artifacts.generated_dir(), gen, ignore=shutil.ignore_patterns("__pycache__"))
     monkeypatch.setenv("A4WD1_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("A4WD1_CFLAGS", "-O0")  # the invalidation is what is tried: a quicker build
     lib1 = artifacts.compile_library("paper", gen)
     src = gen / "c" / "a4wd1.c"
     src.write_text(src.read_text() + "\n/* regenerated */\n")

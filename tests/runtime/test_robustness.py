@@ -152,6 +152,7 @@ def gen_copy(tmp_path, monkeypatch):
     shutil.copytree(generated_dir(), dst, ignore=shutil.ignore_patterns("__pycache__"))
     monkeypatch.setenv("A4WD1_GENERATED", str(dst))
     monkeypatch.setenv("A4WD1_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("A4WD1_CFLAGS", "-O0")  # what is tried is the cache's rules: a quicker build
     _load.cache_clear()
     _read_manifest.cache_clear()
     yield dst
@@ -395,6 +396,7 @@ def test_damaged_cached_library_is_rebuilt_not_loaded(tmp_path, monkeypatch):
     from a4wd1_codegen import artifacts
 
     monkeypatch.setenv("A4WD1_CACHE", str(tmp_path))
+    monkeypatch.setenv("A4WD1_CFLAGS", "-O0")
     lib = artifacts.compile_library("paper")
     assert artifacts.library_ok(lib)
     for damage in (b"", lib.read_bytes()[:4096], b"\x7fELF" + b"\0" * 5000):
