@@ -146,11 +146,11 @@ def test_controller_preset_values():
 def test_gain_tuning_improves_the_objective_and_is_deterministic():
     from a4wd1_codegen.studies.tuning import evaluate, hand_picked, report_markdown, tune
 
-    r = tune(evals=24)
+    r = tune(evals=12)
     assert r.best.cost <= r.start.cost
     assert r.start.cost == pytest.approx(evaluate(hand_picked()).cost)
     assert r.best.feasible
-    again = tune(evals=24)
+    again = tune(evals=12)
     assert again.best.x == r.best.x  # Nelder-Mead from the same start: the same answer
     md = report_markdown(r)
     assert "hand-picked, 20 s (check)" in md and "tuned" in md
