@@ -1,5 +1,6 @@
 """The skid-steer model's load transfer: the balances it is derived from, the generated loads
-against an independent fixed-point solution, and MuJoCo's contact forces in a hard start."""
+against an independent fixed-point solution, and MuJoCo's contact forces in a hard start and a
+steady turn."""
 
 from __future__ import annotations
 
@@ -104,26 +105,23 @@ def test_a_grippy_floor_and_a_high_mass_centre_stay_finite():
     assert abs(N.sum() - p.m * G0) < 1e-3 * p.m * G0 or N.min() < 1e-3 * p.m * G0  # the weight, or a wheel off
 
 
-@pytest.mark.slow
-def test_a_hard_start_shifts_the_loads_as_on_mujoco():
-    """Full volts from rest: MuJoCo's contact normal forces, averaged over 20-80 ms (its soft
-    contacts ring), against the generated loads at MuJoCo's states: the shift from the front to
-    the rear axle within 10 % of MuJoCo's."""
+def _loads_on_mujoco(volts: tuple[float, float], t0: float, t1: float) -> tuple[np.ndarray, np.ndarray]:
+    """MuJoCo's contact normal forces per wheel (RF, RR, LF, LR), averaged over [t0, t1] of a run
+    at constant volts from rest (its soft contacts ring), and the generated loads at its states."""
     import mujoco
 
     F = load("casadi", model="skid_steer")
-    drive = DriveParams.a4wd1()
-    bot = MujocoRobot(SKID, drive=drive)
+    bot = MujocoRobot(SKID, drive=DriveParams.a4wd1())
     bot.reset()
     names = [f"wheel_{sd}{e}" for sd, e in (("R", "front"), ("R", "rear"), ("L", "front"), ("L", "rear"))]
     ids = [mujoco.mj_name2id(bot.model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in names]
     mj_N, model_N = [], []
     f6 = np.zeros(6)
     t = 0.0
-    while t < 0.08:
-        bot.step([drive.V_bat, drive.V_bat], bot.timestep)
+    while t < t1:
+        bot.step(list(volts), bot.timestep)
         t += bot.timestep
-        if t < 0.02:
+        if t < t0:
             continue
         mujoco.mj_forward(bot.model, bot.data)
         row = np.zeros(4)
@@ -135,8 +133,30 @@ def test_a_hard_start_shifts_the_loads_as_on_mujoco():
                     row[j] += f6[0]
         mj_N.append(row)
         model_N.append(np.asarray(F["friction_forces"](bot.state(), SKID.as_vector())[2]).ravel())
+    return np.mean(mj_N, axis=0), np.mean(model_N, axis=0)
+
+
+@pytest.mark.slow
+def test_a_hard_start_shifts_the_loads_as_on_mujoco():
+    """Full volts from rest, 20-80 ms: the shift from the front to the rear axle within 10 % of
+    MuJoCo's."""
+    V = DriveParams.a4wd1().V_bat
+    mj_N, model_N = _loads_on_mujoco((V, V), 0.02, 0.08)
     front_static = SKID.normal_loads[0]
-    shift_mj = front_static - np.mean(mj_N, axis=0)[[0, 2]].mean()
-    shift_model = front_static - np.mean(model_N, axis=0)[[0, 2]].mean()
+    shift_mj = front_static - mj_N[[0, 2]].mean()
+    shift_model = front_static - model_N[[0, 2]].mean()
     assert shift_mj > 0.2 * front_static  # a real transfer to the rear
     assert abs(shift_model - shift_mj) < 0.1 * shift_mj, (shift_model, shift_mj)
+
+
+@pytest.mark.slow
+def test_a_steady_turn_loads_the_outer_side_as_on_mujoco_within_a_factor_of_two():
+    """12 V right, 3 V left, 1-2 s after the start (a steady left turn): both load the outer
+    (right) side. The model's side-to-side shift is larger than MuJoCo's (measured 1.6 N against
+    1.0 N of 12 N per side): this check is the weaker one, MuJoCo's soft contacts ringing at
+    15-40 N per contact."""
+    mj_N, model_N = _loads_on_mujoco((12.0, 3.0), 1.0, 2.0)
+    side_mj = (mj_N[[0, 1]].sum() - mj_N[[2, 3]].sum()) / 2
+    side_model = (model_N[[0, 1]].sum() - model_N[[2, 3]].sum()) / 2
+    assert side_mj > 0.3 and side_model > 0.3, (side_model, side_mj)  # the outer side, by more than 0.3 N
+    assert 0.5 < side_model / side_mj < 2.0, (side_model, side_mj)
