@@ -21,6 +21,12 @@ C_NAME = "a4wd1"
 #: not what an optimizer differentiates twice. Their first derivatives are generated;
 #: second-order information for an optimizer comes from the model functions.
 FIRST_ORDER_ONLY = ("rk4_", "closed_loop", "control", "ekf_")
+#: closed loops of another model's controller on this plant (``closed_loop_ctrl_paper``,
+#: ``rk4_step_ctrl_rigid_body``, ...): comparisons to simulate, not loops to optimize. Their
+#: directional derivatives are generated, their Jacobians not (on the skid-steer plant those
+#: would be 2.2 MB of its 14 MB of derivative C); CasADi assembles one from the directional
+#: derivatives if asked.
+NO_JACOBIAN = ("closed_loop_ctrl_", "rk4_step_ctrl_")
 #: the largest derivative generated as C, in CasADi instructions (about 30 bytes of C each). A
 #: larger one (the whole-body model's RK4-step Jacobian is 1.2 million) is left to CasADi, which
 #: assembles what an optimizer asks for from the smaller ones.
@@ -57,7 +63,8 @@ def c_derivatives(name: str, f: ca.Function, loop_omits: list[str] | None = None
     and the kinds left out.
 
     Every function gets one forward and one reverse directional derivative. Every SX function
-    gets its Jacobian; a loop of 1000 steps does not (its Jacobian with respect to the
+    gets its Jacobian but another model's controller on this plant (:data:`NO_JACOBIAN`); a
+    loop of 1000 steps does not (its Jacobian with respect to the
     reference table would hold about 10^8 entries; CasADi assembles any needed column from the
     directional derivatives). The model functions also get ``jac_adj1``, the Jacobian of the
     reverse derivative, which an optimizer's exact Hessian uses.
@@ -66,7 +73,7 @@ def c_derivatives(name: str, f: ca.Function, loop_omits: list[str] | None = None
     those of the step it repeats: ``loop_omits``, the kinds left out of that step (they are not
     built)."""
     kinds = [("fwd1", lambda: f.forward(1)), ("adj1", lambda: f.reverse(1))]
-    if f.is_a("SXFunction"):
+    if f.is_a("SXFunction") and not name.startswith(NO_JACOBIAN):
         kinds.append(("jac", f.jacobian))
         if not name.startswith(FIRST_ORDER_ONLY):
             kinds.append(("jac_adj1", lambda: f.reverse(1).jacobian()))

@@ -127,6 +127,17 @@ def _compare(d_c: ca.Function, d_vm: ca.Function, model: str, rng: np.random.Gen
         np.testing.assert_allclose(g, w, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(w).max()), err_msg=d_c.name())
 
 
+def _compare_assembled(f_c: ca.Function, f_vm: ca.Function, model: str, rng: np.random.Generator) -> None:
+    """A Jacobian left out of the C: CasADi assembles it from the generated directional
+    derivatives, and it equals the VM's."""
+    J_c, J_vm = f_c.jacobian(), f_vm.jacobian()
+    args = _sample(J_vm, model, rng)
+    for g, w in zip(J_c.call(args), J_vm.call(args)):
+        g, w = np.asarray(ca.densify(g)), np.asarray(ca.densify(w))
+        assert np.isfinite(w).all()
+        np.testing.assert_allclose(g, w, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(w).max()), err_msg=J_c.name())
+
+
 @pytest.fixture(scope="module")
 def c_with_derivatives():
     with ThreadPoolExecutor(len(MODELS)) as pool:  # the first build takes tens of seconds each
@@ -148,9 +159,13 @@ def test_generated_c_derivatives_equal_the_vms(model, c_with_derivatives):
         if f"jac_{c_symbol(model, name)}" in derivs:
             _compare(fc.jacobian(), fv.jacobian(), model, rng)
         else:
-            # only chunks go without, and the estimator's updates: their Jacobian with respect to the
-            # covariance (169 entries in, 169 out) is beyond the budget
-            assert name.endswith("_chunk") or "_chunk_" in name or name.startswith("ekf_update"), name
+            # only chunks go without, another model's controller on this plant, and the estimator's
+            # updates: their Jacobian with respect to the covariance (169 entries in, 169 out) is
+            # beyond the budget
+            assert name.endswith("_chunk") or "_chunk_" in name or name.startswith("ekf_update") \
+                or name.startswith(("closed_loop_ctrl_", "rk4_step_ctrl_")), name
+            if name.startswith(("closed_loop_ctrl_", "rk4_step_ctrl_")):  # assembled by CasADi, exact
+                _compare_assembled(fc, fv, model, rng)
         if f"jac_adj1_{c_symbol(model, name)}" in derivs:
             _compare(fc.reverse(1).jacobian(), fv.reverse(1).jacobian(), model, rng)
             n_hess += 1
