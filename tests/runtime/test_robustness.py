@@ -323,7 +323,7 @@ def test_property_rigid_body_model(st_):
         assert np.allclose(ydd, v, rtol=1e-9, atol=1e-9 * (1 + np.abs(v).max()))
 
 
-# --- round 2: chunking, API types, buffers, library integrity -----------------------------------
+# --- chunking, API types, buffers, library integrity --------------------------------------------
 
 def test_inputs_are_never_evaluated_past_the_run():
     """A trajectory defined only on [0, T] works: the chunks' padding never asks it for t > T."""
