@@ -12,6 +12,7 @@ import hashlib
 import json
 import os
 import re
+import shlex
 import shutil
 import subprocess
 import tempfile
@@ -179,18 +180,21 @@ def library_ok(out: Path) -> bool:
         return False
 
 
+def _env_words(name: str) -> list[str]:
+    """The environment variable ``name`` split like a shell would (empty when unset); a value
+    that cannot be split is refused with its name."""
+    env = os.environ.get(name, "")
+    try:
+        return shlex.split(env)
+    except ValueError as exc:
+        raise StaleArtifactError(f"{name} = {env!r} cannot be parsed ({exc})") from None
+
+
 def compiler() -> list[str]:
     """The C compiler command: ``$CC`` (split like a shell would, e.g. ``ccache gcc``), else cc or gcc."""
-    import shlex
-
-    env = os.environ.get("CC")
-    if env:
-        try:
-            cmd = shlex.split(env)
-        except ValueError as exc:
-            raise StaleArtifactError(f"CC = {env!r} cannot be parsed ({exc})") from None
-        if cmd:
-            return cmd
+    cmd = _env_words("CC")
+    if cmd:
+        return cmd
     cc = shutil.which("cc") or shutil.which("gcc")
     if not cc:
         raise StaleArtifactError("no C compiler found (set CC) to build the 'c' backend; use backend='casadi'")
@@ -201,13 +205,7 @@ def extra_cflags() -> tuple[str, ...]:
     """``$A4WD1_CFLAGS`` split like a shell would: flags put after the project's own on every
     library and object it compiles, and part of their cache keys. The last ``-O`` wins: ``-O0``
     builds three times as fast and runs slower, ``-march=native`` runs faster on this machine only."""
-    import shlex
-
-    env = os.environ.get("A4WD1_CFLAGS", "")
-    try:
-        return tuple(shlex.split(env))
-    except ValueError as exc:
-        raise StaleArtifactError(f"A4WD1_CFLAGS = {env!r} cannot be parsed ({exc})") from None
+    return tuple(_env_words("A4WD1_CFLAGS"))
 
 
 @cache

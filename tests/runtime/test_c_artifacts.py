@@ -27,6 +27,7 @@ from a4wd1_codegen.artifacts import (
     generated_dir,
     manifest,
 )
+from a4wd1_codegen.c_code import NO_JACOBIAN
 from a4wd1_codegen.drive import DriveParams
 from a4wd1_codegen.native import NativeFunction
 from a4wd1_codegen.params import Params, RigidBodyParams, SkidControllerParams, SkidSteerParams
@@ -117,25 +118,18 @@ def _sample(f: ca.Function, model: str, rng: np.random.Generator) -> list[ca.DM]
     return args
 
 
-def _compare(d_c: ca.Function, d_vm: ca.Function, model: str, rng: np.random.Generator) -> None:
-    assert d_c.class_name() == "External", d_c  # the generated derivative, not a fallback
+def _compare(d_c: ca.Function, d_vm: ca.Function, model: str, rng: np.random.Generator,
+             generated: bool = True) -> None:
+    """``d_c`` equals ``d_vm`` on one draw of inputs; ``generated``: ``d_c`` is the generated
+    derivative itself, not one CasADi assembled from others."""
+    if generated:
+        assert d_c.class_name() == "External", d_c  # the generated derivative, not a fallback
     args = _sample(d_vm, model, rng)
     got, want = d_c.call(args), d_vm.call(args)
     for g, w in zip(got, want):
         g, w = np.asarray(ca.densify(g)), np.asarray(ca.densify(w))
         assert np.isfinite(w).all()
         np.testing.assert_allclose(g, w, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(w).max()), err_msg=d_c.name())
-
-
-def _compare_assembled(f_c: ca.Function, f_vm: ca.Function, model: str, rng: np.random.Generator) -> None:
-    """A Jacobian left out of the C: CasADi assembles it from the generated directional
-    derivatives, and it equals the VM's."""
-    J_c, J_vm = f_c.jacobian(), f_vm.jacobian()
-    args = _sample(J_vm, model, rng)
-    for g, w in zip(J_c.call(args), J_vm.call(args)):
-        g, w = np.asarray(ca.densify(g)), np.asarray(ca.densify(w))
-        assert np.isfinite(w).all()
-        np.testing.assert_allclose(g, w, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(w).max()), err_msg=J_c.name())
 
 
 @pytest.fixture(scope="module")
@@ -162,10 +156,10 @@ def test_generated_c_derivatives_equal_the_vms(model, c_with_derivatives):
             # only chunks go without, another model's controller on this plant, and the estimator's
             # updates: their Jacobian with respect to the covariance (169 entries in, 169 out) is
             # beyond the budget
-            assert name.endswith("_chunk") or "_chunk_" in name or name.startswith("ekf_update") \
-                or name.startswith(("closed_loop_ctrl_", "rk4_step_ctrl_")), name
-            if name.startswith(("closed_loop_ctrl_", "rk4_step_ctrl_")):  # assembled by CasADi, exact
-                _compare_assembled(fc, fv, model, rng)
+            cross = name.startswith(NO_JACOBIAN)
+            assert name.endswith("_chunk") or "_chunk_" in name or name.startswith("ekf_update") or cross, name
+            if cross:  # assembled by CasADi from the directional derivatives, exactly
+                _compare(fc.jacobian(), fv.jacobian(), model, rng, generated=False)
         if f"jac_adj1_{c_symbol(model, name)}" in derivs:
             _compare(fc.reverse(1).jacobian(), fv.reverse(1).jacobian(), model, rng)
             n_hess += 1

@@ -339,15 +339,22 @@ def test_build_library_without_a_check_still_refuses_a_wrong_casadi_int(cache, t
     assert artifacts.build_library(src, out, ("-O0", "-std=c99", "-fPIC", "-shared")) == out and artifacts.library_ok(out)
 
 
+def _recording_cc(tmp_path: Path, monkeypatch, record: str) -> Path:
+    """$CC set to the real compiler behind a script that appends ``record`` (shell words: e.g.
+    ``build``, or ``"$@"`` for the arguments) to the returned log at each compile."""
+    log = tmp_path / "cc.log"
+    cc = tmp_path / "recordcc.sh"
+    real = artifacts.compiler()[0]
+    cc.write_text(f'#!/bin/bash\n[ "$1" = --version ] || echo {record} >> "{log}"\nexec "{real}" "$@"\n')
+    cc.chmod(0o755)
+    monkeypatch.setenv("CC", str(cc))
+    return log
+
+
 def test_concurrent_builders_take_turns_and_the_compiler_runs_once(cache, tmp_path, monkeypatch):
     from concurrent.futures import ThreadPoolExecutor
 
-    log = tmp_path / "log"
-    cc = tmp_path / "countcc.sh"
-    real = artifacts.compiler()[0]
-    cc.write_text(f'#!/bin/bash\n[ "$1" = --version ] || echo build >> "{log}"\nexec "{real}" "$@"\n')
-    cc.chmod(0o755)
-    monkeypatch.setenv("CC", str(cc))
+    log = _recording_cc(tmp_path, monkeypatch, "build")
     with ThreadPoolExecutor(4) as pool:
         libs = list(pool.map(lambda _: artifacts.compile_library(MODEL), range(4)))
     assert len(set(libs)) == 1 and artifacts.library_ok(libs[0])
@@ -400,12 +407,7 @@ def test_derivative_objects_are_built_once_and_a_damaged_one_again(cache, monkey
 def test_extra_cflags_come_last_are_in_the_key_and_a_bad_value_is_named(cache, tmp_path, monkeypatch):
     """``$A4WD1_CFLAGS`` follows the project's flags on the compiler's command line (the last -O
     wins) and keys the library; an unparsable value is refused with its name."""
-    log = tmp_path / "args"
-    cc = tmp_path / "argscc.sh"
-    real = artifacts.compiler()[0]
-    cc.write_text(f'#!/bin/bash\n[ "$1" = --version ] || echo "$@" >> "{log}"\nexec "{real}" "$@"\n')
-    cc.chmod(0o755)
-    monkeypatch.setenv("CC", str(cc))
+    log = _recording_cc(tmp_path, monkeypatch, '"$@"')
     monkeypatch.setenv("A4WD1_CFLAGS", "-O0 -DA4WD1_TEST_FLAG=1")
     fast = artifacts.compile_library(MODEL)
     args = log.read_text().split()

@@ -49,6 +49,8 @@ The generalized friction force follows by virtual work: the slip velocity is lin
 
 from __future__ import annotations
 
+from functools import cache
+
 import casadi as ca
 import sympy as sp
 
@@ -213,14 +215,12 @@ def resisting_moment_arms(x0: sp.Expr) -> sp.Matrix:
 #: placeholders of :func:`transferred_loads`' inputs, bound to SX by :func:`friction_sx`
 _N0 = sp.symbols("N0_0:4", real=True)
 _G = sp.Matrix(2, 4, sp.symbols("g_0:8", real=True))
-_TRANSFER: list = []
 
 
+@cache
 def _transfer() -> tuple[list[sp.Expr], list[tuple[sp.Expr, sp.Expr]]]:
     """:func:`transferred_loads` on the placeholders, built once."""
-    if not _TRANSFER:
-        _TRANSFER.append(transferred_loads(list(_N0), _G))
-    return _TRANSFER[0]
+    return transferred_loads(list(_N0), _G)
 
 
 def friction_sx(D, c2: Converter, slip: sp.Matrix, N: sp.Matrix, pp: ca.SX) -> dict[str, ca.SX]:
