@@ -50,7 +50,6 @@ import json
 import math
 import os
 import shutil
-import sys
 import tempfile
 import time
 from collections.abc import Sequence
@@ -62,6 +61,7 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from . import contract
 from .artifacts import DERIVATIVE_CFLAGS, build_library, cache_dir, casadi_version, extra_cflags, load, manifest
@@ -112,6 +112,13 @@ MAX_HALVINGS = 6
 THREADS = max(1, min(4, os.cpu_count() or 1))
 #: substeps of the linearly implicit Euler pass that starts each step's Newton solve
 PREDICTOR_STEPS = 6
+#: the Gauss-Newton steps of a round whose noise figures are still being re-estimated end when a
+#: step lowers the cost by less than this fraction of it; those of the last round, on the
+#: settled figures, at FINAL_RTOL
+ROUND_RTOL = 1e-3
+FINAL_RTOL = 1e-6
+#: the damping's growth on a refused step, and the least factor it shrinks by on a taken one
+LM_UP, LM_DOWN = 10.0, 1.0 / 3.0
 #: the friction laws the fit steps: the regularized Coulomb law (the state of 10) or the bristle
 #: law with stiction (``forward_dynamics*_bristle``: the state and each wheel's tread deflection, 18)
 FRICTIONS = ("regularized", "bristle")
@@ -151,7 +158,10 @@ class Identification:
         information with its relative standard deviation and its make-up by name.
     derived : dict
         Figures computed from the free ones, with 95 % intervals: ``k_t/R`` where the torque
-        constant or the resistance is free (the motors' torque per volt at stall).
+        constant or the resistance is free (the motors' torque per volt at stall), and
+        ``yaw_inertia`` where a parameter of it is free (the robot's yaw inertia about G,
+        :attr:`SkidSteerParams.yaw_inertia`; with ``d`` free the log determines it, not ``I_c``
+        alone, which is about 1 % of it).
     gyro_bias : list of float
         The gyro bias of each segment [rad/s].
     iterations, seconds : int, float
@@ -220,10 +230,11 @@ class Identification:
 
 
 # --- the step ------------------------------------------------------------------------------------
-def _step_function(inputs: str, friction: str = "regularized") -> ca.Function:
+def _step_function(inputs: str, friction: str = "regularized", guess: bool = False) -> ca.Function:
     """One Radau IIA step of the model over ``h`` with the command held, and its Jacobians:
     ``(x, u, p, pd, pb, h) -> (x_next, dx_next/dx, dx_next/dp, dx_next/dpd, |collocation residual|)``
-    (``pb`` the bristle law's constants; unused by the regularized law)."""
+    (``pb`` the bristle law's constants; unused by the regularized law). With ``guess``, Newton's
+    method starts from a last input ``Y0``, the two stages' states, instead of the predictor."""
     F = load("casadi", model="skid_steer")[DYNAMICS[(inputs, friction)]]
     n = N_X[friction]
     x, Y, u = ca.SX.sym("x", n), ca.SX.sym("Y", 2 * n), ca.SX.sym("u", 2)
@@ -249,34 +260,66 @@ def _step_function(inputs: str, friction: str = "regularized") -> ca.Function:
     X, U, P, PD = ca.MX.sym("x", n), ca.MX.sym("u", 2), ca.MX.sym("p", N_P), ca.MX.sym("pd", N_D)
     PB, H = ca.MX.sym("pb", 2), ca.MX.sym("h")
     par_mx = ca.vertcat(X, U, P, PD, PB, H)
-    stages = [X]
-    for _ in range(PREDICTOR_STEPS):
-        stages.append(lin(stages[-1], U, P, PD, PB, H))
-    third = PREDICTOR_STEPS // 3
-    guess = ca.vertcat(stages[third], stages[-1])  # a rootfinder's derivatives do not depend on its guess
-    sol = rf(guess, par_mx)
-    # the sensitivities by the implicit-function theorem at the solution: dY/dpar = -G_Y^-1 G_par
-    sens = ca.Function("sens", [Y, par], [-ca.solve(ca.jacobian(G, Y), ca.jacobian(G, par))])
-    D = sens(sol, par_mx)[n:, :]
+    Y0 = ca.MX.sym("Y0", 2 * n)
+    if guess:
+        start = Y0
+    else:
+        stages = [X]
+        for _ in range(PREDICTOR_STEPS):
+            stages.append(lin(stages[-1], U, P, PD, PB, H))
+        third = PREDICTOR_STEPS // 3
+        start = ca.vertcat(stages[third], stages[-1])  # a rootfinder's derivatives do not depend on its guess
+    sol = rf(start, par_mx)
+    # the sensitivities by the implicit-function theorem at the solution: dY/dq = -G_Y^-1 G_q for
+    # q = (x, p, pd), of which only the end state's rows are wanted: those are -W^T G_q with
+    # G_Y^T W = E (E the unit columns of the end state), a solve for n columns instead of 2n + N_P + N_D
+    E = ca.DM.zeros(2 * n, n)
+    E[n:, :] = ca.DM.eye(n)
+    W = ca.solve(ca.jacobian(G, Y).T, E)
+    sens = ca.Function("sens", [Y, par], [-(W.T @ ca.jacobian(G, ca.vertcat(x, p, pd)))])
+    D = sens(sol, par_mx)
     xn = sol[n:]
     res = ca.norm_inf(Gf(sol, par_mx))
-    ip, idd = n + 2, n + 2 + N_P  # where p and pd start in par
-    return ca.Function("a4wd1_identify_step", [X, U, P, PD, PB, H],
-                       [xn, ca.densify(D[:, 0:n]), ca.densify(D[:, ip:ip + N_P]), ca.densify(D[:, idd:idd + N_D]), res],
-                       ["x", "u", "p", "pd", "pb", "h"], ["x_next", "A", "B_p", "B_pd", "residual"])
+    return ca.Function("a4wd1_identify_step" + ("_from" if guess else ""), [X, U, P, PD, PB, H] + ([Y0] if guess else []),
+                       [xn, ca.densify(D[:, 0:n]), ca.densify(D[:, n:n + N_P]), ca.densify(D[:, n + N_P:]), res],
+                       ["x", "u", "p", "pd", "pb", "h"] + (["Y0"] if guess else []),
+                       ["x_next", "A", "B_p", "B_pd", "residual"])
+
+
+def _sample_function(step: ca.Function, n: int) -> ca.Function:
+    """One sample of the log in :data:`SUBSTEPS` Radau steps of ``step``, carrying the chunk's
+    sensitivities along: ``(x, u, p, pd, pb, h, Sx, Sq) -> (x_next, A Sx, A Sq + B, residual)``
+    with A, B = [B_p, B_pd] the sample's Jacobians (``Sq`` those to the model's and the drive's
+    parameter vectors, n x (N_P + N_D)); ``residual`` is the worst of its steps'. What the fit's
+    loop calls once per sample, so the substeps' chaining runs in C."""
+    X, U, P, PD = ca.MX.sym("x", n), ca.MX.sym("u", 2), ca.MX.sym("p", N_P), ca.MX.sym("pd", N_D)
+    PB, H = ca.MX.sym("pb", 2), ca.MX.sym("h")
+    Sx, Sq = ca.MX.sym("Sx", n, n), ca.MX.sym("Sq", n, N_P + N_D)
+    x, res = X, ca.MX(0)
+    A_all, B_all = ca.MX.eye(n), ca.MX.zeros(n, N_P + N_D)
+    for _ in range(SUBSTEPS):
+        x, A, Bp, Bd, r = step(x, U, P, PD, PB, H / SUBSTEPS)
+        A_all, B_all = A @ A_all, A @ B_all + ca.horzcat(Bp, Bd)
+        res = ca.fmax(res, r)
+    return ca.Function("a4wd1_identify_sample", [X, U, P, PD, PB, H, Sx, Sq], [x, A_all @ Sx, A_all @ Sq + B_all, res],
+                       ["x", "u", "p", "pd", "pb", "h", "Sx", "Sq"], ["x_next", "Sx_next", "Sq_next", "residual"])
 
 
 def _step_key(inputs: str, friction: str = "regularized") -> str:
-    """What shapes the step's C: the committed functions (the manifest) and this module's source."""
+    """What shapes the step's C: the committed functions (the manifest), the two functions that
+    build it and the constants they read."""
     h = hashlib.sha256(f"identify-step\0{inputs}\0{friction}\0{casadi_version()}\0".encode())
     h.update(json.dumps(manifest()["files"], sort_keys=True).encode())
-    h.update(inspect.getsource(sys.modules[__name__]).encode())
+    for f in (_step_function, _sample_function):
+        h.update(inspect.getsource(f).encode())
+    h.update(repr((RADAU_A, PREDICTOR_STEPS, SUBSTEPS, N_P, N_D, N_X, DYNAMICS)).encode())
     return h.hexdigest()
 
 
 @cache
-def _native_step(inputs: str, friction: str = "regularized") -> NativeFunction:
-    """The step compiled to C (written and built on first use into the cache, about 15 s)."""
+def _native_step(inputs: str, friction: str = "regularized") -> tuple[NativeFunction, NativeFunction, NativeFunction]:
+    """The step, the step from a guess and the sample (:func:`_sample_function`) compiled to C
+    (written and built on first use into the cache, about 15 s)."""
     key = _step_key(inputs, friction)
     where = cache_dir() / f"a4wd1_identify_{inputs}_{friction}_{key[:16]}"
     src = where / "a4wd1_identify_step.c"
@@ -285,7 +328,10 @@ def _native_step(inputs: str, friction: str = "regularized") -> NativeFunction:
         tmp = Path(tempfile.mkdtemp(dir=where.parent, prefix=f".{where.name}."))
         try:
             gen = ca.CodeGenerator(src.stem, {"with_header": False})  # the file's name prefixes its symbols
-            gen.add(_step_function(inputs, friction))
+            step = _step_function(inputs, friction)
+            gen.add(step)
+            gen.add(_step_function(inputs, friction, guess=True))
+            gen.add(_sample_function(step, N_X[friction]))
             gen.generate(str(tmp) + "/")
             where.mkdir(exist_ok=True)
             os.replace(tmp / src.name, src)
@@ -293,8 +339,9 @@ def _native_step(inputs: str, friction: str = "regularized") -> NativeFunction:
             shutil.rmtree(tmp, ignore_errors=True)
     cflags = DERIVATIVE_CFLAGS + extra_cflags()
     digest = hashlib.sha256(src.read_bytes() + " ".join(cflags).encode()).hexdigest()
-    lib = build_library(src, where / f"a4wd1_identify_step_{digest[:16]}.so", cflags)
-    return NativeFunction(ctypes.CDLL(str(lib)), "a4wd1_identify_step")
+    lib = ctypes.CDLL(str(build_library(src, where / f"a4wd1_identify_step_{digest[:16]}.so", cflags)))
+    return (NativeFunction(lib, "a4wd1_identify_step"), NativeFunction(lib, "a4wd1_identify_step_from"),
+            NativeFunction(lib, "a4wd1_identify_sample"))
 
 
 class _Stepper:
@@ -305,21 +352,26 @@ class _Stepper:
         self.backend, self.n = backend, N_X[friction]
         self.pb = np.zeros(2) if pb is None else np.asarray(pb, dtype=float)
         if backend == "c":
-            self._nf = _native_step(inputs, friction)
+            self._nf, self._nf_from, self.sample = _native_step(inputs, friction)
             self._out = [np.empty(n) for n in self._nf.nnz_out]
         elif backend == "casadi":
-            self._f = _step_function(inputs, friction)
+            self._f, self._f_from = _step_function(inputs, friction), _step_function(inputs, friction, guess=True)
         else:
             raise InputError(f"backend = {backend!r}: expected 'c' or 'casadi'")
 
-    def _once(self, x: np.ndarray, u: np.ndarray, p: np.ndarray, pd: np.ndarray, h: float):
+    def _once(self, x: np.ndarray, u: np.ndarray, p: np.ndarray, pd: np.ndarray, h: float,
+              guess: np.ndarray | None = None):
         n = self.n
         if self.backend == "c":
-            self._nf([x, u, p, pd, self.pb, np.array([h])], self._out)
+            args = [x, u, p, pd, self.pb, np.array([h])]
+            if guess is None:
+                self._nf(args, self._out)
+            else:
+                self._nf_from(args + [guess], self._out)
             o = self._out
             return (o[0].copy(), o[1].reshape(n, n).T.copy(), o[2].reshape(N_P, n).T.copy(),
                     o[3].reshape(N_D, n).T.copy(), float(o[4][0]))  # CasADi's column-major layout
-        out = self._f(x, u, p, pd, self.pb, h)
+        out = self._f(x, u, p, pd, self.pb, h) if guess is None else self._f_from(x, u, p, pd, self.pb, h, guess)
         return (np.asarray(out[0]).ravel(), np.asarray(out[1]), np.asarray(out[2]), np.asarray(out[3]),
                 float(out[4]))
 
@@ -333,14 +385,58 @@ class _Stepper:
             return out
         return self._solve(x, u, p, pd, h, depth)
 
+    def run(self, x0: np.ndarray, U: np.ndarray, hs: np.ndarray, p: np.ndarray, pd: np.ndarray):
+        """The model from ``x0`` over the samples' commands ``U`` and periods ``hs``: the states
+        ``X`` (len(hs) + 1, n), their sensitivities to ``x0`` (``Sx``: n x n each) and to the
+        parameter vectors [p; pd] (``Sq``: n x (N_P + N_D) each), and the worst collocation
+        residual. On the C backend each sample is one call of the compiled sample function,
+        writing straight into the arrays (CasADi's column-major layout: the transposes); a
+        sample whose Newton solves do not all converge is taken again by :meth:`__call__`,
+        which halves its steps."""
+        n, m, N = self.n, N_P + N_D, len(hs)
+        X, SxT, SqT = np.empty((N + 1, n)), np.empty((N + 1, n, n)), np.empty((N + 1, m, n))
+        X[0], SxT[0], SqT[0] = x0, np.eye(n), 0.0
+        worst = 0.0
+        if self.backend == "c":
+            U, hs = np.ascontiguousarray(U, dtype=float), np.ascontiguousarray(hs, dtype=float)
+            res = np.empty(1)
+            f = self.sample
+            (ax, au, ap, apd, apb, ah, asx, asq), (bx, bsx, bsq, bres) = f.addresses(
+                [X[0], U[0], p, pd, self.pb, hs[:1], SxT[0], SqT[0]], [X[1], SxT[1], SqT[1], res])
+            for i in range(N):
+                f.call_at([ax + 8 * n * i, au + 16 * i, ap, apd, apb, ah + 8 * i, asx + 8 * n * n * i,
+                           asq + 8 * m * n * i], [bx + 8 * n * i, bsx + 8 * n * n * i, bsq + 8 * m * n * i, bres])
+                if res[0] <= STEP_TOLERANCE:
+                    worst = max(worst, float(res[0]))
+                    continue
+                x, A, Bp, Bd, r = self(X[i], U[i], p, pd, float(hs[i]))
+                X[i + 1], SxT[i + 1] = x, (A @ SxT[i].T).T
+                SqT[i + 1] = (A @ SqT[i].T + np.hstack([Bp, Bd])).T
+                worst = max(worst, r)
+        else:
+            for i in range(N):
+                x, A, Bp, Bd, r = self(X[i], U[i], p, pd, float(hs[i]))
+                X[i + 1], SxT[i + 1] = x, (A @ SxT[i].T).T
+                SqT[i + 1] = (A @ SqT[i].T + np.hstack([Bp, Bd])).T
+                worst = max(worst, r)
+        return X, SxT.transpose(0, 2, 1), SqT.transpose(0, 2, 1), worst
+
     def _solve(self, x: np.ndarray, u: np.ndarray, p: np.ndarray, pd: np.ndarray, h: float, depth: int = 0):
-        """One Radau step over ``h``; where Newton's method does not converge, two halves
-        (recursively, down to h / 2^MAX_HALVINGS), their Jacobians chained."""
+        """One Radau step over ``h``. Where Newton's method does not converge from the
+        predictor, two halves (recursively, down to h / 2^MAX_HALVINGS) give it a closer start,
+        the stages' states interpolated on their path, and the step over ``h`` is solved again
+        from there: the result is the same discretization wherever the predictor's start
+        suffices, so the fit's cost does not jump where it stops sufficing. Only where that too
+        fails, the halves are the step, their Jacobians chained."""
         out = self._once(x, u, p, pd, h)
         if out[4] <= STEP_TOLERANCE or depth >= MAX_HALVINGS:
             return out
         x1, A1, Bp1, Bd1, r1 = self._solve(x, u, p, pd, 0.5 * h, depth + 1)
         x2, A2, Bp2, Bd2, r2 = self._solve(x1, u, p, pd, 0.5 * h, depth + 1)
+        # the quadratic through x(0), x(h/2), x(h) at the first stage's time, h/3
+        again = self._once(x, u, p, pd, h, np.r_[(2.0 * x + 8.0 * x1 - x2) / 9.0, x2])
+        if again[4] <= STEP_TOLERANCE:
+            return again
         return x2, A2 @ A1, A2 @ Bp1 + Bp2, A2 @ Bd1 + Bd2, max(r1, r2)
 
 
@@ -440,6 +536,17 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
         return _multi_start(log, starts, dict(model=model, free=free, params=params, drive=drive, sensors=sensors,
                                               chunk=chunk, loss=loss, max_iter=max_iter, backend=backend,
                                               at_truth=at_truth, friction=friction, bristle=bristle))
+    # the fit's matrices are small, and BLAS threads left spinning after one of them take the
+    # cores from the threads that step the model: BLAS runs on one thread here
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _identify(log, model, free, params, drive, sensors, chunk, loss, max_iter, backend, at_truth, friction,
+                         bristle)
+
+
+def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: SkidSteerParams | None,
+              drive: DriveParams | None, sensors: SensorSpec | None, chunk: float, loss: str, max_iter: int,
+              backend: str, at_truth: bool, friction: str, bristle: BristleParams | None) -> Identification:
+    """:func:`identify` from one start."""
     t_start = time.perf_counter()
     if model not in MODELS:
         raise InputError(f"model = {model!r}: identify fits {', '.join(MODELS)}")
@@ -517,37 +624,26 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
     nw = nx + nz + n_seg
     iz, ib = nx, nx + nz
 
-    def run_chunk(stepper: _Stepper, j: int, x0: np.ndarray, p: np.ndarray, pd: np.ndarray, Dp: np.ndarray,
-                  Dd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    U_log, h_log = np.ascontiguousarray(log.u, dtype=float), np.diff(log.t)
+
+    def run_chunk(stepper: _Stepper, j: int, x0: np.ndarray, p: np.ndarray, pd: np.ndarray,
+                  D: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         c = chunks[j]
-        n_steps = c.b - c.a
-        X = np.empty((n_steps + 1, nxs))
-        Sx = np.empty((n_steps + 1, nxs, nxs))
-        Sz = np.empty((n_steps + 1, nxs, nz))
-        X[0] = x = x0
-        Sx[0], Sz[0] = np.eye(nxs), 0.0
-        worst = 0.0
-        for i in range(n_steps):
-            k = c.a + i
-            x, A, Bp, Bd, res = stepper(x, log.u[k], p, pd, float(log.t[k + 1] - log.t[k]))
-            worst = max(worst, res)
-            if not math.isfinite(float(x.sum())):
-                raise SimulationError(f"identify: the model's state is not finite at t = {log.t[k + 1]:.4g} s "
-                                      "(parameters far from the robot's?)")
-            X[i + 1] = x
-            Sx[i + 1] = A @ Sx[i]
-            Sz[i + 1] = A @ Sz[i] + Bp @ Dp + Bd @ Dd
-        return X, Sx, Sz, worst
+        X, Sx, Sq, worst = stepper.run(x0, U_log[c.a:c.b], h_log[c.a:c.b], p, pd)
+        bad = np.flatnonzero(~np.isfinite(X).all(axis=1))
+        if bad.size:
+            raise SimulationError(f"identify: the model's state is not finite at t = {log.t[c.a + bad[0]]:.4g} s "
+                                  "(parameters far from the robot's?)")
+        return X, Sx, Sq @ D, worst
 
     def simulate(S: np.ndarray, z: np.ndarray, sens: bool = True):
         """Each chunk's states at its samples and their sensitivities to [s_j, z], on
         :data:`THREADS` threads (the compiled step releases the interpreter's lock)."""
         p, pd, D = full(z)
-        Dp, Dd = D[:N_P], D[N_P:]
         parts = [range(w, len(chunks), len(steppers)) for w in range(len(steppers))]
 
         def work(w: int) -> list[tuple[int, tuple]]:
-            return [(j, run_chunk(steppers[w], j, S[j], p, pd, Dp, Dd)) for j in parts[w]]
+            return [(j, run_chunk(steppers[w], j, np.ascontiguousarray(S[j]), p, pd, D)) for j in parts[w]]
 
         if len(steppers) > 1:
             with ThreadPoolExecutor(len(steppers)) as pool:
@@ -558,71 +654,79 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
         out = [(X, Sx, Sz) for _, (X, Sx, Sz, _) in done]
         return out, max(r[1][3] for r in done)
 
+    fix_k = np.array([k for k, _ in fixes], dtype=int)  # the fixes in the order of their samples
+    fix_row = np.array([row for _, row in fixes], dtype=int)
+    order = np.argsort(fix_k, kind="stable")
+    fix_k, fix_row = fix_k[order], fix_row[order]
+
     def residuals(sim, bias, sigma, weights=None, jac=False):
         """The sensors' residuals: their weighted sum of squares, its Gauss-Newton matrix and
-        gradient (when ``jac``), each channel's raw residuals and each chunk's residuals scaled
-        by their channels' figures (before the weights)."""
+        gradient (when ``jac``), each channel's raw residuals ``(times, values)`` and each
+        chunk's residuals scaled by their channels' figures (before the weights)."""
         cost = 0.0
         H = np.zeros((nw, nw)) if jac else None
         g = np.zeros(nw) if jac else None
-        raw: dict[str, list] = {c: [] for c in CHANNELS}
+        parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {c: [] for c in CHANNELS}
         scaled = []
+        s_pose = np.array([sigma["pose_xy"], sigma["pose_xy"], sigma["pose_theta"]])
         for j, (c, (X, Sx, Sz)) in enumerate(zip(chunks, sim)):
-            rows = range(c.a, c.b + 1 if c.last else c.b)
-            r_list, J_list = [], []
-            for k in rows:
-                i = k - c.a
-                x = X[i]
-                # encoders
-                e = x[3:5] - enc[k]
-                r_list += list(e / sigma["encoder"])
-                raw["encoder"] += [(log.t[k], v) for v in e]
-                # gyro
-                gy = x[7] + bias[c.seg] - log.gyro[k]
-                r_list.append(gy / sigma["gyro"])
-                raw["gyro"].append((log.t[k], gy))
-                sel = [(3, sigma["encoder"]), (4, sigma["encoder"]), (7, sigma["gyro"])]
-                fx = fix_at.get(k, [])
-                for row in fx:
-                    d = x[0:3] - log.pose[row]
-                    d[2] = _wrap(np.array([d[2]]))[0]
-                    r_list += [d[0] / sigma["pose_xy"], d[1] / sigma["pose_xy"], d[2] / sigma["pose_theta"]]
-                    raw["pose_xy"] += [(log.t[k], d[0]), (log.t[k], d[1])]
-                    raw["pose_theta"].append((log.t[k], d[2]))
-                    sel += [(0, sigma["pose_xy"]), (1, sigma["pose_xy"]), (2, sigma["pose_theta"])]
-                if jac:
-                    for m, (row_i, sg) in enumerate(sel):
-                        Jr = np.zeros(nxs + nz + 1)
-                        Jr[:nxs] = Sx[i][row_i] / sg
-                        Jr[nxs:nxs + nz] = Sz[i][row_i] / sg
-                        if row_i == 7 and m == 2:
-                            Jr[-1] = 1.0 / sg
-                        J_list.append(Jr)
-            r = np.asarray(r_list)
+            ks = np.arange(c.a, c.b + 1 if c.last else c.b)
+            i = ks - c.a
+            e = X[i, 3:5] - enc[ks]  # the encoders
+            gy = X[i, 7] + bias[c.seg] - log.gyro[ks]  # the gyro
+            f0, f1 = np.searchsorted(fix_k, [ks[0], ks[-1] + 1])
+            fi, frow = fix_k[f0:f1] - c.a, fix_row[f0:f1]  # the fixes taken in the chunk
+            d = X[fi, 0:3] - log.pose[frow]
+            d[:, 2] = _wrap(d[:, 2])
+            tk, tf = log.t[ks], log.t[fi + c.a]
+            parts["encoder"].append((np.repeat(tk, 2), e.ravel()))
+            parts["gyro"].append((tk, gy))
+            parts["pose_xy"].append((np.repeat(tf, 2), d[:, :2].ravel()))
+            parts["pose_theta"].append((tf, d[:, 2]))
+            r = np.concatenate([e.ravel() / sigma["encoder"], gy / sigma["gyro"], (d / s_pose).ravel()])
             scaled.append(r)
             wv = np.ones_like(r) if weights is None else weights[j]
             cost += float(np.sum(wv * r * r))
             if jac:
-                Jl = np.asarray(J_list) * np.sqrt(wv)[:, None]
-                rl = r * np.sqrt(wv)
+                n_e, n_g, n_f = 2 * len(i), len(i), 3 * len(fi)
+                Jl = np.zeros((n_e + n_g + n_f, nxs + nz + 1))
+                Jl[:n_e, :nxs] = Sx[i][:, 3:5, :].reshape(n_e, nxs) / sigma["encoder"]
+                Jl[:n_e, nxs:nxs + nz] = Sz[i][:, 3:5, :].reshape(n_e, nz) / sigma["encoder"]
+                Jl[n_e:n_e + n_g, :nxs] = Sx[i, 7, :] / sigma["gyro"]
+                Jl[n_e:n_e + n_g, nxs:nxs + nz] = Sz[i, 7, :] / sigma["gyro"]
+                Jl[n_e:n_e + n_g, -1] = 1.0 / sigma["gyro"]
+                sp = np.tile(s_pose, len(fi))[:, None]
+                Jl[n_e + n_g:, :nxs] = Sx[fi][:, 0:3, :].reshape(n_f, nxs) / sp
+                Jl[n_e + n_g:, nxs:nxs + nz] = Sz[fi][:, 0:3, :].reshape(n_f, nz) / sp
+                sw = np.sqrt(wv)
+                Jl *= sw[:, None]
+                rl = r * sw
                 cols = np.r_[np.arange(nxs * j, nxs * j + nxs), iz + np.arange(nz), ib + c.seg]
                 H[np.ix_(cols, cols)] += Jl.T @ Jl
                 g[cols] += Jl.T @ rl
+        raw = {c: (np.concatenate([t for t, _ in parts[c]]), np.concatenate([v for _, v in parts[c]]))
+               for c in CHANNELS}
         return cost, H, g, raw, scaled
 
-    def continuity(sim, S, jac=False):
-        rows = [j for j, c in enumerate(chunks) if not c.last]
-        cvec = np.zeros(nxs * len(rows))
-        C = np.zeros((nxs * len(rows), nw)) if jac else None
-        for m, j in enumerate(rows):
+    def continuity(sim, S, sigma_c, H=None, g=None) -> float:
+        """The intervals' end-state defects (each end state against the next interval's start)
+        as process noise of the figures ``sigma_c``: their sum of squares, and their part of the
+        Gauss-Newton matrix and gradient added into ``H`` and ``g`` where given, block by block
+        (each defect depends on its two intervals' starts and the parameters only)."""
+        total = 0.0
+        eye = np.eye(nxs)
+        for j, c in enumerate(chunks):
+            if c.last:
+                continue
             X, Sx, Sz = sim[j]
-            a, b = nxs * m, nxs * (m + 1)
-            cvec[a:b] = X[-1] - S[j + 1]
-            if jac:
-                C[a:b, nxs * j:nxs * (j + 1)] = Sx[-1]
-                C[a:b, iz:iz + nz] = Sz[-1]
-                C[a:b, nxs * (j + 1):nxs * (j + 2)] = -np.eye(nxs)
-        return cvec, C
+            r = (X[-1] - S[j + 1]) / sigma_c
+            total += float(r @ r)
+            if H is not None:
+                B = np.hstack([Sx[-1], -eye, Sz[-1]]) / sigma_c[:, None]
+                cols = np.r_[np.arange(nxs * j, nxs * (j + 2)), iz + np.arange(nz)]
+                H[np.ix_(cols, cols)] += B.T @ B
+                g[cols] += B.T @ r
+        return total
 
     def huber_weights(sim, bias, sigma):
         """Each chunk's Huber weights: 1 within three of its channel's figure, falling as 3 / |r| beyond."""
@@ -643,14 +747,7 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
         end-state defects as process noise), with its Gauss-Newton matrix and gradient."""
         cost, H, g, raw, _ = residuals(sim, bias, sigma, weights, jac=jac)
         if coupled:
-            cvec, C = continuity(sim, S, jac=jac)
-            wc = np.tile(1.0 / sigma_c, cvec.size // nxs)
-            rc = cvec * wc
-            cost += float(rc @ rc)
-            if jac:
-                Cw = C * wc[:, None]
-                H += Cw.T @ Cw
-                g += Cw.T @ rc
+            cost += continuity(sim, S, sigma_c, H, g)
         elif jac:
             H[iz:iz + nz, iz:iz + nz] += 1e12 * np.eye(nz)  # the parameters held
         # a weak prior on the free parameters (one standard deviation: a factor e, or PRIOR_SPREAD
@@ -661,10 +758,14 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
             g[iz:iz + nz] += z / PRIOR_SPREAD**2
         return cost, H, g, raw
 
-    def gauss_newton(coupled: bool, weights: Any, sigma: dict[str, float], sigma_c: np.ndarray, limit: int) -> int:
+    def gauss_newton(coupled: bool, weights: Any, sigma: dict[str, float], sigma_c: np.ndarray, limit: int,
+                     rtol: float) -> int:
         """Levenberg-Marquardt steps: ``coupled``, the whole problem; else each interval on its
         own with the parameters held (the start: the estimator's states made consistent with
-        the model and the data, interval by interval)."""
+        the model and the data, interval by interval). A taken step relaxes the damping by the
+        ratio of the actual to the predicted decrease (Nielsen's rule, by :data:`LM_DOWN` at
+        most), a refused one multiplies it by :data:`LM_UP`; the steps end when one lowers the
+        cost by less than ``rtol`` of it."""
         done = 0
         for _ in range(limit):
             done += 1
@@ -678,25 +779,30 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
                     dw = np.linalg.solve(Hd, -g)
                 except np.linalg.LinAlgError:
                     dw = np.linalg.lstsq(Hd, -g, rcond=None)[0]
+                if not coupled:
+                    dw[iz:iz + nz] = 0.0
                 S_new = S + dw[:nx].reshape(-1, nxs)
-                z_new = z + dw[iz:iz + nz] if coupled else z
+                z_new = z + dw[iz:iz + nz]
                 b_new = bias + dw[ib:]
+                # the decrease the linearized residuals predict (the cost is their sum of squares)
+                predicted = -(2.0 * float(g @ dw) + float(dw @ H @ dw))
                 if np.any(np.abs(z_new) > 5.0):  # a factor e^5 from the start: refused
-                    state["lam"] = lam * 10.0
+                    state["lam"] = lam * LM_UP
                     continue
                 try:
                     sim_new, worst_new = simulate(S_new, z_new, True)
                 except SimulationError:
-                    state["lam"] = lam * 10.0
+                    state["lam"] = lam * LM_UP
                     continue
                 cost_new = objective(sim_new, S_new, z_new, b_new, sigma, sigma_c, weights, coupled, False)[0]
                 if cost_new <= cost and worst_new <= STEP_TOLERANCE:
                     accepted = True
+                    rho = (cost - cost_new) / predicted if predicted > 0 else 0.0
                     state.update(S=S_new, z=z_new, bias=b_new, sim=sim_new, worst=worst_new,
-                                 lam=max(lam / 10.0, 1e-9))
+                                 lam=max(lam * max(LM_DOWN, 1.0 - (2.0 * rho - 1.0) ** 3), 1e-9))
                     break
-                state["lam"] = lam * 10.0
-            if not accepted or (cost - cost_new) <= 1e-5 * max(cost, 1.0):
+                state["lam"] = lam * LM_UP
+            if not accepted or (cost - cost_new) <= rtol * max(cost, 1.0):
                 break
         return done
 
@@ -708,18 +814,21 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
         sim, worst = simulate(S, z)
         state.update(S=S, sim=sim, worst=worst)
         sigma = dict(sigma0)
-    iterations = 0 if at_truth else gauss_newton(False, weights, sigma, sigma_c, 4)
+    iterations = 0 if at_truth else gauss_newton(False, weights, sigma, sigma_c, 4, ROUND_RTOL)
     for _round in range(0 if at_truth else 4):  # the noise figures re-estimated from the residuals until they settle
-        iterations += gauss_newton(True, weights, sigma, sigma_c, max_iter)
+        iterations += gauss_newton(True, weights, sigma, sigma_c, max_iter, ROUND_RTOL)
         S, z, bias, sim, worst = state["S"], state["z"], state["bias"], state["sim"], state["worst"]
         raw = residuals(sim, bias, sigma, weights)[3]
-        new_sigma = {c: max(sigma0[c], float(np.sqrt(np.mean(np.square([v for _, v in raw[c]])))))
-                     if raw[c] else sigma[c] for c in CHANNELS}
+        new_sigma = {c: max(sigma0[c], float(np.sqrt(np.mean(np.square(raw[c][1])))))
+                     if raw[c][1].size else sigma[c] for c in CHANNELS}
         settled = all(abs(new_sigma[c] / sigma[c] - 1.0) < 0.2 for c in CHANNELS)
         sigma = new_sigma
         weights = huber_weights(sim, bias, sigma)
         if settled:
             break
+    if not at_truth:  # the last round on the settled figures, to the final tolerance
+        iterations += gauss_newton(True, weights, sigma, sigma_c, max_iter, FINAL_RTOL)
+        S, z, bias, sim, worst = state["S"], state["z"], state["bias"], state["sim"], state["worst"]
     if worst > STEP_TOLERANCE:
         raise SimulationError(f"identify: a model step did not converge (collocation residual {worst:.3g}); "
                               "the log's sample period may be too long for the model")
@@ -758,6 +867,18 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
         v = float(fit_all[names.index("k_t")] / fit_all[names.index("R")])
         s = math.sqrt(max(float(grad @ cov_z @ grad), 0.0))
         derived["k_t/R"] = (v, v * math.exp(-1.96 * s), v * math.exp(1.96 * s))
+    yaw_from = ("I_c", "m_w", "a", "L", "I_wz", "m_m", "f_G")
+    if any(n in free for n in yaw_from):
+        # the robot's yaw inertia about G (what turning the robot sees, SkidSteerParams.yaw_inertia):
+        # with d free the log fixes it and not I_c alone, which is about 1 % of it
+        def yaw(v: np.ndarray) -> float:
+            q = dict(zip(names, v))
+            return q["I_c"] + 4 * q["m_w"] * (q["a"] ** 2 + (q["L"] / 2) ** 2) + 4 * q["I_wz"] + q["m_m"] * q["f_G"] ** 2
+
+        v_yaw = yaw(fit_all)
+        grad = np.array([(yaw(fit_all + 1e-6 * Dz) - yaw(fit_all - 1e-6 * Dz)) / 2e-6 for Dz in D.T])
+        s = math.sqrt(max(float(grad @ cov_z @ grad), 0.0))
+        derived["yaw_inertia"] = (v_yaw, v_yaw - 1.96 * s, v_yaw + 1.96 * s)
     # the fitted parameter objects (the tie of k_e to k_t is in fit_all already)
     try:
         new_params = SkidSteerParams.from_vector(p_fit)
@@ -768,9 +889,8 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
     states = np.full((log.n, 10), np.nan)
     for c, (X, _, _) in zip(chunks, sim):
         states[c.a:c.b + 1] = X[:, :10]
-    rms = {c: float(np.sqrt(np.mean(np.square([v for _, v in raw[c]])))) if raw[c] else float("nan")
-           for c in CHANNELS}
-    res_arrays = {c: (np.array([t for t, _ in raw[c]]), np.array([v for _, v in raw[c]])) for c in CHANNELS}
+    rms = {c: float(np.sqrt(np.mean(np.square(raw[c][1])))) if raw[c][1].size else float("nan") for c in CHANNELS}
+    res_arrays = raw
     return Identification(new_params, new_drive, free, estimate, start, ci95, std, corr, rms, unident, report,
                           derived, bias.tolist(), iterations, time.perf_counter() - t_start, log.t.copy(), states,
                           res_arrays)

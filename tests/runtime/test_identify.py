@@ -109,13 +109,15 @@ def test_csv_and_mcap_give_the_same_fit(robot, model_log, tmp_path):
 
 def test_recovers_the_model_robot_with_stiction(robot):
     """4 s of the multisine on the model with stiction (the bristle law, its preset constants),
-    fitted with ``friction="bristle"`` (the tread deflections part of each interval's start): mu
-    and the motor constants to 1 %, each interval holding the truth; the residuals the sensors'
-    noise."""
+    fitted with ``friction="bristle"`` (the tread deflections part of each interval's start) from
+    three starts of mu, as the docs advise for stiction (its fit has several minima): mu and the
+    motor constants to 1 %, each interval holding the truth; the residuals the sensors' noise."""
     log = run_plan("bristle", robot, multisine_plan(4.0, seed=2))
     free = ("mu", "k_t", "R")
     p0, d0 = measured(robot, free)
-    est = identify(log, free=free, params=p0, drive=d0, friction="bristle")
+    est = identify(log, free=free, params=p0, drive=d0, friction="bristle",
+                   starts=[{"mu": 0.4}, {"mu": 0.7}, {"mu": 1.0}])
+    assert len(est.starts) == 3
     truth = {"mu": robot.params.mu, "k_t": robot.drive.k_t, "R": robot.drive.R}
     for n in free:
         lo, hi = est.ci95[n]
@@ -248,3 +250,35 @@ def test_radau_step_follows_the_model(robot):
         x = step(x, log.u[k], p, pd, 0.01)[0]
     assert np.max(np.abs(x[:3] - log.truth[-1, :3])) < 5e-5
     assert np.max(np.abs(x[3:5] - log.truth[-1, 3:5])) < 5e-4
+
+
+def test_the_yaw_inertia_comes_with_its_interval(robot, model_log):
+    """With I_c and d free the fit reports the robot's yaw inertia about G (what turning sees)
+    with a 95 % interval: it holds the truth, and is within 2 % of it."""
+    free = ("mu", "I_c", "d")
+    p0, d0 = measured(robot, free)
+    est = identify(model_log, free=free, params=p0, drive=d0)
+    v, lo, hi = est.derived["yaw_inertia"]
+    truth = robot.params.yaw_inertia
+    assert v == pytest.approx(est.params.yaw_inertia, rel=1e-12)
+    assert lo < truth < hi, (lo, truth, hi)
+    assert abs(v / truth - 1) < 0.02
+    assert abs(p0.yaw_inertia / truth - 1) > 0.002  # the start was off (by I_c alone)
+    assert "yaw_inertia (derived)" in est.markdown()
+
+
+def test_the_study_sums_up_against_the_acceptance_figures():
+    from a4wd1_codegen.studies.identification import StudyRow, acceptance_markdown
+
+    def row(seed, mu_err, d_err, covered_mu, track):
+        return StudyRow(seed, {}, {}, {}, {"mu": mu_err, "d": d_err, "yaw_inertia": 0.05, "k_t/R": 0.01},
+                        {"mu": covered_mu, "d": True, "yaw_inertia": True, "k_t/R": False}, 10.0 * seed, track, [])
+
+    rows = [row(1, 0.05, 0.004, True, {"identified": 5.0, "true": 4.5, "preset": 6.0}),
+            row(2, -0.2, -0.02, False, {"identified": 7.0, "true": 5.0, "preset": 6.0})]
+    text = "\n".join(acceptance_markdown(rows))
+    assert "| mu | 10 % | 1 of 2 | -20.00 % | 1 of 2 |" in text
+    assert "| d | 1 cm | 1 of 2 | -2.00 cm | 2 of 2 |" in text
+    assert "hold the truth in 5 of 8 (robot, figure) pairs (62 %)" in text
+    assert "The slowest fit took 20 s" in text
+    assert "within 20 % of the true ones' max |e| on 1 of 2 robots, better than the presets' on 1 of 2" in text

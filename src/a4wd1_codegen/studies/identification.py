@@ -273,6 +273,10 @@ def study_robot(seed: int, plan: Plan, free: Sequence[str] = DEFAULT_FREE, track
         lo, hi = est.ci95[n]
         covered[n] = bool(lo <= t <= hi)
     errors["yaw_inertia"] = (est.params.yaw_inertia - robot.params.yaw_inertia) / robot.params.yaw_inertia
+    if "yaw_inertia" in est.derived:
+        _, lo, hi = est.derived["yaw_inertia"]
+        covered["yaw_inertia"] = bool(lo <= robot.params.yaw_inertia <= hi)
+        truth["yaw_inertia"] = robot.params.yaw_inertia
     if "k_t/R" in est.derived:
         v, lo, hi = est.derived["k_t/R"]
         t = robot.drive.k_t / robot.drive.R
@@ -302,7 +306,41 @@ def study_markdown(rows: list[StudyRow], free: Sequence[str], plan: Plan, naive:
         tr = r.tracking
         trk = " / ".join(f"{tr[k]:.2f}" for k in ("identified", "true", "preset")) if tr else ""
         lines.append(f"| {r.seed} | " + " | ".join(errs) + f" | {r.seconds:.0f} | {trk} |")
+    if len(rows) > 1:
+        lines += ["", *acceptance_markdown(rows)]
     return "\n".join(lines) + "\n"
+
+
+#: the acceptance figures: each estimate's bound (relative, or in metres for d)
+ACCEPTANCE = {"mu": 0.10, "d": 0.01, "yaw_inertia": 0.20, "k_t/R": 0.10}
+
+
+def acceptance_markdown(rows: list[StudyRow]) -> list[str]:
+    """The summary over the robots: how many land within each acceptance bound, how often the
+    95 % intervals of those figures hold the truth, the slowest fit, and the tracking."""
+    out = ["| figure | bound | within | worst | interval holds the truth |", "|---|---|---|---|---|"]
+    pairs = held = 0
+    for n, bound in ACCEPTANCE.items():
+        errs = [r.errors[n] for r in rows if n in r.errors]
+        cov = [r.covered[n] for r in rows if n in r.covered]
+        if not errs:
+            continue
+        pairs, held = pairs + len(cov), held + sum(cov)
+        unit = "cm" if n in ADDITIVE else "%"
+        scale = 1e2
+        worst = max(errs, key=abs)
+        out.append(f"| {n} | {scale * bound:g} {unit} | {sum(abs(e) <= bound for e in errs)} of {len(errs)} | "
+                   f"{scale * worst:+.2f} {unit} | {sum(cov)} of {len(cov)} |")
+    if pairs:
+        out += ["", f"The 95 % intervals of these figures hold the truth in {held} of {pairs} (robot, figure) "
+                    f"pairs ({100.0 * held / pairs:.0f} %). The slowest fit took {max(r.seconds for r in rows):.0f} s."]
+    tracked = [r.tracking for r in rows if r.tracking]
+    if tracked:
+        near = sum(t["identified"] <= 1.2 * t["true"] for t in tracked)
+        better = sum(t["identified"] < t["preset"] for t in tracked)
+        out += ["", f"Test 2 on the identified parameters: within 20 % of the true ones' max |e| on {near} of "
+                    f"{len(tracked)} robots, better than the presets' on {better} of {len(tracked)}."]
+    return out
 
 
 #: the files of an identification report
