@@ -119,6 +119,9 @@ ROUND_RTOL = 1e-3
 FINAL_RTOL = 1e-6
 #: the damping's growth on a refused step, and the least factor it shrinks by on a taken one
 LM_UP, LM_DOWN = 10.0, 1.0 / 3.0
+#: the intervals' robust (sandwich) covariance takes the log's parts in clusters of this many
+#: shooting intervals (2 s of 0.5 s intervals), where it holds at least MIN_CLUSTERS of them
+CLUSTER, MIN_CLUSTERS = 4, 10
 #: the friction laws the fit steps: the regularized Coulomb law (the state of 10) or the bristle
 #: law with stiction (``forward_dynamics*_bristle``: the state and each wheel's tread deflection, 18)
 FRICTIONS = ("regularized", "bristle")
@@ -192,6 +195,13 @@ class Identification:
     residuals: dict[str, tuple[np.ndarray, np.ndarray]] = field(repr=False, default_factory=dict)
     #: with several starts: each start's values and its fit's :meth:`misfit`, the kept one first
     starts: list[tuple[dict[str, float], float]] = field(default_factory=list)
+    #: each channel's residual correlation time in samples (1: white), by which its noise
+    #: figure's variance was widened for the intervals
+    correlation_time: dict[str, float] = field(default_factory=dict)
+    #: how the intervals were taken: "fisher" (the Fisher information, each channel's noise
+    #: widened by its correlation time) or "fisher+sandwich" (in each direction the wider of that
+    #: and the cluster-robust sandwich, where the log holds enough 2 s parts for it)
+    interval_method: str = "fisher"
 
     def misfit(self) -> float:
         """The fit's negative log-likelihood with each channel's noise at its residuals' RMS, up to
@@ -213,9 +223,10 @@ class Identification:
             lines.append(f"| {n} | {s:.5g} | {e:.5g}{flag} | [{lo:.5g}, {hi:.5g}] | {unit} |")
         for n, (v, lo, hi) in self.derived.items():
             lines.append(f"| {n} (derived) | | {v:.5g} | [{lo:.5g}, {hi:.5g}] | |")
-        lines += ["", "| channel | residual RMS |", "|---|---|"]
+        lines += ["", "| channel | residual RMS | correlation time [samples] |", "|---|---|---|"]
         units = {"encoder": "rad", "gyro": "rad/s", "pose_xy": "m", "pose_theta": "rad"}
-        lines += [f"| {c} | {v:.3g} {units[c]} |" for c, v in self.residual_rms.items()]
+        lines += [f"| {c} | {v:.3g} {units[c]} | {self.correlation_time.get(c, float('nan')):.3g} |"
+                  for c, v in self.residual_rms.items()]
         idf = self.identifiability
         lines += ["", f"Fisher information of the free parameters (each scaled by its value): rank "
                       f"{idf['rank']} of {len(self.free)}, condition {idf['condition']:.3g}.", ""]
@@ -659,10 +670,12 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
     order = np.argsort(fix_k, kind="stable")
     fix_k, fix_row = fix_k[order], fix_row[order]
 
-    def residuals(sim, bias, sigma, weights=None, jac=False):
+    def residuals(sim, bias, sigma, weights=None, jac=False, scores=None):
         """The sensors' residuals: their weighted sum of squares, its Gauss-Newton matrix and
         gradient (when ``jac``), each channel's raw residuals ``(times, values)`` and each
-        chunk's residuals scaled by their channels' figures (before the weights)."""
+        chunk's residuals scaled by their channels' figures (before the weights). ``scores``,
+        a list: each chunk's part of the gradient is appended to it, as ``(chunk, columns,
+        values)``."""
         cost = 0.0
         H = np.zeros((nw, nw)) if jac else None
         g = np.zeros(nw) if jac else None
@@ -703,12 +716,15 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
                 rl = r * sw
                 cols = np.r_[np.arange(nxs * j, nxs * j + nxs), iz + np.arange(nz), ib + c.seg]
                 H[np.ix_(cols, cols)] += Jl.T @ Jl
-                g[cols] += Jl.T @ rl
+                gj = Jl.T @ rl
+                g[cols] += gj
+                if scores is not None:
+                    scores.append((j, cols, gj))
         raw = {c: (np.concatenate([t for t, _ in parts[c]]), np.concatenate([v for _, v in parts[c]]))
                for c in CHANNELS}
         return cost, H, g, raw, scaled
 
-    def continuity(sim, S, sigma_c, H=None, g=None) -> float:
+    def continuity(sim, S, sigma_c, H=None, g=None, scores=None) -> float:
         """The intervals' end-state defects (each end state against the next interval's start)
         as process noise of the figures ``sigma_c``: their sum of squares, and their part of the
         Gauss-Newton matrix and gradient added into ``H`` and ``g`` where given, block by block
@@ -725,7 +741,10 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
                 B = np.hstack([Sx[-1], -eye, Sz[-1]]) / sigma_c[:, None]
                 cols = np.r_[np.arange(nxs * j, nxs * (j + 2)), iz + np.arange(nz)]
                 H[np.ix_(cols, cols)] += B.T @ B
-                g[cols] += B.T @ r
+                gj = B.T @ r
+                g[cols] += gj
+                if scores is not None:
+                    scores.append((j, cols, gj))
         return total
 
     def huber_weights(sim, bias, sigma):
@@ -742,12 +761,13 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
     state = {"S": S, "z": z, "bias": bias, "sim": sim, "worst": worst, "lam": 1e-3}
 
     def objective(sim: list, S: np.ndarray, z: np.ndarray, bias: np.ndarray, sigma: dict[str, float],
-                  sigma_c: np.ndarray, weights: Any, coupled: bool, jac: bool):
+                  sigma_c: np.ndarray, weights: Any, coupled: bool, jac: bool, scores: list | None = None):
         """The weighted sum of squares (the sensors' residuals and, ``coupled``, the intervals'
-        end-state defects as process noise), with its Gauss-Newton matrix and gradient."""
-        cost, H, g, raw, _ = residuals(sim, bias, sigma, weights, jac=jac)
+        end-state defects as process noise), with its Gauss-Newton matrix and gradient (and
+        each chunk's parts of that in ``scores``, as :func:`residuals` gives them)."""
+        cost, H, g, raw, _ = residuals(sim, bias, sigma, weights, jac=jac, scores=scores)
         if coupled:
-            cost += continuity(sim, S, sigma_c, H, g)
+            cost += continuity(sim, S, sigma_c, H, g, scores)
         elif jac:
             H[iz:iz + nz, iz:iz + nz] += 1e12 * np.eye(nz)  # the parameters held
         # a weak prior on the free parameters (one standard deviation: a factor e, or PRIOR_SPREAD
@@ -834,9 +854,34 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
                               "the log's sample period may be too long for the model")
 
     # the covariance at the estimate: the inverse of the Gauss-Newton matrix (the Fisher
-    # information), its block of the free parameters
-    cost, H, g, raw = objective(sim, S, z, bias, sigma, sigma_c, weights, True, True)
-    cov_z = np.linalg.pinv(H, rcond=1e-14, hermitian=True)[iz:iz + nz, iz:iz + nz]
+    # information), its block of the free parameters. A model that does not fit the robot
+    # exactly leaves residuals that are not white: each channel's noise figure is widened by the
+    # square root of its residuals' correlation time (in samples), so its information counts
+    # the independent samples it holds, not all of them (at the truth the noise is the
+    # sensors' own, white)
+    raw = residuals(sim, bias, sigma, weights)[3]
+    corr_time = {c: 1.0 if at_truth else _correlation_time(raw[c][1], 2 if c in ("encoder", "pose_xy") else 1)
+                 for c in CHANNELS}
+    sigma_eff = {c: sigma[c] * math.sqrt(corr_time[c]) for c in CHANNELS}
+    cost, H, g, raw = objective(sim, S, z, bias, sigma_eff, sigma_c, weights, True, True)
+    H_inv = np.linalg.pinv(H, rcond=1e-14, hermitian=True)
+    cov_z = H_inv[iz:iz + nz, iz:iz + nz]
+    # ... and where the log holds enough of them, the spread of its parts' pulls on the
+    # parameters (the cluster-robust "sandwich", clusters of CLUSTER chunks): a mismatch that
+    # pulls one part of the log one way and another part another way widens the intervals,
+    # which no noise figure describes
+    n_clusters = -(-len(chunks) // CLUSTER)
+    robust = not at_truth and n_clusters >= MIN_CLUSTERS
+    if robust:
+        scores: list = []
+        _, H0, _, _ = objective(sim, S, z, bias, sigma, sigma_c, weights, True, True, scores)
+        G = np.zeros((nw, n_clusters))
+        for j, cols, part in scores:
+            G[cols, j // CLUSTER] += part
+        H0_inv = np.linalg.pinv(H0, rcond=1e-14, hermitian=True)
+        Gz = (H0_inv @ G)[iz:iz + nz]
+        cov_robust = n_clusters / (n_clusters - 1) * (Gz @ Gz.T)
+        cov_z = _wider(0.5 * (cov_z + cov_z.T), 0.5 * (cov_robust + cov_robust.T))
     cov_z = 0.5 * (cov_z + cov_z.T)
     p_fit, pd_fit, D = full(z)
     # scaled to relative changes (additive parameters: per step of ADDITIVE)
@@ -893,7 +938,8 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
     res_arrays = raw
     return Identification(new_params, new_drive, free, estimate, start, ci95, std, corr, rms, unident, report,
                           derived, bias.tolist(), iterations, time.perf_counter() - t_start, log.t.copy(), states,
-                          res_arrays)
+                          res_arrays, correlation_time=corr_time,
+                          interval_method="fisher+sandwich" if robust else "fisher")
 
 
 def _multi_start(log: RobotLog, starts: Any, kw: dict[str, Any]) -> Identification:
@@ -932,6 +978,47 @@ def _multi_start(log: RobotLog, starts: Any, kw: dict[str, Any]) -> Identificati
     best.starts = [(values, est.misfit()) for values, est in fits]
     best.seconds = time.perf_counter() - t0
     return best
+
+
+def _wider(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The covariance that is, in every direction, the wider of ``a`` and ``b`` (both symmetric
+    positive semi-definite): ``b`` whitened by ``a``, its eigenvalues raised to 1 at least, and
+    coloured back. Where ``a`` is singular, ``b`` is taken."""
+    w, U = np.linalg.eigh(a)
+    if w.min() <= 1e-300 * max(w.max(), 1e-300):
+        return b
+    L = U * np.sqrt(w)
+    Li = (U / np.sqrt(w)).T
+    lam, V = np.linalg.eigh(Li @ b @ Li.T)
+    M = L @ V
+    return (M * np.maximum(lam, 1.0)) @ M.T
+
+
+def _correlation_time(v: np.ndarray, interleaved: int = 1) -> float:
+    """The integrated correlation time of a residual series, in samples: 1 + 2 sum of its
+    autocorrelations, summed in pairs while the pairs stay positive (Geyer's initial positive
+    sequence, which stops before the estimates' noise). ``interleaved`` series (the two wheels,
+    a fix's x and y) are taken apart and their times averaged. At least 1."""
+    taus = []
+    for k in range(interleaved):
+        x = np.asarray(v[k::interleaved], dtype=float)
+        n = x.size
+        if n < 16:
+            continue
+        x = x - x.mean()
+        f = np.fft.rfft(x, 2 * n)
+        acf = np.fft.irfft(f * np.conj(f))[:n]
+        if acf[0] <= 0:
+            continue
+        rho = acf / acf[0]
+        tau = -1.0
+        for m in range(0, n // 2 - 1):
+            pair = rho[2 * m] + rho[2 * m + 1]
+            if pair <= 0:
+                break
+            tau += 2.0 * pair
+        taus.append(min(max(tau, 1.0), n / 4.0))
+    return float(np.mean(taus)) if taus else 1.0
 
 
 def _identifiability(cov_z: np.ndarray, free: tuple[str, ...]) -> dict[str, Any]:

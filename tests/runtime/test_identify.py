@@ -59,6 +59,34 @@ def test_recovers_model_robot(robot, model_log):
     # 1.5e-4 rad), the fixes' 2 mm
     assert est.residual_rms["encoder"] < 2.5e-4
     assert est.residual_rms["pose_xy"] < 0.0025
+    # white: the intervals are the sensors' noise's alone
+    assert est.correlation_time["encoder"] < 1.5 and est.correlation_time["pose_xy"] < 1.5, est.correlation_time
+
+
+def test_the_correlation_time_counts_the_independent_samples():
+    from a4wd1_codegen.identify import _correlation_time
+
+    rng = np.random.default_rng(5)
+    w = rng.normal(size=20000)
+    assert _correlation_time(w) == pytest.approx(1.0, abs=0.1)
+    ar = np.zeros_like(w)
+    for k in range(1, w.size):
+        ar[k] = 0.8 * ar[k - 1] + w[k]
+    assert _correlation_time(ar) == pytest.approx((1 + 0.8) / (1 - 0.8), rel=0.2)  # 9 for an AR(1) of 0.8
+    # two series interleaved (the wheels): each one's time, not the pair's
+    assert _correlation_time(np.ravel(np.column_stack([ar, w])), 2) == pytest.approx(0.5 * (9 + 1), rel=0.2)
+    assert _correlation_time(np.ones(8)) == 1.0
+
+
+def test_the_wider_of_two_covariances_is_at_least_each():
+    from a4wd1_codegen.identify import _wider
+
+    a = np.array([[1.0, 0.3], [0.3, 4.0]])
+    b = np.array([[3.0, -0.5], [-0.5, 0.5]])
+    c = _wider(a, b)
+    assert np.allclose(c, c.T)
+    assert np.linalg.eigvalsh(c - a).min() > -1e-12 and np.linalg.eigvalsh(c - b).min() > -1e-12
+    assert np.allclose(_wider(a, 0.5 * a), a) and np.allclose(_wider(a, 2.0 * a), 2.0 * a)
 
 
 def test_recovers_the_rolling_resistance_from_zero(robot):
@@ -282,3 +310,19 @@ def test_the_study_sums_up_against_the_acceptance_figures():
     assert "hold the truth in 5 of 8 (robot, figure) pairs (62 %)" in text
     assert "The slowest fit took 20 s" in text
     assert "within 20 % of the true ones' max |e| on 1 of 2 robots, better than the presets' on 1 of 2" in text
+
+
+def test_a_long_log_takes_the_wider_of_the_fisher_and_the_sandwich_intervals(robot):
+    """20 s (40 shooting intervals, ten 2 s clusters): the intervals are the wider of the Fisher
+    information's and the cluster-robust sandwich's; on the model's own log they hold the truth."""
+    log = run_plan("model", robot, multisine_plan(20.0, seed=4))
+    free = ("mu", "k_t", "R")
+    p0, d0 = measured(robot, free)
+    est = identify(log, free=free, params=p0, drive=d0)
+    assert est.interval_method == "fisher+sandwich"
+    truth = {"mu": robot.params.mu, "k_t": robot.drive.k_t, "R": robot.drive.R}
+    for n in free:
+        lo, hi = est.ci95[n]
+        assert lo < truth[n] < hi, (n, est.ci95[n], truth[n])
+    short = identify(log.rows(slice(0, 400)), free=free, params=p0, drive=d0)
+    assert short.interval_method == "fisher"
