@@ -11,7 +11,7 @@ import pytest
 
 from a4wd1_codegen import InputError
 from a4wd1_codegen.bristle import BristleParams
-from a4wd1_codegen.identify import identify
+from a4wd1_codegen.identify import DEFAULT_FREE, identify
 from a4wd1_codegen.logs import read_log, write_csv, write_log
 from a4wd1_codegen.studies.identification import (
     Plan,
@@ -326,3 +326,25 @@ def test_a_long_log_takes_the_wider_of_the_fisher_and_the_sandwich_intervals(rob
         assert lo < truth[n] < hi, (n, est.ci95[n], truth[n])
     short = identify(log.rows(slice(0, 400)), free=free, params=p0, drive=d0)
     assert short.interval_method == "fisher"
+
+
+def test_plans_compare_by_their_intervals_at_the_truth():
+    """The comparison table: a row per plan, its D-criterion and each interval's half-width
+    those of identify(at_truth=True) on the nominal robot's log of it."""
+    from a4wd1_codegen.drive import DriveParams
+    from a4wd1_codegen.params import SkidSteerParams
+    from a4wd1_codegen.sensors import SensorSpec
+    from a4wd1_codegen.studies.identification import SENSORS, Robot, compare_plans, score
+
+    plans = [multisine_plan(4.0, seed=7), naive_plan(4.0)]
+    lines = compare_plans(plans)
+    assert len(lines) == 4 and lines[0].startswith("| plan | log det F | mu ± |")
+    p, d, spec = SkidSteerParams.paper(), DriveParams.a4wd1(), SensorSpec.preset(SENSORS)
+    for plan, line in zip(plans, lines[2:]):
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        d_score, rep = score(run_plan("model", Robot(p, d, 0), plan, spec), DEFAULT_FREE, p, d, spec)
+        assert float(cells[1]) == pytest.approx(d_score, abs=0.006)
+        lo, hi = rep.ci95["mu"]
+        assert float(cells[2].split()[0]) == pytest.approx(50 * (hi - lo) / rep.estimate["mu"], rel=2e-3)
+        lo, hi = rep.ci95["d"]
+        assert cells[4].endswith("cm") and float(cells[4].split()[0]) == pytest.approx(50 * (hi - lo), rel=2e-3)

@@ -156,6 +156,34 @@ def _rel_std(rep: Identification, name: str) -> float:
     return rep.std[name] / abs(rep.estimate[name])
 
 
+def compare_plans(plans: Sequence[Plan], free: Sequence[str] = DEFAULT_FREE, params: SkidSteerParams | None = None,
+                  drive: DriveParams | None = None, sensors: str | SensorSpec = SENSORS) -> list[str]:
+    """A table of what each of ``plans`` would give on the nominal robot: the D-criterion and
+    each free parameter's 95 % interval at the truth (relative half-width; in cm for d), and
+    the yaw inertia's and k_t/R's where they are derived."""
+    params = SkidSteerParams.paper() if params is None else params
+    drive = DriveParams.a4wd1() if drive is None else drive
+    spec = sensors if isinstance(sensors, SensorSpec) else SensorSpec.preset(sensors)
+    nominal = Robot(params, drive, 0)
+    extra = ("yaw_inertia", "k_t/R")
+    lines = ["| plan | log det F | " + " | ".join(f"{n} ±" for n in (*free, *extra)) + " |",
+             "|---" * (len(free) + len(extra) + 2) + "|"]
+    for plan in plans:
+        d_score, rep = score(run_plan("model", nominal, plan, spec), free, params, drive, spec)
+        cells = []
+        for n in free:
+            lo, hi = rep.ci95[n]
+            cells.append(f"{50.0 * (hi - lo):.3g} cm" if n in ADDITIVE else f"{50.0 * (hi - lo) / rep.estimate[n]:.3g} %")
+        for n in extra:
+            if n in rep.derived:
+                v, lo, hi = rep.derived[n]
+                cells.append(f"{50.0 * (hi - lo) / v:.3g} %")
+            else:
+                cells.append("")
+        lines.append(f"| {plan.name}, {plan.t[-1] + DT:.0f} s | {d_score:.2f} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def inside(log: RobotLog, area: Sequence[float] = AREA, margin: float = MARGIN) -> bool:
     """Whether the log's true path stays ``margin`` inside the ``area`` (centred on the start)."""
     assert log.truth is not None
@@ -404,7 +432,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--starts", default=None,
                     help="several starts of the fit, ';'-separated, each name=value[,name=value] (e.g. 'mu=0.4;mu=1.0')")
     ap.add_argument("--out", default=None, help="write the table (Markdown) here too")
+    ap.add_argument("--compare-plans", action="store_true",
+                    help="only compare the designed and the naive program of --duration on the nominal robot")
     args = ap.parse_args(argv)
+    if args.compare_plans:
+        md = "\n".join(compare_plans([design_plan(args.duration, progress=print), naive_plan(args.duration)])) + "\n"
+        print(md)
+        if args.out:
+            atomic_write_text(args.out, md)
+        return 0
     starts = None
     if args.starts:
         try:
