@@ -313,7 +313,7 @@ def _cmd_excite(args: argparse.Namespace) -> int:
         plan = naive_plan(duration)
     else:
         plan = design_plan(duration, free=tuple(f.strip() for f in args.free.split(",") if f.strip()),
-                           area=area, candidates=args.candidates, seed=args.seed,
+                           area=area, candidates=args.candidates, seed=args.seed, refine=args.refine,
                            progress=None if args.quiet else print)
     atomic_write_text(out, plan.csv())
     print(f"{plan.name}: {len(plan.t)} samples, written to {out}")
@@ -522,6 +522,7 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--area", default="2,2", help="the floor area the robot must stay in, 'X,Y' in metres")
     ex.add_argument("--candidates", type=int, default=8, help="multisine programs scored")
     ex.add_argument("--seed", type=int, default=0, help="seed of the candidates")
+    ex.add_argument("--refine", type=int, default=16, help="steps of the local search that improves the best candidate")
     ex.add_argument("--naive", action="store_true", help="write the naive program (straight runs and spins)")
     ex.add_argument("--quiet", action="store_true", help="no progress lines")
     ex.add_argument("--out", default="plan.csv", help="the program as CSV (t, V_R, V_L)")

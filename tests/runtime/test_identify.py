@@ -348,3 +348,17 @@ def test_plans_compare_by_their_intervals_at_the_truth():
         assert float(cells[2].split()[0]) == pytest.approx(50 * (hi - lo) / rep.estimate["mu"], rel=2e-3)
         lo, hi = rep.ci95["d"]
         assert cells[4].endswith("cm") and float(cells[4].split()[0]) == pytest.approx(50 * (hi - lo), rel=2e-3)
+
+
+def test_the_local_search_improves_the_best_candidate():
+    """Refining never lowers the D-criterion, and on a short program it raises it; the refined
+    program stays a multisine within the battery's voltage."""
+    from a4wd1_codegen.studies.identification import design_plan
+
+    plain = design_plan(4.0, candidates=2, refine=0)
+    refined = design_plan(4.0, candidates=2, refine=6)
+    assert refined.score > plain.score
+    assert refined.meta["refined"] >= 1 and "refined in 6 steps" in refined.name
+    assert np.abs(refined.V).max() <= 12.0 and refined.V.shape == plain.V.shape
+    with pytest.raises(InputError, match="refine"):
+        design_plan(4.0, candidates=1, refine=-1)

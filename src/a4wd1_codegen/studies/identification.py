@@ -96,19 +96,43 @@ def naive_plan(duration: float = 60.0, volts: float = 6.0, block: float = 1.5) -
 def multisine_plan(duration: float, seed: int, v_bat: float = 12.0) -> Plan:
     """One candidate: forward and turning voltages, each the sum of five sines (0.1 to 2 Hz, random
     phases), scaled to random peaks whose sum is at most ``v_bat``."""
-    t = _grid(duration)
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 1711]))
     share = rng.uniform(0.25, 0.75)
     peak = v_bat * rng.uniform(0.6, 1.0)
+    w, ph = [], []
+    for _ in range(2):
+        w.append(2.0 * math.pi * rng.uniform(0.1, 2.0, 5))
+        ph.append(rng.uniform(0.0, 2.0 * math.pi, 5))
+    plan = _multisine(duration, share, peak, np.array(w), np.array(ph), v_bat)
+    plan.name = f"multisine (seed {seed})"
+    plan.meta["seed"] = int(seed)
+    return plan
+
+
+def _multisine(duration: float, share: float, peak: float, w: np.ndarray, ph: np.ndarray, v_bat: float) -> Plan:
+    """The program of a multisine's components: the forward channel's share of the ``peak``
+    voltage, and each channel's five angular frequencies ``w`` and phases ``ph`` (2 x 5)."""
+    t = _grid(duration)
     out = []
-    for amp in (share * peak, (1.0 - share) * peak):
-        w = 2.0 * math.pi * rng.uniform(0.1, 2.0, 5)
-        ph = rng.uniform(0.0, 2.0 * math.pi, 5)
-        s = np.sin(np.outer(t, w) + ph).sum(axis=1)
-        out.append(amp * s / np.abs(s).max())
+    for amp, wc, pc in zip((share * peak, (1.0 - share) * peak), w, ph):
+        sig = np.sin(np.outer(t, wc) + pc).sum(axis=1)
+        out.append(amp * sig / np.abs(sig).max())
     fwd, turn = out
     V = np.clip(np.column_stack([fwd + turn, fwd - turn]), -v_bat, v_bat)
-    return Plan(t, V, f"multisine (seed {seed})", meta={"seed": int(seed), "share": share, "peak": peak})
+    return Plan(t, V, "multisine", meta={"share": share, "peak": peak, "w": w.copy(), "ph": ph.copy()})
+
+
+def _perturbed(plan: Plan, rng: np.random.Generator, duration: float, v_bat: float) -> Plan:
+    """A neighbour of a multisine: its share and peak nudged, one sine of each channel redrawn."""
+    m = plan.meta
+    share = float(np.clip(m["share"] + rng.normal(0.0, 0.08), 0.2, 0.8))
+    peak = float(np.clip(m["peak"] * math.exp(rng.normal(0.0, 0.08)), 0.6 * v_bat, v_bat))
+    w, ph = m["w"].copy(), m["ph"].copy()
+    for ch in range(2):
+        i = int(rng.integers(5))
+        w[ch, i] = 2.0 * math.pi * rng.uniform(0.1, 2.0)
+        ph[ch, i] = rng.uniform(0.0, 2.0 * math.pi)
+    return _multisine(duration, share, peak, w, ph, v_bat)
 
 
 def run_plan(plant: str, robot: Robot, plan: Plan, sensors: str | SensorSpec = SENSORS,
@@ -194,9 +218,11 @@ def inside(log: RobotLog, area: Sequence[float] = AREA, margin: float = MARGIN) 
 def design_plan(duration: float = 60.0, free: Sequence[str] = DEFAULT_FREE, params: SkidSteerParams | None = None,
                 drive: DriveParams | None = None, sensors: str | SensorSpec = SENSORS,
                 area: Sequence[float] = AREA, candidates: int = 8, seed: int = 0,
-                progress: Any = None) -> Plan:
+                progress: Any = None, refine: int = 16) -> Plan:
     """The D-optimal program among ``candidates`` multisine programs that keep the nominal robot
-    (``params``, ``drive``) inside ``area`` (see the module's text)."""
+    (``params``, ``drive``) inside ``area``, then improved by ``refine`` steps of a local random
+    search (a neighbour, :func:`_perturbed`, is kept where it scores higher and stays inside);
+    see the module's text."""
     params = SkidSteerParams.paper() if params is None else params
     drive = DriveParams.a4wd1() if drive is None else drive
     spec = sensors if isinstance(sensors, SensorSpec) else SensorSpec.preset(sensors)
@@ -221,8 +247,22 @@ def design_plan(duration: float = 60.0, free: Sequence[str] = DEFAULT_FREE, para
     if best is None:
         raise InputError(f"area = {area[0]:g} x {area[1]:g} m: no candidate program kept the robot inside it; "
                          "give a larger area")
-    best.name = f"D-optimal multisine (best of {tried})"
-    best.meta.update({"free": list(free), "area": list(area), "candidates": tried})
+    refine = int(in_range(refine, "refine", 0, 1000, unit="", lo_open=False))
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 2719]))
+    kept = 0
+    for k in range(refine):
+        plan = _perturbed(best, rng, duration, drive.V_bat)
+        log = run_plan("model", nominal, plan, spec)
+        if not inside(log, area):
+            continue
+        plan.score, _ = score(log, free, params, drive, spec)
+        if plan.score > best.score:
+            best, kept = plan, kept + 1
+        if progress:
+            progress(f"refinement {k + 1}/{refine}: log det F = {plan.score:.2f} (best {best.score:.2f})")
+    best.name = f"D-optimal multisine (best of {tried}, refined in {refine} steps)" if refine else \
+        f"D-optimal multisine (best of {tried})"
+    best.meta.update({"free": list(free), "area": list(area), "candidates": tried, "refined": kept})
     return best
 
 
@@ -432,11 +472,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--starts", default=None,
                     help="several starts of the fit, ';'-separated, each name=value[,name=value] (e.g. 'mu=0.4;mu=1.0')")
     ap.add_argument("--out", default=None, help="write the table (Markdown) here too")
+    ap.add_argument("--refine", type=int, default=16, help="steps of the local search that improves the designed program")
     ap.add_argument("--compare-plans", action="store_true",
                     help="only compare the designed and the naive program of --duration on the nominal robot")
     args = ap.parse_args(argv)
     if args.compare_plans:
-        md = "\n".join(compare_plans([design_plan(args.duration, progress=print), naive_plan(args.duration)])) + "\n"
+        md = "\n".join(compare_plans([design_plan(args.duration, progress=print, refine=args.refine),
+                                       naive_plan(args.duration)])) + "\n"
         print(md)
         if args.out:
             atomic_write_text(args.out, md)
@@ -455,7 +497,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.friction != "bristle":
             raise InputError("--sigma0 is the bristle law's: give --friction bristle with it")
         bristle = BristleParams(sigma_0=args.sigma0, sigma_1=BristleParams.preset().sigma_1)
-    plan = design_plan(args.duration, progress=print) if args.plan == "designed" else naive_plan(args.duration)
+    plan = design_plan(args.duration, progress=print, refine=args.refine) if args.plan == "designed" \
+        else naive_plan(args.duration)
     rows = []
     for seed in seeds:
         rows.append(study_robot(seed, plan, track=not args.no_track, plant=args.plant, start=args.start,
