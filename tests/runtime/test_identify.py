@@ -133,19 +133,19 @@ def test_csv_and_mcap_give_the_same_fit(robot, model_log, tmp_path):
     est = identify(b, free=("mu",), params=p0, drive=d0)
     lo, hi = est.ci95["mu"]
     assert lo < est.estimate["mu"] < hi and abs(est.estimate["mu"] / robot.params.mu - 1) < 0.01
+    assert est.interval_method == "fisher"  # 3 s: six intervals, too few clusters for the sandwich
 
 
 def test_recovers_the_model_robot_with_stiction(robot):
     """4 s of the multisine on the model with stiction (the bristle law, its preset constants),
     fitted with ``friction="bristle"`` (the tread deflections part of each interval's start) from
-    three starts of mu, as the docs advise for stiction (its fit has several minima): mu and the
+    two starts of mu, as the docs advise for stiction (its fit has several minima): mu and the
     motor constants to 1 %, each interval holding the truth; the residuals the sensors' noise."""
     log = run_plan("bristle", robot, multisine_plan(4.0, seed=2))
     free = ("mu", "k_t", "R")
     p0, d0 = measured(robot, free)
-    est = identify(log, free=free, params=p0, drive=d0, friction="bristle",
-                   starts=[{"mu": 0.4}, {"mu": 0.7}, {"mu": 1.0}])
-    assert len(est.starts) == 3
+    est = identify(log, free=free, params=p0, drive=d0, friction="bristle", starts=[{"mu": 0.7}, {"mu": 1.0}])
+    assert len(est.starts) == 2
     truth = {"mu": robot.params.mu, "k_t": robot.drive.k_t, "R": robot.drive.R}
     for n in free:
         lo, hi = est.ci95[n]
@@ -313,19 +313,19 @@ def test_the_study_sums_up_against_the_acceptance_figures():
 
 
 def test_a_long_log_takes_the_wider_of_the_fisher_and_the_sandwich_intervals(robot):
-    """20 s (40 shooting intervals, ten 2 s clusters): the intervals are the wider of the Fisher
-    information's and the cluster-robust sandwich's; on the model's own log they hold the truth."""
-    log = run_plan("model", robot, multisine_plan(20.0, seed=4))
+    """Ten clusters of four shooting intervals (here 10 s of 0.25 s intervals): the intervals are
+    the wider of the Fisher information's and the cluster-robust sandwich's; on the model's own
+    log they hold the truth."""
+    log = run_plan("model", robot, multisine_plan(10.0, seed=4))
     free = ("mu", "k_t", "R")
     p0, d0 = measured(robot, free)
-    est = identify(log, free=free, params=p0, drive=d0)
+    est = identify(log, free=free, params=p0, drive=d0, chunk=0.25)
     assert est.interval_method == "fisher+sandwich"
     truth = {"mu": robot.params.mu, "k_t": robot.drive.k_t, "R": robot.drive.R}
     for n in free:
         lo, hi = est.ci95[n]
         assert lo < truth[n] < hi, (n, est.ci95[n], truth[n])
-    short = identify(log.rows(slice(0, 400)), free=free, params=p0, drive=d0)
-    assert short.interval_method == "fisher"
+
 
 
 def test_plans_compare_by_their_intervals_at_the_truth():
