@@ -330,7 +330,7 @@ def _step_key(inputs: str, friction: str = "regularized") -> str:
 @cache
 def _native_step(inputs: str, friction: str = "regularized") -> tuple[NativeFunction, NativeFunction, NativeFunction]:
     """The step, the step from a guess and the sample (:func:`_sample_function`) compiled to C
-    (written and built on first use into the cache, about 15 s)."""
+    (written and built on first use into the cache, about 18 s)."""
     key = _step_key(inputs, friction)
     where = cache_dir() / f"a4wd1_identify_{inputs}_{friction}_{key[:16]}"
     src = where / "a4wd1_identify_step.c"
