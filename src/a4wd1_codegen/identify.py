@@ -72,7 +72,7 @@ from .errors import InputError, SimulationError
 from .estimator import Estimator
 from .logs import RobotLog
 from .native import NativeFunction
-from .params import SkidSteerParams
+from .params import YAW_INERTIA_NAMES, SkidSteerParams, yaw_inertia
 from .sensors import SensorSpec
 
 #: the free parameters by default: the floor's friction, the yaw inertia, the mass centre's
@@ -271,7 +271,7 @@ def _step_function(inputs: str, friction: str = "regularized", guess: bool = Fal
     X, U, P, PD = ca.MX.sym("x", n), ca.MX.sym("u", 2), ca.MX.sym("p", N_P), ca.MX.sym("pd", N_D)
     PB, H = ca.MX.sym("pb", 2), ca.MX.sym("h")
     par_mx = ca.vertcat(X, U, P, PD, PB, H)
-    Y0 = ca.MX.sym("Y0", 2 * n)
+    Y0 = ca.MX.sym("Y0", 2 * n)  # an input only with ``guess``
     if guess:
         start = Y0
     else:
@@ -408,28 +408,28 @@ class _Stepper:
         X, SxT, SqT = np.empty((N + 1, n)), np.empty((N + 1, n, n)), np.empty((N + 1, m, n))
         X[0], SxT[0], SqT[0] = x0, np.eye(n), 0.0
         worst = 0.0
-        if self.backend == "c":
-            U, hs = np.ascontiguousarray(U, dtype=float), np.ascontiguousarray(hs, dtype=float)
-            res = np.empty(1)
-            f = self.sample
-            (ax, au, ap, apd, apb, ah, asx, asq), (bx, bsx, bsq, bres) = f.addresses(
-                [X[0], U[0], p, pd, self.pb, hs[:1], SxT[0], SqT[0]], [X[1], SxT[1], SqT[1], res])
+
+        def by_steps(i: int) -> float:
+            """Sample ``i`` by :meth:`__call__`, its Jacobians chained onto the arrays'."""
+            x, A, Bp, Bd, r = self(X[i], U[i], p, pd, float(hs[i]))
+            X[i + 1], SxT[i + 1] = x, (A @ SxT[i].T).T
+            SqT[i + 1] = (A @ SqT[i].T + np.hstack([Bp, Bd])).T
+            return r
+
+        if self.backend != "c":
             for i in range(N):
-                f.call_at([ax + 8 * n * i, au + 16 * i, ap, apd, apb, ah + 8 * i, asx + 8 * n * n * i,
-                           asq + 8 * m * n * i], [bx + 8 * n * i, bsx + 8 * n * n * i, bsq + 8 * m * n * i, bres])
-                if res[0] <= STEP_TOLERANCE:
-                    worst = max(worst, float(res[0]))
-                    continue
-                x, A, Bp, Bd, r = self(X[i], U[i], p, pd, float(hs[i]))
-                X[i + 1], SxT[i + 1] = x, (A @ SxT[i].T).T
-                SqT[i + 1] = (A @ SqT[i].T + np.hstack([Bp, Bd])).T
-                worst = max(worst, r)
-        else:
-            for i in range(N):
-                x, A, Bp, Bd, r = self(X[i], U[i], p, pd, float(hs[i]))
-                X[i + 1], SxT[i + 1] = x, (A @ SxT[i].T).T
-                SqT[i + 1] = (A @ SqT[i].T + np.hstack([Bp, Bd])).T
-                worst = max(worst, r)
+                worst = max(worst, by_steps(i))
+            return X, SxT.transpose(0, 2, 1), SqT.transpose(0, 2, 1), worst
+        U, hs = np.ascontiguousarray(U, dtype=float), np.ascontiguousarray(hs, dtype=float)
+        res = np.empty(1)
+        f = self.sample
+        (ax, au, ap, apd, apb, ah, asx, asq), (bx, bsx, bsq, bres) = f.addresses(
+            [X[0], U[0], p, pd, self.pb, hs[:1], SxT[0], SqT[0]], [X[1], SxT[1], SqT[1], res])
+        dx, du, dh, dsx, dsq = X.strides[0], U.strides[0], hs.strides[0], SxT.strides[0], SqT.strides[0]
+        for i in range(N):
+            f.call_at([ax + dx * i, au + du * i, ap, apd, apb, ah + dh * i, asx + dsx * i, asq + dsq * i],
+                      [bx + dx * i, bsx + dsx * i, bsq + dsq * i, bres])
+            worst = max(worst, float(res[0]) if res[0] <= STEP_TOLERANCE else by_steps(i))
         return X, SxT.transpose(0, 2, 1), SqT.transpose(0, 2, 1), worst
 
     def _solve(self, x: np.ndarray, u: np.ndarray, p: np.ndarray, pd: np.ndarray, h: float, depth: int = 0):
@@ -859,28 +859,29 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
     # square root of its residuals' correlation time (in samples), so its information counts
     # the independent samples it holds, not all of them (at the truth the noise is the
     # sensors' own, white)
-    raw = residuals(sim, bias, sigma, weights)[3]
+    # Where the log holds enough of them, also the spread of its parts' pulls on the parameters
+    # (the cluster-robust "sandwich", clusters of CLUSTER chunks, on the channels' own figures):
+    # a mismatch that pulls one part of the log one way and another part another way widens the
+    # intervals, which no noise figure describes
+    n_clusters = -(-len(chunks) // CLUSTER)
+    robust = not at_truth and n_clusters >= MIN_CLUSTERS
+    cov_robust = None
+    if robust:
+        scores: list = []
+        _, H0, _, raw = objective(sim, S, z, bias, sigma, sigma_c, weights, True, True, scores)
+        G = np.zeros((nw, n_clusters))
+        for j, cols, part in scores:
+            G[cols, j // CLUSTER] += part
+        Gz = (np.linalg.pinv(H0, rcond=1e-14, hermitian=True) @ G)[iz:iz + nz]
+        cov_robust = n_clusters / (n_clusters - 1) * (Gz @ Gz.T)
+    else:
+        raw = residuals(sim, bias, sigma, weights)[3]
     corr_time = {c: 1.0 if at_truth else _correlation_time(raw[c][1], 2 if c in ("encoder", "pose_xy") else 1)
                  for c in CHANNELS}
     sigma_eff = {c: sigma[c] * math.sqrt(corr_time[c]) for c in CHANNELS}
     cost, H, g, raw = objective(sim, S, z, bias, sigma_eff, sigma_c, weights, True, True)
-    H_inv = np.linalg.pinv(H, rcond=1e-14, hermitian=True)
-    cov_z = H_inv[iz:iz + nz, iz:iz + nz]
-    # ... and where the log holds enough of them, the spread of its parts' pulls on the
-    # parameters (the cluster-robust "sandwich", clusters of CLUSTER chunks): a mismatch that
-    # pulls one part of the log one way and another part another way widens the intervals,
-    # which no noise figure describes
-    n_clusters = -(-len(chunks) // CLUSTER)
-    robust = not at_truth and n_clusters >= MIN_CLUSTERS
-    if robust:
-        scores: list = []
-        _, H0, _, _ = objective(sim, S, z, bias, sigma, sigma_c, weights, True, True, scores)
-        G = np.zeros((nw, n_clusters))
-        for j, cols, part in scores:
-            G[cols, j // CLUSTER] += part
-        H0_inv = np.linalg.pinv(H0, rcond=1e-14, hermitian=True)
-        Gz = (H0_inv @ G)[iz:iz + nz]
-        cov_robust = n_clusters / (n_clusters - 1) * (Gz @ Gz.T)
+    cov_z = np.linalg.pinv(H, rcond=1e-14, hermitian=True)[iz:iz + nz, iz:iz + nz]
+    if cov_robust is not None:
         cov_z = _wider(0.5 * (cov_z + cov_z.T), 0.5 * (cov_robust + cov_robust.T))
     cov_z = 0.5 * (cov_z + cov_z.T)
     p_fit, pd_fit, D = full(z)
@@ -912,13 +913,11 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
         v = float(fit_all[names.index("k_t")] / fit_all[names.index("R")])
         s = math.sqrt(max(float(grad @ cov_z @ grad), 0.0))
         derived["k_t/R"] = (v, v * math.exp(-1.96 * s), v * math.exp(1.96 * s))
-    yaw_from = ("I_c", "m_w", "a", "L", "I_wz", "m_m", "f_G")
-    if any(n in free for n in yaw_from):
+    if any(n in free for n in YAW_INERTIA_NAMES):
         # the robot's yaw inertia about G (what turning the robot sees, SkidSteerParams.yaw_inertia):
         # with d free the log fixes it and not I_c alone, which is about 1 % of it
         def yaw(v: np.ndarray) -> float:
-            q = dict(zip(names, v))
-            return q["I_c"] + 4 * q["m_w"] * (q["a"] ** 2 + (q["L"] / 2) ** 2) + 4 * q["I_wz"] + q["m_m"] * q["f_G"] ** 2
+            return yaw_inertia(**{n: float(v[names.index(n)]) for n in YAW_INERTIA_NAMES})
 
         v_yaw = yaw(fit_all)
         grad = np.array([(yaw(fit_all + 1e-6 * Dz) - yaw(fit_all - 1e-6 * Dz)) / 2e-6 for Dz in D.T])

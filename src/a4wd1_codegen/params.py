@@ -36,6 +36,14 @@ G0 = contract.G
 SLOPE_MAX = math.pi / 4
 
 CM = 1e-2  # m per cm
+#: the parameters the robot's yaw inertia about G is made of (:func:`yaw_inertia`)
+YAW_INERTIA_NAMES = ("I_c", "m_w", "a", "L", "I_wz", "m_m", "f_G")
+
+
+def yaw_inertia(I_c: float, m_w: float, a: float, L: float, I_wz: float, m_m: float, f_G: float) -> float:
+    """The robot's yaw inertia about G [kg m^2]: the chassis's own, the four wheels' about G
+    (their masses at (+-a, +-L/2) and their spin-free yaw inertia) and the arm's mass at F."""
+    return I_c + 4 * m_w * (a**2 + (L / 2) ** 2) + 4 * I_wz + m_m * f_G**2
 KG_CM2 = 1e-4  # kg*m^2 per kg*cm^2
 
 
@@ -203,7 +211,7 @@ class RigidBodyParams(Params):
     @property
     def yaw_inertia(self) -> float:
         """Yaw inertia about G of the whole robot [kg m^2]: I_c + 4 m_w (a^2 + l^2) + 4 I_wz + m_m f_G^2."""
-        return self.I_c + 4 * self.m_w * (self.a**2 + (self.L / 2) ** 2) + 4 * self.I_wz + self.m_m * self.f_G**2
+        return yaw_inertia(**{n: getattr(self, n) for n in YAW_INERTIA_NAMES})
 
     def _lumped(self) -> tuple[float, float, float]:
         return self.yaw_inertia, 2 * self.I_w, self.m_c * self.d + self.m_m * self.f_G
