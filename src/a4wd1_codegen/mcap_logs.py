@@ -51,16 +51,14 @@ import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from .errors import InputError
 from .iohelpers import atomic_write, read_input, show
 from .mcap_bulk import CHUNK_BYTES, BulkWriter, Cdr
-
-if TYPE_CHECKING:
-    from .logs import RobotLog
+from .robot_log import RobotLog
 
 #: the extra that installs the MCAP packages
 EXTRA = "mcap"

@@ -14,7 +14,7 @@ PACKAGE = Path(a4wd1_codegen.__file__).resolve().parent
 #: each module's layer, bottom first; a module imports its own layer's modules and lower ones
 LAYERS: dict[str, tuple[str, ...]] = {
     "base": ("errors", "contract", "checks", "paramset", "iohelpers", "c_code", "loops", "artifacts", "native",
-             "mcap_bulk", "mcap_logs", "logs"),
+             "mcap_bulk", "robot_log", "mcap_logs", "logs"),
     "models": ("params", "drive", "arm", "servos", "whole_body", "gains", "registry", "signals", "scenarios", "sensors"),
     "engine": ("engine", "plan"),
     "simulation": ("simulate", "control", "estimator", "stack", "manipulator", "mujoco_plant", "drake_plant", "bristle",
