@@ -26,6 +26,7 @@ from .engine import PROGRESS_OPEN
 from .errors import InputError, SimulationError, StaleArtifactError
 from .fmu import FMUS, build_all, parse_kinds, parse_versions
 from .gains import analyse
+from .identify import DEFAULT_FREE
 from .iohelpers import (
     FIGURE_FORMATS,
     OVERWRITE,
@@ -508,7 +509,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     ide = sub.add_parser("identify", help="fit the skid-steer model's free parameters to a robot's log (CSV or MCAP)")
     ide.add_argument("--log", required=True, help="the log: .csv (docs/logs.md's columns) or .mcap")
-    ide.add_argument("--free", default="mu,I_c,d,k_t,R", help="the parameters to fit, comma-separated (contract names)")
+    ide.add_argument("--free", default=",".join(DEFAULT_FREE), help="the parameters to fit, comma-separated (contract names)")
     ide.add_argument("--params", help="TOML file whose [robot] table gives the measured parameters (SI)")
     ide.add_argument("--loss", default="l2", choices=("l2", "huber"), help="huber: robust to outliers")
     ide.add_argument("--chunk", type=float, default=0.5, help="shooting interval [s]")
@@ -518,7 +519,7 @@ def build_parser() -> argparse.ArgumentParser:
     ide.set_defaults(func=_cmd_identify)
     ex = sub.add_parser("excite", help="a voltage program that makes the free parameters identifiable (D-optimal)")
     ex.add_argument("--duration", type=float, default=60.0, help="length of the program [s]")
-    ex.add_argument("--free", default="mu,I_c,d,k_t,R", help="the parameters to make identifiable")
+    ex.add_argument("--free", default=",".join(DEFAULT_FREE), help="the parameters to make identifiable")
     ex.add_argument("--area", default="2,2", help="the floor area the robot must stay in, 'X,Y' in metres")
     ex.add_argument("--candidates", type=int, default=8, help="multisine programs scored")
     ex.add_argument("--seed", type=int, default=0, help="seed of the candidates")

@@ -75,9 +75,11 @@ from .native import NativeFunction
 from .params import YAW_INERTIA_NAMES, SkidSteerParams, yaw_inertia
 from .sensors import SensorSpec
 
-#: the free parameters by default: the floor's friction, the yaw inertia, the mass centre's
-#: offset and the motors' torque constant and resistance (what a ruler and a scale cannot give)
-DEFAULT_FREE = ("mu", "I_c", "d", "k_t", "R")
+#: the free parameters by default: the floor's friction and the slip speed at which it saturates
+#: (how far the regularized law creeps, which a floor's contact sets as much as its mu), the yaw
+#: inertia, the mass centre's offset and the motors' torque constant and resistance (what a ruler
+#: and a scale cannot give)
+DEFAULT_FREE = ("mu", "v_s", "I_c", "d", "k_t", "R")
 #: the models :func:`identify` fits
 MODELS = ("skid_steer",)
 #: the sizes of the model's parameter vector p and of the drive's pd
@@ -85,6 +87,11 @@ N_P, N_D = len(contract.SKID_PARAM_NAMES), len(contract.DRIVE_NAMES)
 #: parameters that may take any sign or start at zero: they are fitted additively, in steps of
 #: this size (the offsets in metres; the rolling resistance, 0 in the preset, in its own unit)
 ADDITIVE = {"d": 0.01, "f_G": 0.01, "c_rr": 0.01}
+#: how far the free parameters may go from their start, in their (log or additive) steps
+Z_MAX = 5.0
+#: a free I_c starts its own part, I_c - m_c d^2, at least at this fraction of I_c (a preset on the
+#: parallel-axis bound has none to scale)
+OWN_INERTIA_FLOOR = 1e-2
 #: a direction of the free parameters whose relative standard deviation exceeds this is one the
 #: log cannot determine
 UNIDENTIFIABLE_SPREAD = 0.3
@@ -202,6 +209,9 @@ class Identification:
     #: widened by its correlation time) or "fisher+sandwich" (in each direction the wider of that
     #: and the cluster-robust sandwich, where the log holds enough 2 s parts for it)
     interval_method: str = "fisher"
+    #: the free parameters that ended at the edge of the range the fit searches (:data:`Z_MAX`
+    #: steps from their start): the log may want them further; start them nearer
+    at_limit: list[str] = field(default_factory=list)
 
     def misfit(self) -> float:
         """The fit's negative log-likelihood with each channel's noise at its residuals' RMS, up to
@@ -220,6 +230,7 @@ class Identification:
         lines = ["| parameter | start | estimate | 95 % interval | unit |", "|---|---|---|---|---|"]
         for n, s, e, lo, hi, unit in self.table():
             flag = " (not identifiable)" if n in self.unidentifiable else ""
+            flag += " (at the edge of the fit's range: start it nearer)" if n in self.at_limit else ""
             lines.append(f"| {n} | {s:.5g} | {e:.5g}{flag} | [{lo:.5g}, {hi:.5g}] | {unit} |")
         for n, (v, lo, hi) in self.derived.items():
             lines.append(f"| {n} (derived) | | {v:.5g} | [{lo:.5g}, {hi:.5g}] | |")
@@ -600,11 +611,18 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
     nz = len(free)
     tie_ke = "k_t" in free and "k_e" not in free
 
+    # a free I_c is fitted as the platform's own yaw inertia about its mass centre, I_c - m_c d^2
+    # (in log): no step of d or m_c can then break the parallel-axis bound I_c >= m_c d^2
+    j_ic, j_mc, j_d = (names.index(n) for n in ("I_c", "m_c", "d"))
+    own0 = max(base[j_ic] - base[j_mc] * base[j_d] ** 2, OWN_INERTIA_FLOOR * base[j_ic])
+
     def full(z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(p, pd, d[p; pd]/dz) at z."""
         v = base.copy()
         D = np.zeros((len(base), nz))
         for i, (n, j) in enumerate(zip(free, idx)):
+            if n == "I_c":
+                continue
             if n in ADDITIVE:
                 v[j] = base[j] + ADDITIVE[n] * z[i]
                 D[j, i] = ADDITIVE[n]
@@ -615,6 +633,12 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
                 je = names.index("k_e")
                 v[je] = base[je] * math.exp(z[i])
                 D[je, i] = v[je]
+        if "I_c" in free:
+            i = free.index("I_c")
+            own = own0 * math.exp(z[i])
+            v[j_ic] = own + v[j_mc] * v[j_d] ** 2
+            D[j_ic] = v[j_d] ** 2 * D[j_mc] + 2.0 * v[j_mc] * v[j_d] * D[j_d]
+            D[j_ic, i] = own
         return v[:N_P], v[N_P:], D
 
     enc, fixes = _measurements(log, sensors, dt)
@@ -801,14 +825,15 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
                     dw = np.linalg.lstsq(Hd, -g, rcond=None)[0]
                 if not coupled:
                     dw[iz:iz + nz] = 0.0
+                # the parameters stay within Z_MAX of their start (a factor e^5, or five additive
+                # steps): a step beyond is cut back to that box, not refused (refused, the fit
+                # would end wherever it first met the box's wall)
+                dw[iz:iz + nz] = np.clip(z + dw[iz:iz + nz], -Z_MAX, Z_MAX) - z
                 S_new = S + dw[:nx].reshape(-1, nxs)
                 z_new = z + dw[iz:iz + nz]
                 b_new = bias + dw[ib:]
                 # the decrease the linearized residuals predict (the cost is their sum of squares)
                 predicted = -(2.0 * float(g @ dw) + float(dw @ H @ dw))
-                if np.any(np.abs(z_new) > 5.0):  # a factor e^5 from the start: refused
-                    state["lam"] = lam * LM_UP
-                    continue
                 try:
                     sim_new, worst_new = simulate(S_new, z_new, True)
                 except SimulationError:
@@ -898,9 +923,11 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
             w = 1.96 * std_z[i] * ADDITIVE[n]
             ci95[n] = (estimate[n] - w, estimate[n] + w)
             std[n] = float(std_z[i] * ADDITIVE[n])
-        else:
-            ci95[n] = (estimate[n] * math.exp(-1.96 * std_z[i]), estimate[n] * math.exp(1.96 * std_z[i]))
-            std[n] = float(estimate[n] * std_z[i])
+        else:  # in log, by the delta method (I_c moves with d and m_c as well as its own z)
+            grad = D[j] / fit_all[j]
+            s_log = math.sqrt(max(float(grad @ cov_z @ grad), 0.0))
+            ci95[n] = (estimate[n] * math.exp(-1.96 * s_log), estimate[n] * math.exp(1.96 * s_log))
+            std[n] = float(estimate[n] * s_log)
     unident = sorted({n for d in report["directions"] if d["std"] > UNIDENTIFIABLE_SPREAD for n in d["names"]},
                      key=free.index)
     derived: dict[str, tuple[float, float, float]] = {}
@@ -938,7 +965,8 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
     return Identification(new_params, new_drive, free, estimate, start, ci95, std, corr, rms, unident, report,
                           derived, bias.tolist(), iterations, time.perf_counter() - t_start, log.t.copy(), states,
                           res_arrays, correlation_time=corr_time,
-                          interval_method="fisher+sandwich" if robust else "fisher")
+                          interval_method="fisher+sandwich" if robust else "fisher",
+                          at_limit=[n for n, v in zip(free, z) if abs(v) >= Z_MAX * (1 - 1e-9)])
 
 
 def _multi_start(log: RobotLog, starts: Any, kw: dict[str, Any]) -> Identification:

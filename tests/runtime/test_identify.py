@@ -340,14 +340,16 @@ def test_plans_compare_by_their_intervals_at_the_truth():
     lines = compare_plans(plans)
     assert len(lines) == 4 and lines[0].startswith("| plan | log det F | mu ± |")
     p, d, spec = SkidSteerParams.paper(), DriveParams.a4wd1(), SensorSpec.preset(SENSORS)
+    header = [c.strip() for c in lines[0].strip("|").split("|")]
     for plan, line in zip(plans, lines[2:]):
-        cells = [c.strip() for c in line.strip("|").split("|")]
+        cells = dict(zip(header, (c.strip() for c in line.strip("|").split("|"))))
         d_score, rep = score(run_plan("model", Robot(p, d, 0), plan, spec), DEFAULT_FREE, p, d, spec)
-        assert float(cells[1]) == pytest.approx(d_score, abs=0.006)
+        assert float(cells["log det F"]) == pytest.approx(d_score, abs=0.006)
         lo, hi = rep.ci95["mu"]
-        assert float(cells[2].split()[0]) == pytest.approx(50 * (hi - lo) / rep.estimate["mu"], rel=2e-3)
+        assert cells["mu ±"].endswith("%")
+        assert float(cells["mu ±"].split()[0]) == pytest.approx(50 * (hi - lo) / rep.estimate["mu"], rel=2e-3)
         lo, hi = rep.ci95["d"]
-        assert cells[4].endswith("cm") and float(cells[4].split()[0]) == pytest.approx(50 * (hi - lo), rel=2e-3)
+        assert cells["d ±"].endswith("cm") and float(cells["d ±"].split()[0]) == pytest.approx(50 * (hi - lo), rel=2e-3)
 
 
 def test_the_local_search_improves_the_best_candidate():
@@ -362,3 +364,45 @@ def test_the_local_search_improves_the_best_candidate():
     assert np.abs(refined.V).max() <= 12.0 and refined.V.shape == plain.V.shape
     with pytest.raises(InputError, match="refine"):
         design_plan(4.0, candidates=1, refine=-1)
+
+
+def _behind(robot, d: float):
+    """The robot with its mass centre ``d`` from G, its own yaw inertia kept."""
+    from a4wd1_codegen.studies.robot import Robot
+
+    p = robot.params
+    own = p.I_c - p.m_c * p.d**2
+    return Robot(p.replace(d=d, I_c=own + p.m_c * d**2), robot.drive, robot.seed)
+
+
+def test_a_free_yaw_inertia_keeps_the_parallel_axis_bound_as_d_moves(robot):
+    """The mass centre 2.8 cm behind G, the fit starting 2 cm ahead with the preset's I_c, which
+    at the truth's d is below m_c d^2: I_c is fitted as the platform's own inertia plus m_c d^2,
+    so every step is a valid robot, and d comes out."""
+    truth = _behind(robot, -0.028)
+    free = ("mu", "I_c", "d")
+    p0, d0 = measured(truth, free)
+    assert p0.I_c < p0.m_c * truth.params.d**2  # the start's I_c with the truth's d: not a robot
+    log = run_plan("model", truth, multisine_plan(8.0, seed=2))
+    est = identify(log, free=free, params=p0, drive=d0)
+    assert est.params.I_c >= est.params.m_c * est.params.d**2
+    assert abs(est.estimate["d"] - truth.params.d) < 2e-3, est.estimate
+    lo, hi = est.ci95["I_c"]
+    assert lo < est.estimate["I_c"] < hi and lo >= est.params.m_c * est.params.d**2 * 0.5
+    assert est.at_limit == []
+
+
+def test_a_parameter_beyond_the_fits_range_ends_at_its_edge_and_is_named(robot):
+    """The truth 5.5 cm from the start (the range is 5 steps of 1 cm): the step that would cross
+    the edge is cut back to it, the fit goes on, and the report names the parameter."""
+    truth = _behind(robot, -0.035)
+    free = ("mu", "I_c", "d")
+    p0, d0 = measured(truth, free)
+    log = run_plan("model", truth, multisine_plan(8.0, seed=2))
+    est = identify(log, free=free, params=p0, drive=d0)
+    assert est.estimate["d"] == pytest.approx(p0.d - 0.05, abs=1e-12)
+    assert est.at_limit == ["d"]
+    assert "(at the edge of the fit's range: start it nearer)" in est.markdown()
+    # from a start nearer the truth, the same log gives it
+    near = identify(log, free=free, params=p0.replace(d=-0.01), drive=d0)
+    assert near.at_limit == [] and abs(near.estimate["d"] - truth.params.d) < 2e-3

@@ -443,7 +443,7 @@ def write_identification(log_path: str, out: str, free: str | Sequence[str] = DE
         doc = {"free": list(est.free), "estimate": est.estimate, "start": est.start,
                "ci95": {k: list(v) for k, v in est.ci95.items()}, "std": est.std,
                "correlation": est.correlation.tolist(), "residual_rms": est.residual_rms,
-               "unidentifiable": est.unidentifiable, "derived": {k: list(v) for k, v in est.derived.items()},
+               "unidentifiable": est.unidentifiable, "at_limit": est.at_limit, "derived": {k: list(v) for k, v in est.derived.items()},
                "gyro_bias": est.gyro_bias, "iterations": est.iterations, "seconds": est.seconds,
                "identifiability": {k: v for k, v in est.identifiability.items() if k != "directions"}
                | {"directions": [{k: v for k, v in d.items() if k != "vector"} for d in est.identifiability["directions"]]}}
