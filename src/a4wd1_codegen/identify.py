@@ -52,7 +52,7 @@ import os
 import shutil
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import cache
@@ -209,6 +209,9 @@ class Identification:
     #: widened by its correlation time) or "fisher+sandwich" (in each direction the wider of that
     #: and the cluster-robust sandwich, where the log holds enough 2 s parts for it)
     interval_method: str = "fisher"
+    #: the given parameters fitted with a prior of their measurement's standard deviation (in
+    #: ``free`` and the results with the others, after them)
+    measured_std: dict[str, float] = field(default_factory=dict)
     #: the free parameters that ended at the edge of the range the fit searches (:data:`Z_MAX`
     #: steps from their start): the log may want them further; start them nearer
     at_limit: list[str] = field(default_factory=list)
@@ -231,6 +234,7 @@ class Identification:
         for n, s, e, lo, hi, unit in self.table():
             flag = " (not identifiable)" if n in self.unidentifiable else ""
             flag += " (at the edge of the fit's range: start it nearer)" if n in self.at_limit else ""
+            flag += f" (measured, ± {self.measured_std[n]:.3g})" if n in self.measured_std else ""
             lines.append(f"| {n} | {s:.5g} | {e:.5g}{flag} | [{lo:.5g}, {hi:.5g}] | {unit} |")
         for n, (v, lo, hi) in self.derived.items():
             lines.append(f"| {n} (derived) | | {v:.5g} | [{lo:.5g}, {hi:.5g}] | |")
@@ -486,6 +490,32 @@ def _chunks(log: RobotLog, length: int) -> list[_Chunk]:
     return out
 
 
+def _check_measured(measured_std: Any, free: tuple[str, ...], base: np.ndarray, at_truth: bool) -> dict[str, float]:
+    """``measured_std`` checked: given parameters (not free) by name, each standard deviation a
+    positive number in the parameter's unit (and below the value of a positive parameter)."""
+    if measured_std is None:
+        return {}
+    if not isinstance(measured_std, Mapping):
+        raise InputError(f"measured_std = {measured_std!r}: expected a mapping of parameter names to standard "
+                         "deviations")
+    allowed = contract.SKID_PARAM_NAMES + contract.DRIVE_NAMES
+    out: dict[str, float] = {}
+    for n, sd in measured_std.items():
+        if n not in allowed:
+            raise InputError(f"measured_std: unknown parameter name {n!r}; expected any of {', '.join(allowed)}")
+        if n in free:
+            raise InputError(f"measured_std: {n} is free; a measured parameter is one the fit is given")
+        sd = positive(sd, f"measured_std[{n!r}]")
+        value = float(base[allowed.index(n)])
+        if n not in ADDITIVE and not sd < abs(value):
+            raise InputError(f"measured_std[{n!r}] = {sd:g}: must be below the parameter's value {value:g} "
+                             "(a measurement that does not know the sign of what it measured)")
+        out[n] = sd
+    if out and at_truth:
+        raise InputError("measured_std and at_truth=True: the truth's parameters are known exactly there")
+    return out
+
+
 def _check_free(free: Any) -> tuple[str, ...]:
     allowed = contract.SKID_PARAM_NAMES + contract.DRIVE_NAMES
     if isinstance(free, str):
@@ -531,7 +561,8 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
              sensors: SensorSpec | None = None, chunk: float = 0.5, loss: str = "l2", max_iter: int = 40,
              backend: str = "c", at_truth: bool = False, friction: str = "regularized",
              bristle: BristleParams | None = None,
-             starts: Sequence[dict[str, float]] | None = None) -> Identification:
+             starts: Sequence[dict[str, float]] | None = None,
+             measured_std: Mapping[str, float] | None = None) -> Identification:
     """Fit the ``free`` parameters of ``model`` to ``log``, the others fixed at ``params`` and
     ``drive`` (default: the presets); see the module's text for the method and the outputs.
 
@@ -557,17 +588,19 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
     if starts is not None:
         return _multi_start(log, starts, dict(model=model, free=free, params=params, drive=drive, sensors=sensors,
                                               chunk=chunk, loss=loss, max_iter=max_iter, backend=backend,
-                                              at_truth=at_truth, friction=friction, bristle=bristle))
+                                              at_truth=at_truth, friction=friction, bristle=bristle,
+                                              measured_std=measured_std))
     # the fit's matrices are small, and BLAS threads left spinning after one of them take the
     # cores from the threads that step the model: BLAS runs on one thread here
     with threadpool_limits(limits=1, user_api="blas"):
         return _identify(log, model, free, params, drive, sensors, chunk, loss, max_iter, backend, at_truth, friction,
-                         bristle)
+                         bristle, measured_std)
 
 
 def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: SkidSteerParams | None,
               drive: DriveParams | None, sensors: SensorSpec | None, chunk: float, loss: str, max_iter: int,
-              backend: str, at_truth: bool, friction: str, bristle: BristleParams | None) -> Identification:
+              backend: str, at_truth: bool, friction: str, bristle: BristleParams | None,
+              measured_std: Mapping[str, float] | None = None) -> Identification:
     """:func:`identify` from one start."""
     t_start = time.perf_counter()
     if model not in MODELS:
@@ -607,14 +640,22 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
 
     names = contract.SKID_PARAM_NAMES + contract.DRIVE_NAMES
     base = np.concatenate([params.as_vector(), drive.as_vector()])
+    measured = _check_measured(measured_std, free, base, at_truth)
+    n_free = len(free)
+    free = free + tuple(measured)  # the measured ones are fitted too, each held by its prior
     idx = [names.index(f) for f in free]
     nz = len(free)
+    # each parameter's prior standard deviation in its fitting unit (log, or ADDITIVE steps)
+    prior_z = np.array([PRIOR_SPREAD] * n_free + [sd / ADDITIVE[n] if n in ADDITIVE else sd / abs(base[names.index(n)])
+                                                  for n, sd in measured.items()])
     tie_ke = "k_t" in free and "k_e" not in free
 
     # a free I_c is fitted as the platform's own yaw inertia about its mass centre, I_c - m_c d^2
     # (in log): no step of d or m_c can then break the parallel-axis bound I_c >= m_c d^2
     j_ic, j_mc, j_d = (names.index(n) for n in ("I_c", "m_c", "d"))
     own0 = max(base[j_ic] - base[j_mc] * base[j_d] ** 2, OWN_INERTIA_FLOOR * base[j_ic])
+    if "I_c" in measured:  # its prior on the own part, which is what is fitted
+        prior_z[free.index("I_c")] = measured["I_c"] / own0
 
     def full(z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(p, pd, d[p; pd]/dz) at z."""
@@ -796,10 +837,11 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
             H[iz:iz + nz, iz:iz + nz] += 1e12 * np.eye(nz)  # the parameters held
         # a weak prior on the free parameters (one standard deviation: a factor e, or PRIOR_SPREAD
         # steps of an additive one) keeps a direction the log cannot see where it started
-        cost += float(z @ z) / PRIOR_SPREAD**2
+        # (a measured parameter's: its measurement's standard deviation)
+        cost += float(np.sum(np.square(z / prior_z)))
         if jac:
-            H[iz:iz + nz, iz:iz + nz] += np.eye(nz) / PRIOR_SPREAD**2
-            g[iz:iz + nz] += z / PRIOR_SPREAD**2
+            H[iz:iz + nz, iz:iz + nz] += np.diag(1.0 / prior_z**2)
+            g[iz:iz + nz] += z / prior_z**2
         return cost, H, g, raw
 
     def gauss_newton(coupled: bool, weights: Any, sigma: dict[str, float], sigma_c: np.ndarray, limit: int,
@@ -818,11 +860,13 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
             accepted, cost_new = False, cost
             for _try in range(12):
                 lam = state["lam"]
-                Hd = H + lam * np.diag(np.diag(H) + 1e-9)
+                # the step moves the unknowns but the measured parameters, which stay at their values
+                Hd = (H + lam * np.diag(np.diag(H) + 1e-9))[np.ix_(moved, moved)]
+                dw = np.zeros(nw)
                 try:
-                    dw = np.linalg.solve(Hd, -g)
+                    dw[moved] = np.linalg.solve(Hd, -g[moved])
                 except np.linalg.LinAlgError:
-                    dw = np.linalg.lstsq(Hd, -g, rcond=None)[0]
+                    dw[moved] = np.linalg.lstsq(Hd, -g[moved], rcond=None)[0]
                 if not coupled:
                     dw[iz:iz + nz] = 0.0
                 # the parameters stay within Z_MAX of their start (a factor e^5, or five additive
@@ -852,6 +896,7 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
         return done
 
     sigma_c = np.r_[SIGMA_PROCESS, np.full(nxs - 10, SIGMA_BRISTLE)]
+    moved = np.r_[np.arange(iz + n_free), np.arange(iz + nz, nw)]
     if at_truth:
         if log.truth is None:
             raise InputError("at_truth=True needs a log with the true states (a simulated log)")
@@ -887,7 +932,13 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
     # Where the log holds enough of them, also the spread of its parts' pulls on the parameters
     # (the cluster-robust "sandwich", clusters of CLUSTER chunks, on the channels' own figures):
     # a mismatch that pulls one part of the log one way and another part another way widens the
-    # intervals, which no noise figure describes
+    # intervals, which no noise figure describes.
+    # The measured parameters are "consider" parameters: held at their values in the fit, their
+    # measurements' spread moves the estimate by d(estimate)/d(measured) = -H_ww^-1 H_wm, and
+    # that adds to the free parameters' covariance (the problem's unknowns w: the intervals'
+    # states, the free parameters and the biases; m: the measured ones)
+    held, meas = moved, np.arange(iz + n_free, iz + nz)
+    zf = slice(iz, iz + n_free)  # the free parameters' rows among the held unknowns
     n_clusters = -(-len(chunks) // CLUSTER)
     robust = not at_truth and n_clusters >= MIN_CLUSTERS
     cov_robust = None
@@ -897,7 +948,7 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
         G = np.zeros((nw, n_clusters))
         for j, cols, part in scores:
             G[cols, j // CLUSTER] += part
-        Gz = (np.linalg.pinv(H0, rcond=1e-14, hermitian=True) @ G)[iz:iz + nz]
+        Gz = (np.linalg.pinv(H0[np.ix_(held, held)], rcond=1e-14, hermitian=True) @ G[held])[zf]
         cov_robust = n_clusters / (n_clusters - 1) * (Gz @ Gz.T)
     else:
         raw = residuals(sim, bias, sigma, weights)[3]
@@ -905,10 +956,21 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
                  for c in CHANNELS}
     sigma_eff = {c: sigma[c] * math.sqrt(corr_time[c]) for c in CHANNELS}
     cost, H, g, raw = objective(sim, S, z, bias, sigma_eff, sigma_c, weights, True, True)
-    cov_z = np.linalg.pinv(H, rcond=1e-14, hermitian=True)[iz:iz + nz, iz:iz + nz]
+    A_inv = np.linalg.pinv(H[np.ix_(held, held)], rcond=1e-14, hermitian=True)
+    cov_f = A_inv[zf, zf]
     if cov_robust is not None:
-        cov_z = _wider(0.5 * (cov_z + cov_z.T), 0.5 * (cov_robust + cov_robust.T))
-    cov_z = 0.5 * (cov_z + cov_z.T)
+        cov_f = _wider(0.5 * (cov_f + cov_f.T), 0.5 * (cov_robust + cov_robust.T))
+    # the covariance of all of z, free and measured
+    cov_all = np.zeros((nz, nz))
+    cov_all[n_free:, n_free:] = np.diag(prior_z[n_free:] ** 2)
+    if meas.size:
+        J = -(A_inv @ H[np.ix_(held, meas)])[zf]  # d z_free / d z_measured
+        cov_f = cov_f + J @ cov_all[n_free:, n_free:] @ J.T
+        cov_all[:n_free, n_free:] = J @ cov_all[n_free:, n_free:]
+        cov_all[n_free:, :n_free] = cov_all[:n_free, n_free:].T
+    cov_all[:n_free, :n_free] = 0.5 * (cov_f + cov_f.T)
+    cov_z = cov_all[:n_free, :n_free]
+    free_all, free = free, free[:n_free]
     p_fit, pd_fit, D = full(z)
     # scaled to relative changes (additive parameters: per step of ADDITIVE)
     report = _identifiability(cov_z, free)
@@ -925,7 +987,7 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
             std[n] = float(std_z[i] * ADDITIVE[n])
         else:  # in log, by the delta method (I_c moves with d and m_c as well as its own z)
             grad = D[j] / fit_all[j]
-            s_log = math.sqrt(max(float(grad @ cov_z @ grad), 0.0))
+            s_log = math.sqrt(max(float(grad @ cov_all @ grad), 0.0))
             ci95[n] = (estimate[n] * math.exp(-1.96 * s_log), estimate[n] * math.exp(1.96 * s_log))
             std[n] = float(estimate[n] * s_log)
     unident = sorted({n for d in report["directions"] if d["std"] > UNIDENTIFIABLE_SPREAD for n in d["names"]},
@@ -933,12 +995,12 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
     derived: dict[str, tuple[float, float, float]] = {}
     if "k_t" in free or "R" in free:
         grad = np.zeros(nz)  # d log(k_t/R) / dz
-        if "k_t" in free:
-            grad[free.index("k_t")] = 1.0
-        if "R" in free:
-            grad[free.index("R")] = -1.0
+        if "k_t" in free_all:
+            grad[free_all.index("k_t")] = 1.0
+        if "R" in free_all:
+            grad[free_all.index("R")] = -1.0
         v = float(fit_all[names.index("k_t")] / fit_all[names.index("R")])
-        s = math.sqrt(max(float(grad @ cov_z @ grad), 0.0))
+        s = math.sqrt(max(float(grad @ cov_all @ grad), 0.0))
         derived["k_t/R"] = (v, v * math.exp(-1.96 * s), v * math.exp(1.96 * s))
     if any(n in free for n in YAW_INERTIA_NAMES):
         # the robot's yaw inertia about G (what turning the robot sees, SkidSteerParams.yaw_inertia):
@@ -948,7 +1010,7 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
 
         v_yaw = yaw(fit_all)
         grad = np.array([(yaw(fit_all + 1e-6 * Dz) - yaw(fit_all - 1e-6 * Dz)) / 2e-6 for Dz in D.T])
-        s = math.sqrt(max(float(grad @ cov_z @ grad), 0.0))
+        s = math.sqrt(max(float(grad @ cov_all @ grad), 0.0))
         derived["yaw_inertia"] = (v_yaw, v_yaw - 1.96 * s, v_yaw + 1.96 * s)
     # the fitted parameter objects (the tie of k_e to k_t is in fit_all already)
     try:
@@ -966,7 +1028,8 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
                           derived, bias.tolist(), iterations, time.perf_counter() - t_start, log.t.copy(), states,
                           res_arrays, correlation_time=corr_time,
                           interval_method="fisher+sandwich" if robust else "fisher",
-                          at_limit=[n for n, v in zip(free, z) if abs(v) >= Z_MAX * (1 - 1e-9)])
+                          at_limit=[n for n, v in zip(free, z) if abs(v) >= Z_MAX * (1 - 1e-9)],
+                          measured_std=measured)
 
 
 def _multi_start(log: RobotLog, starts: Any, kw: dict[str, Any]) -> Identification:

@@ -58,6 +58,17 @@ MARGIN = 0.15
 MASS_SPREAD, MOTOR_SPREAD, D_RANGE, MU_RANGE = 0.3, 0.15, (-0.03, 0.03), (0.3, 1.0)
 #: the inertial parameters a study robot scales (the yaw inertia about its own mass centre)
 INERTIAL = ("m_c", "m_w", "m_m", "I_w", "I_wz")
+#: free parameters the MuJoCo robot has no counterpart of, so no error of (the slip speed at
+#: which the model's friction saturates: MuJoCo's soft contact sets its own creep)
+NOT_IN_MUJOCO = ("v_s",)
+#: the length of a block program's blocks [s]
+BLOCK_LENGTH = (0.4, 2.0)
+#: one standard deviation of each given parameter as a user measures it: the lengths with a
+#: ruler and calipers (the track between the tyres' wide contact patches the least well), the
+#: masses with a kitchen scale, the mass centre's height by balancing, the wheels' inertias from
+#: their shape (relative) [m, kg, -]
+MEASUREMENT_STD = {"r": 5e-4, "L": 3e-3, "a": 2e-3, "f_G": 2e-3, "m_c": 5e-3, "m_w": 3e-3, "m_m": 5e-3,
+                   "I_w": 0.1, "I_wz": 0.1, "h_c": 5e-3}
 #: what the fit is given, measured: everything but the free parameters, at the robot's values
 SENSORS = "encoders+gyro+pose30"
 
@@ -122,9 +133,73 @@ def _multisine(duration: float, share: float, peak: float, w: np.ndarray, ph: np
     return Plan(t, V, "multisine", meta={"share": share, "peak": peak, "w": w.copy(), "ph": ph.copy()})
 
 
+def block_plan(duration: float, seed: int, v_bat: float = 12.0, speed_per_volt: float | None = None,
+               travel: float = 0.5) -> Plan:
+    """One candidate of the other family: pairs of blocks, each a straight run, a spin or an arc
+    at a random voltage from 3 V to ``v_bat`` for a random time (:data:`BLOCK_LENGTH`), then the
+    same move reversed for as long, so the path comes back near its start (the naive program's
+    forward and back, left and right spins are such pairs). A block that drives goes at most
+    about ``travel`` metres at ``speed_per_volt`` (m/s per volt of the forward voltage; default
+    the presets' no-load speed, r / (k_e n)). The naive program is one of this family."""
+    if speed_per_volt is None:
+        dp = DriveParams.a4wd1()
+        speed_per_volt = SkidSteerParams.paper().r / (dp.k_e * dp.n)
+    speed_per_volt = positive(speed_per_volt, "speed_per_volt")
+    travel = positive(travel, "travel")
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 3137]))
+    rows: list[tuple[float, float, float]] = []
+    while sum(r[0] for r in rows) < duration:
+        rows += _block_pair(rng, v_bat, speed_per_volt, travel)
+    plan = _blocks(duration, np.array(rows), v_bat, speed_per_volt, travel)
+    plan.name = f"blocks (seed {seed})"
+    plan.meta["seed"] = int(seed)
+    return plan
+
+
+def _block_pair(rng: np.random.Generator, v_bat: float, speed_per_volt: float,
+                travel: float) -> list[tuple[float, float, float]]:
+    """A random move (a straight run, a spin or an arc) and its reverse, as rows of :func:`_blocks`."""
+    kind = int(rng.integers(3))  # 0 straight, 1 spin, 2 arc
+    level = rng.uniform(3.0, v_bat)
+    share = (1.0, 0.0, rng.uniform(0.3, 0.8))[kind]
+    fwd, turn = rng.choice((-1.0, 1.0)) * share * level, rng.choice((-1.0, 1.0)) * (1.0 - share) * level
+    length = rng.uniform(*BLOCK_LENGTH)
+    if fwd:
+        length = max(BLOCK_LENGTH[0], min(length, travel / (speed_per_volt * abs(fwd))))
+    return [(length, fwd, turn), (length, -fwd, -turn)]
+
+
+def _blocks(duration: float, rows: np.ndarray, v_bat: float, speed_per_volt: float, travel: float) -> Plan:
+    """The program of blocks ``rows`` (length [s], forward voltage, turning voltage); the family's
+    constants kept for :func:`_perturbed`."""
+    t = _grid(duration)
+    ends = np.cumsum(rows[:, 0])
+    k = np.minimum(np.searchsorted(ends, t, side="right"), len(rows) - 1)
+    fwd, turn = rows[k, 1], rows[k, 2]
+    V = np.clip(np.column_stack([fwd + turn, fwd - turn]), -v_bat, v_bat)
+    return Plan(t, V, "blocks", meta={"family": "blocks", "rows": rows.copy(), "speed_per_volt": speed_per_volt,
+                                      "travel": travel})
+
+
 def _perturbed(plan: Plan, rng: np.random.Generator, duration: float, v_bat: float) -> Plan:
-    """A neighbour of a multisine: its share and peak nudged, one sine of each channel redrawn."""
+    """A neighbour: of a multisine, its share and peak nudged and one sine of each channel
+    redrawn; of a block program, one pair of blocks (a move and its reverse) redrawn (one time in
+    three) or its length and voltage nudged (within their ranges)."""
     m = plan.meta
+    if m.get("family") == "blocks":
+        rows = m["rows"].copy()
+        pair = 2 * int(rng.integers(len(rows) // 2))  # a block and its reverse, together
+        if rng.random() < 1.0 / 3.0:
+            rows[pair:pair + 2] = _block_pair(rng, v_bat, m["speed_per_volt"], m["travel"])
+            return _blocks(duration, rows, v_bat, m["speed_per_volt"], m["travel"])
+        length = float(np.clip(rows[pair, 0] * math.exp(rng.normal(0.0, 0.2)), *BLOCK_LENGTH))
+        level = float(abs(rows[pair, 1]) + abs(rows[pair, 2]))
+        scale = float(np.clip(level * math.exp(rng.normal(0.0, 0.15)), 3.0, v_bat)) / max(level, 1e-12)
+        rows[pair:pair + 2, 0] = length
+        rows[pair:pair + 2, 1:] *= scale
+        if rows[pair, 1]:  # a block that drives keeps within its travel
+            rows[pair:pair + 2, 0] = max(BLOCK_LENGTH[0], min(length, m["travel"] / (m["speed_per_volt"] * abs(rows[pair, 1]))))
+        return _blocks(duration, rows, v_bat, m["speed_per_volt"], m["travel"])
     share = float(np.clip(m["share"] + rng.normal(0.0, 0.08), 0.2, 0.8))
     peak = float(np.clip(m["peak"] * math.exp(rng.normal(0.0, 0.08)), 0.6 * v_bat, v_bat))
     w, ph = m["w"].copy(), m["ph"].copy()
@@ -219,7 +294,8 @@ def design_plan(duration: float = 60.0, free: Sequence[str] = DEFAULT_FREE, para
                 drive: DriveParams | None = None, sensors: str | SensorSpec = SENSORS,
                 area: Sequence[float] = AREA, candidates: int = 8, seed: int = 0,
                 progress: Any = None, refine: int = 16) -> Plan:
-    """The D-optimal program among ``candidates`` multisine programs that keep the nominal robot
+    """The D-optimal program among ``candidates`` programs, multisine (:func:`multisine_plan`) and
+    block (:func:`block_plan`) alternately, that keep the nominal robot
     (``params``, ``drive``) inside ``area``, then improved by ``refine`` steps of a local random
     search (a neighbour, :func:`_perturbed`, is kept where it scores higher and stays inside);
     see the module's text."""
@@ -234,7 +310,8 @@ def design_plan(duration: float = 60.0, free: Sequence[str] = DEFAULT_FREE, para
     for c in range(candidates * 4):  # candidates that leave the area do not count
         if tried >= candidates:
             break
-        plan = multisine_plan(duration, seed * 100003 + c, drive.V_bat)
+        make = multisine_plan if c % 2 == 0 else block_plan  # the two families, alternately
+        plan = make(duration, seed * 100003 + c, drive.V_bat)
         log = run_plan("model", nominal, plan, spec)
         if not inside(log, area):
             continue
@@ -260,8 +337,9 @@ def design_plan(duration: float = 60.0, free: Sequence[str] = DEFAULT_FREE, para
             best, kept = plan, kept + 1
         if progress:
             progress(f"refinement {k + 1}/{refine}: log det F = {plan.score:.2f} (best {best.score:.2f})")
-    best.name = f"D-optimal multisine (best of {tried}, refined in {refine} steps)" if refine else \
-        f"D-optimal multisine (best of {tried})"
+    family = "block program" if best.meta.get("family") == "blocks" else "multisine"
+    best.name = f"D-optimal {family} (best of {tried}, refined in {refine} steps)" if refine else \
+        f"D-optimal {family} (best of {tried})"
     best.meta.update({"free": list(free), "area": list(area), "candidates": tried, "refined": kept})
     return best
 
@@ -293,11 +371,22 @@ def draw_truth(seed: int, nominal: SkidSteerParams | None = None, drive: DrivePa
     raise InputError(f"seed = {seed}: no valid robot in 100 draws")  # pragma: no cover
 
 
-def measured(robot: Robot, free: Sequence[str]) -> tuple[SkidSteerParams, DriveParams]:
+def measurement_std(params: SkidSteerParams) -> dict[str, float]:
+    """How well a user measures the given parameters (:data:`MEASUREMENT_STD`), in SI: the
+    wheels' inertias relative to their values."""
+    return {n: sd * getattr(params, n) if n in ("I_w", "I_wz") else sd for n, sd in MEASUREMENT_STD.items()}
+
+
+def measured(robot: Robot, free: Sequence[str], error: bool = False) -> tuple[SkidSteerParams, DriveParams]:
     """What the fit is given: the robot's own values (weighed and measured) except the free
-    parameters, which start at the presets."""
+    parameters, which start at the presets. ``error``: each measured value off by a normal
+    draw of :func:`measurement_std` (seeded by the robot's seed), as a user's scale and ruler give it."""
     pre, dpre = SkidSteerParams.paper(), DriveParams.a4wd1()
     p = robot.params.replace(**{n: getattr(pre, n) for n in free if n in pre.NAMES})
+    if error:
+        rng = np.random.default_rng(np.random.SeedSequence([robot.seed, 31]))
+        p = p.replace(**{n: getattr(p, n) + rng.normal(0.0, sd) for n, sd in measurement_std(robot.params).items()
+                         if n not in free})
     dch = {n: getattr(dpre, n) for n in free if n in dpre.NAMES}
     if "k_t" in free and "k_e" not in free:
         dch["k_e"] = dpre.k_e
@@ -321,21 +410,29 @@ class StudyRow:
 
 def study_robot(seed: int, plan: Plan, free: Sequence[str] = DEFAULT_FREE, track: bool = True,
                 plant: str = "mujoco", start: str = "presets", friction: str = "regularized",
-                bristle: BristleParams | None = None, starts: Sequence[dict[str, float]] | None = None) -> StudyRow:
+                bristle: BristleParams | None = None, starts: Sequence[dict[str, float]] | None = None,
+                measurement_error: bool = True) -> StudyRow:
     """One robot of the study: log ``plan`` on it, identify, and track Test 2 with the identified,
     true and preset parameters (max |e| after 3 s, mm). ``start``: the free parameters start at
     the presets (what a user has) or at the truth (does the truth stay where the fit's cost is
-    least?); ``friction``, ``bristle`` and ``starts``: as :func:`identify` takes them."""
+    least?); ``friction``, ``bristle`` and ``starts``: as :func:`identify` takes them.
+    ``measurement_error``: the given parameters are measured with :func:`measurement_std`'s
+    errors, and the fit is told their spread (``identify(measured_std=...)``); else exact."""
     if start not in ("presets", "truth"):
         raise InputError(f"start = {start!r}: expected 'presets' or 'truth'")
     robot = draw_truth(seed)
     log = run_plan(plant, robot, plan)
-    p0, d0 = measured(robot, free) if start == "presets" else (robot.params, robot.drive)
-    est = identify(log, free=tuple(free), params=p0, drive=d0, friction=friction, bristle=bristle, starts=starts)
+    p0, d0 = measured(robot, free, measurement_error) if start == "presets" else (robot.params, robot.drive)
+    spread = {n: v for n, v in measurement_std(robot.params).items() if n not in free} \
+        if measurement_error and start == "presets" else None
+    est = identify(log, free=tuple(free), params=p0, drive=d0, friction=friction, bristle=bristle, starts=starts,
+                   measured_std=spread)
     truth_all = {**robot.params.as_dict(), **robot.drive.as_dict()}
     truth = {n: float(truth_all[n]) for n in free}
     errors, covered = {}, {}
     for n in free:
+        if n in NOT_IN_MUJOCO and plant == "mujoco":
+            continue  # the regularized law's constant: MuJoCo's contact has no such parameter
         t, e = truth[n], est.estimate[n]
         errors[n] = (e - t) if n in ADDITIVE else (e - t) / abs(t)
         lo, hi = est.ci95[n]
@@ -368,7 +465,10 @@ def study_markdown(rows: list[StudyRow], free: Sequence[str], plan: Plan, naive:
     for r in rows:
         errs = []
         for n in (*free, "k_t/R", "yaw_inertia"):
-            e = r.errors.get(n, float("nan"))
+            if n not in r.errors:
+                errs.append("—")
+                continue
+            e = r.errors[n]
             mark = "" if n not in r.covered or r.covered[n] else " (out)"
             errs.append(f"{1e2 * e:+.2f} cm{mark}" if n in ADDITIVE else f"{1e2 * e:+.1f} %{mark}")
         tr = r.tracking
@@ -472,6 +572,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--starts", default=None,
                     help="several starts of the fit, ';'-separated, each name=value[,name=value] (e.g. 'mu=0.4;mu=1.0')")
     ap.add_argument("--out", default=None, help="write the table (Markdown) here too")
+    ap.add_argument("--exact-measurements", action="store_true",
+                    help="give the fit the robot's other parameters exactly (default: measured with MEASUREMENT_STD's errors)")
     ap.add_argument("--refine", type=int, default=16, help="steps of the local search that improves the designed program")
     ap.add_argument("--compare-plans", action="store_true",
                     help="only compare the designed and the naive program of --duration on the nominal robot")
@@ -502,7 +604,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows = []
     for seed in seeds:
         rows.append(study_robot(seed, plan, track=not args.no_track, plant=args.plant, start=args.start,
-                                friction=args.friction, bristle=bristle, starts=starts))
+                                friction=args.friction, bristle=bristle, starts=starts,
+                                measurement_error=not args.exact_measurements))
         print(study_markdown(rows[-1:], DEFAULT_FREE, plan).splitlines()[-1], flush=True)
     md = study_markdown(rows, DEFAULT_FREE, plan)
     print(md)
