@@ -234,10 +234,12 @@ class Identification:
         for n, s, e, lo, hi, unit in self.table():
             flag = " (not identifiable)" if n in self.unidentifiable else ""
             flag += " (at the edge of the fit's range: start it nearer)" if n in self.at_limit else ""
-            flag += f" (measured, ± {self.measured_std[n]:.3g})" if n in self.measured_std else ""
             lines.append(f"| {n} | {s:.5g} | {e:.5g}{flag} | [{lo:.5g}, {hi:.5g}] | {unit} |")
         for n, (v, lo, hi) in self.derived.items():
             lines.append(f"| {n} (derived) | | {v:.5g} | [{lo:.5g}, {hi:.5g}] | |")
+        if self.measured_std:
+            lines += ["", "Given as measured, held at their values, their spread in the intervals: "
+                      + ", ".join(f"{n} ± {v:.3g}" for n, v in self.measured_std.items()) + "."]
         lines += ["", "| channel | residual RMS | correlation time [samples] |", "|---|---|---|"]
         units = {"encoder": "rad", "gyro": "rad/s", "pose_xy": "m", "pose_theta": "rad"}
         lines += [f"| {c} | {v:.3g} {units[c]} | {self.correlation_time.get(c, float('nan')):.3g} |"
@@ -904,7 +906,9 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
         sim, worst = simulate(S, z)
         state.update(S=S, sim=sim, worst=worst)
         sigma = dict(sigma0)
-    iterations = 0 if at_truth else gauss_newton(False, weights, sigma, sigma_c, 4, ROUND_RTOL)
+    iterations = 0
+    if not at_truth:
+        iterations += gauss_newton(False, weights, sigma, sigma_c, 4, ROUND_RTOL)
     for _round in range(0 if at_truth else 4):  # the noise figures re-estimated from the residuals until they settle
         iterations += gauss_newton(True, weights, sigma, sigma_c, max_iter, ROUND_RTOL)
         S, z, bias, sim, worst = state["S"], state["z"], state["bias"], state["sim"], state["worst"]
@@ -970,8 +974,8 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
         cov_all[n_free:, :n_free] = cov_all[:n_free, n_free:].T
     cov_all[:n_free, :n_free] = 0.5 * (cov_f + cov_f.T)
     cov_z = cov_all[:n_free, :n_free]
+    p_fit, pd_fit, D = full(z)  # (full reads free: all of z's columns, the measured ones too)
     free_all, free = free, free[:n_free]
-    p_fit, pd_fit, D = full(z)
     # scaled to relative changes (additive parameters: per step of ADDITIVE)
     report = _identifiability(cov_z, free)
     std_z = np.sqrt(np.clip(np.diag(cov_z), 0.0, None))

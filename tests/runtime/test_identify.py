@@ -3,6 +3,7 @@ reads CSV and MCAP alike, and refuses bad input with one line."""
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
 
@@ -406,3 +407,71 @@ def test_a_parameter_beyond_the_fits_range_ends_at_its_edge_and_is_named(robot):
     # from a start nearer the truth, the same log gives it
     near = identify(log, free=free, params=p0.replace(d=-0.01), drive=d0)
     assert near.at_limit == [] and abs(near.estimate["d"] - truth.params.d) < 2e-3
+
+
+def test_a_measured_parameter_held_at_its_value_widens_the_intervals_by_its_spread(robot, model_log):
+    """Consider parameters: the wheel radius given one standard deviation too large (0.5 mm, a
+    caliper's) moves the fitted resistance by about the same fraction, far outside the interval
+    that takes the radius as exact; given with its spread it is held at its value (the
+    estimates do not change) and the intervals widen to hold the truth."""
+    free = ("mu", "k_t", "R")
+    p0, d0 = measured(robot, free)
+    sd = 5e-4
+    p_off = p0.replace(r=p0.r + sd)
+    exact = identify(model_log, free=free, params=p_off, drive=d0)
+    wide = identify(model_log, free=free, params=p_off, drive=d0, measured_std={"r": sd})
+    assert wide.free == free and wide.measured_std == {"r": sd}
+    for n in free:
+        assert wide.estimate[n] == pytest.approx(exact.estimate[n], rel=1e-9)
+        assert wide.std[n] > exact.std[n]
+    R, kr = robot.drive.R, robot.drive.k_t / robot.drive.R
+    assert abs(exact.estimate["R"] / R - 1) > 0.004  # the radius's 0.8 % shows in R
+    assert not exact.ci95["R"][0] < R < exact.ci95["R"][1]
+    assert not exact.derived["k_t/R"][1] < kr < exact.derived["k_t/R"][2]
+    assert wide.ci95["R"][0] < R < wide.ci95["R"][1]
+    assert wide.derived["k_t/R"][1] < kr < wide.derived["k_t/R"][2]
+    assert wide.std["R"] < 0.02 * R  # wider by what r's spread leaves open, not unbounded
+    assert "Given as measured" in wide.markdown() and "r ± 0.0005" in wide.markdown()
+
+
+@pytest.mark.parametrize("spread, message", [
+    ({"mu": 0.1}, "measured_std: mu is free"),
+    ({"wheel": 0.1}, "measured_std: unknown parameter name 'wheel'"),
+    ({"r": -1e-3}, "measured_std\\['r'\\]"),
+    ({"r": 0.1}, "measured_std\\['r'\\] = 0.1: must be below the parameter's value 0.06"),
+    ([("r", 1e-3)], "expected a mapping"),
+])
+def test_bad_measurement_spreads_are_refused(model_log, spread, message):
+    with pytest.raises(InputError, match=message):
+        identify(model_log, free=("mu",), measured_std=spread)
+
+
+def test_block_programs_pair_each_move_with_its_reverse_within_the_battery():
+    from a4wd1_codegen.drive import DriveParams
+    from a4wd1_codegen.params import SkidSteerParams
+    from a4wd1_codegen.studies.identification import BLOCK_LENGTH, Robot, block_plan, inside
+
+    plan = block_plan(30.0, seed=4)
+    rows = plan.meta["rows"]
+    assert len(rows) % 2 == 0 and np.all(rows[0::2, 0] == rows[1::2, 0])
+    assert np.all(rows[0::2, 1:] == -rows[1::2, 1:])
+    assert np.all((rows[:, 0] >= BLOCK_LENGTH[0]) & (rows[:, 0] <= BLOCK_LENGTH[1]))
+    assert np.abs(plan.V).max() <= 12.0 and plan.V.shape == (3000, 2)
+    # a block that drives goes about `travel` at most: the nominal robot stays in the 2 m square
+    log = run_plan("model", Robot(SkidSteerParams.paper(), DriveParams.a4wd1(), 0), plan)
+    assert inside(log)
+    assert block_plan(30.0, seed=4).V.tolist() == plan.V.tolist()  # seeded
+
+
+def test_the_study_measures_the_given_parameters_with_a_users_errors():
+    from a4wd1_codegen.studies.identification import MEASUREMENT_STD, measurement_std
+
+    rob = draw_truth(3)
+    exact, _ = measured(rob, DEFAULT_FREE)
+    p, _ = measured(rob, DEFAULT_FREE, error=True)
+    sd = measurement_std(rob.params)
+    assert set(sd) == set(MEASUREMENT_STD) and sd["I_w"] == pytest.approx(0.1 * rob.params.I_w)
+    z = [(getattr(p, n) - getattr(exact, n)) / s for n, s in sd.items()]
+    assert all(v != 0.0 for v in z) and max(abs(v) for v in z) < 4.0
+    assert measured(rob, DEFAULT_FREE, error=True)[0] == p  # seeded by the robot
+    assert p.mu == exact.mu and p.d == exact.d  # the free ones still start at the presets

@@ -61,6 +61,10 @@ INERTIAL = ("m_c", "m_w", "m_m", "I_w", "I_wz")
 #: free parameters the MuJoCo robot has no counterpart of, so no error of (the slip speed at
 #: which the model's friction saturates: MuJoCo's soft contact sets its own creep)
 NOT_IN_MUJOCO = ("v_s",)
+#: a block program's voltage levels (the forward and the turning voltage's sum) [V]: above 8 V
+#: the spins on a high-friction floor slip so hard that the fit from the presets ended in
+#: another minimum on a MuJoCo robot (mu 0.95: mu -24 %, R +54 %, d at the edge of its range)
+BLOCK_VOLTS = (3.0, 8.0)
 #: the length of a block program's blocks [s]
 BLOCK_LENGTH = (0.4, 2.0)
 #: one standard deviation of each given parameter as a user measures it: the lengths with a
@@ -136,7 +140,7 @@ def _multisine(duration: float, share: float, peak: float, w: np.ndarray, ph: np
 def block_plan(duration: float, seed: int, v_bat: float = 12.0, speed_per_volt: float | None = None,
                travel: float = 0.5) -> Plan:
     """One candidate of the other family: pairs of blocks, each a straight run, a spin or an arc
-    at a random voltage from 3 V to ``v_bat`` for a random time (:data:`BLOCK_LENGTH`), then the
+    at a random voltage (:data:`BLOCK_VOLTS`, at most ``v_bat``) for a random time (:data:`BLOCK_LENGTH`), then the
     same move reversed for as long, so the path comes back near its start (the naive program's
     forward and back, left and right spins are such pairs). A block that drives goes at most
     about ``travel`` metres at ``speed_per_volt`` (m/s per volt of the forward voltage; default
@@ -160,7 +164,7 @@ def _block_pair(rng: np.random.Generator, v_bat: float, speed_per_volt: float,
                 travel: float) -> list[tuple[float, float, float]]:
     """A random move (a straight run, a spin or an arc) and its reverse, as rows of :func:`_blocks`."""
     kind = int(rng.integers(3))  # 0 straight, 1 spin, 2 arc
-    level = rng.uniform(3.0, v_bat)
+    level = rng.uniform(BLOCK_VOLTS[0], min(BLOCK_VOLTS[1], v_bat))
     share = (1.0, 0.0, rng.uniform(0.3, 0.8))[kind]
     fwd, turn = rng.choice((-1.0, 1.0)) * share * level, rng.choice((-1.0, 1.0)) * (1.0 - share) * level
     length = rng.uniform(*BLOCK_LENGTH)
@@ -194,7 +198,8 @@ def _perturbed(plan: Plan, rng: np.random.Generator, duration: float, v_bat: flo
             return _blocks(duration, rows, v_bat, m["speed_per_volt"], m["travel"])
         length = float(np.clip(rows[pair, 0] * math.exp(rng.normal(0.0, 0.2)), *BLOCK_LENGTH))
         level = float(abs(rows[pair, 1]) + abs(rows[pair, 2]))
-        scale = float(np.clip(level * math.exp(rng.normal(0.0, 0.15)), 3.0, v_bat)) / max(level, 1e-12)
+        scale = float(np.clip(level * math.exp(rng.normal(0.0, 0.15)), BLOCK_VOLTS[0],
+                              min(BLOCK_VOLTS[1], v_bat))) / max(level, 1e-12)
         rows[pair:pair + 2, 0] = length
         rows[pair:pair + 2, 1:] *= scale
         if rows[pair, 1]:  # a block that drives keeps within its travel
