@@ -296,9 +296,27 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"a4wd1: error: {_one_line(message)} (see {self.prog} --help)\n")
 
 
+def _measured_std(text: str | None) -> dict[str, float] | None:
+    """``--measured-std r=0.0005,L=0.003``: names to standard deviations (SI)."""
+    if not text:
+        return None
+    out = {}
+    for item in text.split(","):
+        name, eq, value = item.partition("=")
+        try:
+            if not eq:
+                raise ValueError
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise InputError(f"--measured-std {text!r}: expected name=value[,name=value] (SI units), got {item!r}"
+                             ) from None
+    return out
+
+
 def _cmd_identify(args: argparse.Namespace) -> int:
     est = write_identification_report(args.log, args.out, free=args.free, params_file=args.params,
-                                      loss=args.loss, chunk=args.chunk, friction=args.friction)
+                                      loss=args.loss, chunk=args.chunk, friction=args.friction,
+                                      measured_std=_measured_std(args.measured_std))
     print(est.markdown())
     print(f"report written to {Path(args.out) / 'identification.md'} ({est.seconds:.1f} s, {est.iterations} iterations)")
     return 0
@@ -511,6 +529,9 @@ def build_parser() -> argparse.ArgumentParser:
     ide.add_argument("--log", required=True, help="the log: .csv (docs/logs.md's columns) or .mcap")
     ide.add_argument("--free", default=",".join(DEFAULT_FREE), help="the parameters to fit, comma-separated (contract names)")
     ide.add_argument("--params", help="TOML file whose [robot] table gives the measured parameters (SI)")
+    ide.add_argument("--measured-std", default=None,
+                     help="the measured parameters' standard deviations, e.g. r=0.0005,L=0.003 (SI): held at "
+                          "their values, their spread widens the intervals")
     ide.add_argument("--loss", default="l2", choices=("l2", "huber"), help="huber: robust to outliers")
     ide.add_argument("--chunk", type=float, default=0.5, help="shooting interval [s]")
     ide.add_argument("--friction", default="regularized", choices=("regularized", "bristle"),

@@ -3,7 +3,6 @@ reads CSV and MCAP alike, and refuses bad input with one line."""
 
 from __future__ import annotations
 
-import math
 import subprocess
 import sys
 
@@ -248,10 +247,19 @@ def _cli(*args, cwd=None):
 
 def test_cli_identify_and_excite(model_log, tmp_path):
     write_csv(model_log.rows(slice(0, 300)), tmp_path / "run.csv")
-    res = _cli("identify", "--log", str(tmp_path / "run.csv"), "--free", "mu", "--out", str(tmp_path / "id"))
+    res = _cli("identify", "--log", str(tmp_path / "run.csv"), "--free", "mu", "--measured-std", "r=0.0005,L=0.003",
+               "--out", str(tmp_path / "id"))
     assert res.returncode == 0, res.stderr
     for name in ("identification.md", "identification.json", "params.toml", "residuals.png"):
         assert (tmp_path / "id" / name).stat().st_size > 0
+    import json
+
+    doc = json.loads((tmp_path / "id" / "identification.json").read_text())
+    assert doc["measured_std"] == {"r": 0.0005, "L": 0.003} and doc["free"] == ["mu"]
+    res = _cli("identify", "--log", str(tmp_path / "run.csv"), "--free", "mu", "--measured-std", "r:0.0005",
+               "--out", str(tmp_path / "id4"))
+    assert res.returncode == 2 and "--measured-std 'r:0.0005': expected name=value" in res.stderr
+    assert "Traceback" not in res.stderr
     res = _cli("excite", "--naive", "--duration", "3", "--out", str(tmp_path / "plan.csv"))
     assert res.returncode == 0, res.stderr
     rows = (tmp_path / "plan.csv").read_text().splitlines()

@@ -535,20 +535,23 @@ def plot_residuals(est: Identification, path: Any) -> None:
 
 def write_identification(log_path: str, out: str, free: str | Sequence[str] = DEFAULT_FREE,
                          params_file: str | None = None, loss: str = "l2", chunk: float = 0.5,
-                         friction: str = "regularized") -> Identification:
+                         friction: str = "regularized",
+                         measured_std: dict[str, float] | None = None) -> Identification:
     """``a4wd1 identify``: read the log, fit, write the report (Markdown, JSON, the fitted
     parameters as TOML, the residuals' figure) into ``out``."""
     with ReportFolder(out, IDENTIFY_FILES) as rep:
         log = read_log(log_path)
         params = SkidSteerParams.paper() if params_file is None else load_params(params_file,
                                                                                  SkidSteerParams.paper())
-        est = identify(log, free=free, params=params, loss=loss, chunk=chunk, friction=friction)
+        est = identify(log, free=free, params=params, loss=loss, chunk=chunk, friction=friction,
+                       measured_std=measured_std)
         rep.write_text("identification.md", "# Identification\n\n" + f"Log: {show(log_path)}, {log.n} samples.\n\n"
                        + est.markdown())
         doc = {"free": list(est.free), "estimate": est.estimate, "start": est.start,
                "ci95": {k: list(v) for k, v in est.ci95.items()}, "std": est.std,
                "correlation": est.correlation.tolist(), "residual_rms": est.residual_rms,
-               "unidentifiable": est.unidentifiable, "at_limit": est.at_limit, "derived": {k: list(v) for k, v in est.derived.items()},
+               "unidentifiable": est.unidentifiable, "at_limit": est.at_limit, "measured_std": est.measured_std,
+               "derived": {k: list(v) for k, v in est.derived.items()},
                "gyro_bias": est.gyro_bias, "iterations": est.iterations, "seconds": est.seconds,
                "identifiability": {k: v for k, v in est.identifiability.items() if k != "directions"}
                | {"directions": [{k: v for k, v in d.items() if k != "vector"} for d in est.identifiability["directions"]]}}
