@@ -1,6 +1,6 @@
 r"""Parameters from the robot's own log: the skid-steer model fitted to what its sensors read.
 
->>> est = identify(read_log("run.csv"), free=("mu", "I_c", "d", "k_t", "R"))
+>>> est = identify(read_log("run.csv"), params=measured, measured_std={"r": 5e-4, "L": 3e-3})
 >>> est.params, est.drive          # the fitted SkidSteerParams and DriveParams
 >>> est.ci95["mu"], est.correlation, est.residual_rms, est.unidentifiable
 
@@ -9,7 +9,16 @@ the generated dynamics. The log is cut into shooting intervals of ``chunk`` seco
 own initial state, and continuity (each interval's end state equals the next one's start) is a
 constraint of the step's linear system, so the fitted trajectory is one solution of the model
 over each segment of the log. The unknowns are the intervals' initial states, the free parameters
-and a gyro bias per segment. The residuals are the sensors' (:class:`~a4wd1_codegen.sensors.SensorSpec`):
+and a gyro bias per segment. By default the free parameters are :data:`DEFAULT_FREE`: the floor's
+mu and the slip speed ``v_s`` at which the regularized friction saturates (how far the model
+creeps below breakaway, which the floor's contact sets: on MuJoCo multisine logs it came out at
+0.2-0.5 mm/s, against the preset's 3 mm/s, and with it held at 3 mm/s mu and d came out 6 % and
+1.2 cm off),
+the yaw inertia, the mass centre's offset and the motors' constants. A free ``I_c`` is fitted
+as the platform's own inertia about its mass centre plus ``m_c d^2``, so no value of d breaks the
+parallel-axis bound. Each parameter stays within :data:`Z_MAX` steps of its start (a factor
+e^5, or 5 cm for d); one that ends there is named in ``at_limit``.
+The residuals are the sensors' (:class:`~a4wd1_codegen.sensors.SensorSpec`):
 
 * each encoder count ``c`` against the model's wheel angle, ``(c + 1/2) 2 pi / cpr``;
 * the gyro against the model's yaw rate plus the segment's bias;
@@ -39,6 +48,14 @@ Fisher information (each parameter scaled by its value), and every direction the
 determine to :data:`UNIDENTIFIABLE_SPREAD` (one standard deviation of the relative change), named
 by the parameters that make it up. A parameter the log cannot determine stays where it started
 and is listed in ``unidentifiable``: it is never returned as if it had been measured.
+
+**Measured parameters.** ``measured_std`` names given parameters with their measurements'
+standard deviations (the radius to 0.5 mm, the track to 3 mm...). They are held at their values
+("consider" parameters): the estimates are those of exact values, and each interval widens by
+how far the measurements' spread moves the estimate, ``-H_ww^-1 H_wm`` at the optimum (the
+Gauss-Newton matrix's blocks of the unknowns and the measured parameters). Fitting them as well,
+each held by a prior of its spread, was tried: on MuJoCo logs the model's mismatch then pulled
+them several spreads away (the masses by 7 %, f_G by 15 %) and the estimates grew worse.
 """
 
 from __future__ import annotations
@@ -209,8 +226,8 @@ class Identification:
     #: widened by its correlation time) or "fisher+sandwich" (in each direction the wider of that
     #: and the cluster-robust sandwich, where the log holds enough 2 s parts for it)
     interval_method: str = "fisher"
-    #: the given parameters fitted with a prior of their measurement's standard deviation (in
-    #: ``free`` and the results with the others, after them)
+    #: the given parameters whose measurements' standard deviations are in the intervals: held at
+    #: their given values ("consider" parameters), not fitted
     measured_std: dict[str, float] = field(default_factory=dict)
     #: the free parameters that ended at the edge of the range the fit searches (:data:`Z_MAX`
     #: steps from their start): the log may want them further; start them nearer
@@ -644,10 +661,11 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
     base = np.concatenate([params.as_vector(), drive.as_vector()])
     measured = _check_measured(measured_std, free, base, at_truth)
     n_free = len(free)
-    free = free + tuple(measured)  # the measured ones are fitted too, each held by its prior
+    free = free + tuple(measured)  # the measured ones ride along in z, held at 0, for their sensitivities
     idx = [names.index(f) for f in free]
     nz = len(free)
-    # each parameter's prior standard deviation in its fitting unit (log, or ADDITIVE steps)
+    # each parameter's prior standard deviation in its fitting unit (log, or ADDITIVE steps): the
+    # free ones' weak prior, the measured ones' measurements' spread
     prior_z = np.array([PRIOR_SPREAD] * n_free + [sd / ADDITIVE[n] if n in ADDITIVE else sd / abs(base[names.index(n)])
                                                   for n, sd in measured.items()])
     tie_ke = "k_t" in free and "k_e" not in free

@@ -1,6 +1,6 @@
 """Excitation and identification on robots the fit does not know.
 
->>> plan = design_plan(60.0, free=("mu", "I_c", "d", "k_t", "R"))   # a voltage program (t, V_R, V_L)
+>>> plan = design_plan(60.0)                                         # a voltage program (t, V_R, V_L)
 >>> log = run_plan("mujoco", draw_robot(seed=1), plan)               # what the robot's sensors read
 >>> est = identify(log, params=measured(robot), free=...)            # the fit
 
@@ -8,18 +8,20 @@
 
 * :func:`naive_plan`: straight runs and spins, forward, back, left, right, each for
   ``block`` seconds at ``volts``, over and over: what one tries first.
-* :func:`design_plan`: a D-optimal choice among multisine programs (the sum of ``terms`` sines of
-  random frequency and phase in the forward and the turning voltage, with random levels): each
-  candidate is run on the nominal model and scored by the log-determinant of the free
-  parameters' Fisher information (relative units; :func:`~a4wd1_codegen.identify.identify` with
-  ``at_truth=True``), among those whose path stays inside the floor area and whose voltages stay
-  within the battery's. The best is kept.
+* :func:`design_plan`: a D-optimal choice among programs of two families, multisines (five sines
+  of random frequency and phase in the forward and in the turning voltage, at random levels) and
+  block programs (pairs of a move, a straight run, a spin or an arc at 3-8 V, and its reverse:
+  the naive program is one of them). Each candidate is run on the nominal model and scored by
+  the log-determinant of the free parameters' Fisher information (relative units;
+  :func:`~a4wd1_codegen.identify.identify` with ``at_truth=True``), among those whose path stays
+  inside the floor area. The best is refined by a local random search and kept.
 
 **The study** (:func:`identification_study`): robots drawn with seeded true parameters (the floor's
 friction, the masses and inertias, the mass centre's offset before or behind G, the motors'
 constants); each logs one run of a plan on MuJoCo with the "encoders+gyro+pose30" sensors; the
 fit starts from the presets for the free parameters and is given what a user measures with a
-scale and a ruler (the masses and the geometry). It reports each estimate's error, whether its
+scale and a ruler (the masses and the geometry), each off by a seeded draw of its
+:data:`MEASUREMENT_STD` and given with that spread (``identify(measured_std=...)``). It reports each estimate's error, whether its
 95 % interval holds the truth, and the tracking on Test 2 with the identified, the true and the
 preset parameters.
 """
