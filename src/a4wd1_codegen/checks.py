@@ -135,6 +135,21 @@ def frictions(text: str, name: str = "--mu") -> tuple[float, ...]:
     return tuple(out)
 
 
+def name_values(text: str, name: str, expected: str = "name=value[,name=value]") -> dict[str, float]:
+    """Comma-separated assignments (``"r=0.0005,L=0.003"``) as names to numbers, or an
+    :class:`InputError` naming the option ``name``, the text and the piece that is not one."""
+    out = {}
+    for item in str(text).split(","):
+        key, eq, value = item.partition("=")
+        try:
+            if not eq or not key.strip():
+                raise ValueError
+            out[key.strip()] = float(value)
+        except ValueError:
+            raise InputError(f"{name} {text!r}: expected {expected}, got {item!r}") from None
+    return out
+
+
 def positive(value: Any, name: str, *, unit: str = "s") -> float:
     """A finite number > 0 (a duration, a step, a bound), or an :class:`InputError` naming it."""
     return real_number(value, name, unit=unit, rule="> 0", what="", magnitude=None)

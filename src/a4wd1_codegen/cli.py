@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 
 from .animate import animate, check_animation_output
-from .checks import friction, frictions, in_range
+from .checks import friction, frictions, in_range, name_values
 from .contract import MU_ESTIMATE
 from .engine import PROGRESS_OPEN
 from .errors import InputError, SimulationError, StaleArtifactError
@@ -298,19 +298,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _measured_std(text: str | None) -> dict[str, float] | None:
     """``--measured-std r=0.0005,L=0.003``: names to standard deviations (SI)."""
-    if not text:
-        return None
-    out = {}
-    for item in text.split(","):
-        name, eq, value = item.partition("=")
-        try:
-            if not eq:
-                raise ValueError
-            out[name.strip()] = float(value)
-        except ValueError:
-            raise InputError(f"--measured-std {text!r}: expected name=value[,name=value] (SI units), got {item!r}"
-                             ) from None
-    return out
+    return name_values(text, "--measured-std", "name=value[,name=value] (SI units)") if text else None
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:

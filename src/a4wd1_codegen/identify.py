@@ -524,7 +524,7 @@ def _check_measured(measured_std: Any, free: tuple[str, ...], base: np.ndarray, 
             raise InputError(f"measured_std: unknown parameter name {n!r}; expected any of {', '.join(allowed)}")
         if n in free:
             raise InputError(f"measured_std: {n} is free; a measured parameter is one the fit is given")
-        sd = positive(sd, f"measured_std[{n!r}]")
+        sd = positive(sd, f"measured_std[{n!r}]", unit="")
         value = float(base[allowed.index(n)])
         if n not in ADDITIVE and not sd < abs(value):
             raise InputError(f"measured_std[{n!r}] = {sd:g}: must be below the parameter's value {value:g} "
@@ -661,27 +661,27 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
     base = np.concatenate([params.as_vector(), drive.as_vector()])
     measured = _check_measured(measured_std, free, base, at_truth)
     n_free = len(free)
-    free = free + tuple(measured)  # the measured ones ride along in z, held at 0, for their sensitivities
-    idx = [names.index(f) for f in free]
-    nz = len(free)
+    zn = free + tuple(measured)  # z's names: the measured ones ride along, held at 0, for their sensitivities
+    idx = [names.index(f) for f in zn]
+    nz = len(zn)
     # each parameter's prior standard deviation in its fitting unit (log, or ADDITIVE steps): the
     # free ones' weak prior, the measured ones' measurements' spread
     prior_z = np.array([PRIOR_SPREAD] * n_free + [sd / ADDITIVE[n] if n in ADDITIVE else sd / abs(base[names.index(n)])
                                                   for n, sd in measured.items()])
-    tie_ke = "k_t" in free and "k_e" not in free
+    tie_ke = "k_t" in zn and "k_e" not in zn
 
     # a free I_c is fitted as the platform's own yaw inertia about its mass centre, I_c - m_c d^2
     # (in log): no step of d or m_c can then break the parallel-axis bound I_c >= m_c d^2
     j_ic, j_mc, j_d = (names.index(n) for n in ("I_c", "m_c", "d"))
     own0 = max(base[j_ic] - base[j_mc] * base[j_d] ** 2, OWN_INERTIA_FLOOR * base[j_ic])
     if "I_c" in measured:  # its prior on the own part, which is what is fitted
-        prior_z[free.index("I_c")] = measured["I_c"] / own0
+        prior_z[zn.index("I_c")] = measured["I_c"] / own0
 
     def full(z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(p, pd, d[p; pd]/dz) at z."""
         v = base.copy()
         D = np.zeros((len(base), nz))
-        for i, (n, j) in enumerate(zip(free, idx)):
+        for i, (n, j) in enumerate(zip(zn, idx)):
             if n == "I_c":
                 continue
             if n in ADDITIVE:
@@ -694,8 +694,8 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
                 je = names.index("k_e")
                 v[je] = base[je] * math.exp(z[i])
                 D[je, i] = v[je]
-        if "I_c" in free:
-            i = free.index("I_c")
+        if "I_c" in zn:
+            i = zn.index("I_c")
             own = own0 * math.exp(z[i])
             v[j_ic] = own + v[j_mc] * v[j_d] ** 2
             D[j_ic] = v[j_d] ** 2 * D[j_mc] + 2.0 * v[j_mc] * v[j_d] * D[j_d]
@@ -916,6 +916,8 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
         return done
 
     sigma_c = np.r_[SIGMA_PROCESS, np.full(nxs - 10, SIGMA_BRISTLE)]
+    # the unknowns the steps move: the intervals' states, the free parameters and the biases (not
+    # the measured parameters)
     moved = np.r_[np.arange(iz + n_free), np.arange(iz + nz, nw)]
     if at_truth:
         if log.truth is None:
@@ -959,8 +961,8 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
     # measurements' spread moves the estimate by d(estimate)/d(measured) = -H_ww^-1 H_wm, and
     # that adds to the free parameters' covariance (the problem's unknowns w: the intervals'
     # states, the free parameters and the biases; m: the measured ones)
-    held, meas = moved, np.arange(iz + n_free, iz + nz)
-    zf = slice(iz, iz + n_free)  # the free parameters' rows among the held unknowns
+    meas = np.arange(iz + n_free, iz + nz)
+    zf = slice(iz, iz + n_free)  # the free parameters' rows among the moved unknowns
     n_clusters = -(-len(chunks) // CLUSTER)
     robust = not at_truth and n_clusters >= MIN_CLUSTERS
     cov_robust = None
@@ -970,7 +972,7 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
         G = np.zeros((nw, n_clusters))
         for j, cols, part in scores:
             G[cols, j // CLUSTER] += part
-        Gz = (np.linalg.pinv(H0[np.ix_(held, held)], rcond=1e-14, hermitian=True) @ G[held])[zf]
+        Gz = (np.linalg.pinv(H0[np.ix_(moved, moved)], rcond=1e-14, hermitian=True) @ G[moved])[zf]
         cov_robust = n_clusters / (n_clusters - 1) * (Gz @ Gz.T)
     else:
         raw = residuals(sim, bias, sigma, weights)[3]
@@ -978,7 +980,7 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
                  for c in CHANNELS}
     sigma_eff = {c: sigma[c] * math.sqrt(corr_time[c]) for c in CHANNELS}
     cost, H, g, raw = objective(sim, S, z, bias, sigma_eff, sigma_c, weights, True, True)
-    A_inv = np.linalg.pinv(H[np.ix_(held, held)], rcond=1e-14, hermitian=True)
+    A_inv = np.linalg.pinv(H[np.ix_(moved, moved)], rcond=1e-14, hermitian=True)
     cov_f = A_inv[zf, zf]
     if cov_robust is not None:
         cov_f = _wider(0.5 * (cov_f + cov_f.T), 0.5 * (cov_robust + cov_robust.T))
@@ -986,14 +988,13 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
     cov_all = np.zeros((nz, nz))
     cov_all[n_free:, n_free:] = np.diag(prior_z[n_free:] ** 2)
     if meas.size:
-        J = -(A_inv @ H[np.ix_(held, meas)])[zf]  # d z_free / d z_measured
+        J = -(A_inv @ H[np.ix_(moved, meas)])[zf]  # d z_free / d z_measured
         cov_f = cov_f + J @ cov_all[n_free:, n_free:] @ J.T
         cov_all[:n_free, n_free:] = J @ cov_all[n_free:, n_free:]
         cov_all[n_free:, :n_free] = cov_all[:n_free, n_free:].T
     cov_all[:n_free, :n_free] = 0.5 * (cov_f + cov_f.T)
     cov_z = cov_all[:n_free, :n_free]
-    p_fit, pd_fit, D = full(z)  # (full reads free: all of z's columns, the measured ones too)
-    free_all, free = free, free[:n_free]
+    p_fit, pd_fit, D = full(z)
     # scaled to relative changes (additive parameters: per step of ADDITIVE)
     report = _identifiability(cov_z, free)
     std_z = np.sqrt(np.clip(np.diag(cov_z), 0.0, None))
@@ -1017,10 +1018,10 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
     derived: dict[str, tuple[float, float, float]] = {}
     if "k_t" in free or "R" in free:
         grad = np.zeros(nz)  # d log(k_t/R) / dz
-        if "k_t" in free_all:
-            grad[free_all.index("k_t")] = 1.0
-        if "R" in free_all:
-            grad[free_all.index("R")] = -1.0
+        if "k_t" in zn:
+            grad[zn.index("k_t")] = 1.0
+        if "R" in zn:
+            grad[zn.index("R")] = -1.0
         v = float(fit_all[names.index("k_t")] / fit_all[names.index("R")])
         s = math.sqrt(max(float(grad @ cov_all @ grad), 0.0))
         derived["k_t/R"] = (v, v * math.exp(-1.96 * s), v * math.exp(1.96 * s))

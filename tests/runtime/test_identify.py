@@ -483,3 +483,12 @@ def test_the_study_measures_the_given_parameters_with_a_users_errors():
     assert all(v != 0.0 for v in z) and max(abs(v) for v in z) < 4.0
     assert measured(rob, DEFAULT_FREE, error=True)[0] == p  # seeded by the robot
     assert p.mu == exact.mu and p.d == exact.d  # the free ones still start at the presets
+
+
+def test_name_value_options_parse_or_name_the_piece_that_is_not_one():
+    from a4wd1_codegen.checks import name_values
+
+    assert name_values("r=0.0005, L=0.003", "--measured-std") == {"r": 0.0005, "L": 0.003}
+    for bad, piece in (("r:1", "'r:1'"), ("r=a", "'r=a'"), ("=1", "'=1'"), ("r=1,", "''")):
+        with pytest.raises(InputError, match=f"--starts '{bad}': expected name=value.*, got {piece}"):
+            name_values(bad, "--starts")

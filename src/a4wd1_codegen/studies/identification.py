@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from ..bristle import BristleParams, BristleRobot
-from ..checks import in_range, positive
+from ..checks import in_range, name_values, positive
 from ..drive import DriveParams
 from ..errors import InputError
 from ..identify import ADDITIVE, CHANNELS, DEFAULT_FREE, Identification, identify
@@ -150,8 +150,8 @@ def block_plan(duration: float, seed: int, v_bat: float = 12.0, speed_per_volt: 
     if speed_per_volt is None:
         dp = DriveParams.a4wd1()
         speed_per_volt = SkidSteerParams.paper().r / (dp.k_e * dp.n)
-    speed_per_volt = positive(speed_per_volt, "speed_per_volt")
-    travel = positive(travel, "travel")
+    speed_per_volt = positive(speed_per_volt, "speed_per_volt", unit="m/s/V")
+    travel = positive(travel, "travel", unit="m")
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 3137]))
     rows: list[tuple[float, float, float]] = []
     while sum(r[0] for r in rows) < duration:
@@ -169,10 +169,16 @@ def _block_pair(rng: np.random.Generator, v_bat: float, speed_per_volt: float,
     level = rng.uniform(BLOCK_VOLTS[0], min(BLOCK_VOLTS[1], v_bat))
     share = (1.0, 0.0, rng.uniform(0.3, 0.8))[kind]
     fwd, turn = rng.choice((-1.0, 1.0)) * share * level, rng.choice((-1.0, 1.0)) * (1.0 - share) * level
-    length = rng.uniform(*BLOCK_LENGTH)
-    if fwd:
-        length = max(BLOCK_LENGTH[0], min(length, travel / (speed_per_volt * abs(fwd))))
+    length = _within_travel(rng.uniform(*BLOCK_LENGTH), fwd, speed_per_volt, travel)
     return [(length, fwd, turn), (length, -fwd, -turn)]
+
+
+def _within_travel(length: float, fwd: float, speed_per_volt: float, travel: float) -> float:
+    """A block's length cut so that, driving at ``fwd`` volts, it goes about ``travel`` at most
+    (and kept at least the shortest block's)."""
+    if not fwd:
+        return length
+    return max(BLOCK_LENGTH[0], min(length, travel / (speed_per_volt * abs(fwd))))
 
 
 def _blocks(duration: float, rows: np.ndarray, v_bat: float, speed_per_volt: float, travel: float) -> Plan:
@@ -202,10 +208,8 @@ def _perturbed(plan: Plan, rng: np.random.Generator, duration: float, v_bat: flo
         level = float(abs(rows[pair, 1]) + abs(rows[pair, 2]))
         scale = float(np.clip(level * math.exp(rng.normal(0.0, 0.15)), BLOCK_VOLTS[0],
                               min(BLOCK_VOLTS[1], v_bat))) / max(level, 1e-12)
-        rows[pair:pair + 2, 0] = length
         rows[pair:pair + 2, 1:] *= scale
-        if rows[pair, 1]:  # a block that drives keeps within its travel
-            rows[pair:pair + 2, 0] = max(BLOCK_LENGTH[0], min(length, m["travel"] / (m["speed_per_volt"] * abs(rows[pair, 1]))))
+        rows[pair:pair + 2, 0] = _within_travel(length, rows[pair, 1], m["speed_per_volt"], m["travel"])
         return _blocks(duration, rows, v_bat, m["speed_per_volt"], m["travel"])
     share = float(np.clip(m["share"] + rng.normal(0.0, 0.08), 0.2, 0.8))
     peak = float(np.clip(m["peak"] * math.exp(rng.normal(0.0, 0.08)), 0.6 * v_bat, v_bat))
@@ -597,12 +601,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     starts = None
     if args.starts:
-        try:
-            starts = [{n.strip(): float(v) for n, v in (kv.split("=") for kv in st.split(","))}
-                      for st in args.starts.split(";")]
-        except ValueError:
-            raise InputError(f"--starts {args.starts!r}: expected name=value[,name=value] per start, ';' between starts"
-                             ) from None
+        starts = [name_values(st, "--starts", "name=value[,name=value] per start, ';' between starts")
+                  for st in args.starts.split(";")]
     seeds = range(1, args.robots + 1) if args.seeds is None else [int(v) for v in args.seeds.split(",")]
     bristle = None
     if args.sigma0 is not None:
