@@ -81,7 +81,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from . import contract
-from .artifacts import CFLAGS, build_library, cache_dir, casadi_version, extra_cflags, load, manifest
+from .artifacts import build_library, cache_dir, casadi_version, extra_cflags, load, manifest
 from .bristle import BristleParams
 from .checks import in_range, positive
 from .drive import DriveParams
@@ -160,10 +160,14 @@ FRICTIONS = ("regularized", "bristle")
 N_X = {"regularized": 10, "bristle": 18}
 #: the process noise on each tread deflection over an interval [m] (a tenth of the sliding deflection)
 SIGMA_BRISTLE = 1e-4
-#: the compiler's flags for the step's C, by friction law. With the regularized law the generated
-#: code's own -O3 compiles as fast as -Og (17 s) and the step runs 1.4 times as fast; with
-#: stiction -O3 takes 77 s to compile, -O1 22 s (-Og 27 s), running as fast as -Og
-STEP_CFLAGS = {"regularized": CFLAGS, "bristle": ("-O1", "-std=c99", "-fPIC", "-shared")}
+#: the compiler's flags for the step's C (about 1.1 MB with either law), by friction law: -O2,
+#: where the step runs as fast as at -O3 and compiles in less time
+STEP_CFLAGS = {law: ("-O2", "-std=c99", "-fPIC", "-shared") for law in ("regularized", "bristle")}
+#: how the step's sensitivities solve their linear system, by friction law: expanded into the
+#: generated C (the regularized law's 20 x 20 system), or a sparse QR at run time (the bristle
+#: law's 36 x 36, whose expansion would be four fifths of the step's C, 5.9 MB in all, and run
+#: slower: a sample of four steps takes 0.82 ms that way, 0.60 ms with the QR)
+SENSITIVITY_SOLVE = {"regularized": "symbolic", "bristle": "qr"}
 #: the generated forward dynamics the step integrates, by (the log's inputs, the friction law)
 DYNAMICS = {("volts", "regularized"): "forward_dynamics_volts", ("torque", "regularized"): "forward_dynamics",
             ("volts", "bristle"): "forward_dynamics_volts_bristle", ("torque", "bristle"): "forward_dynamics_bristle"}
@@ -287,11 +291,13 @@ class Identification:
 
 
 # --- the step ------------------------------------------------------------------------------------
-def _step_function(inputs: str, friction: str = "regularized", guess: bool = False) -> ca.Function:
+def _step_functions(inputs: str, friction: str = "regularized") -> tuple[ca.Function, ca.Function]:
     """One Radau IIA step of the model over ``h`` with the command held, and its Jacobians:
     ``(x, u, p, pd, pb, h) -> (x_next, dx_next/dx, dx_next/dp, dx_next/dpd, |collocation residual|)``
-    (``pb`` the bristle law's constants; unused by the regularized law). With ``guess``, Newton's
-    method starts from a last input ``Y0``, the two stages' states, instead of the predictor."""
+    (``pb`` the bristle law's constants; unused by the regularized law); and the same step with
+    Newton's method started from a last input ``Y0``, the two stages' states, instead of the
+    predictor. The two share their collocation equations, their Jacobian and the rootfinder, so
+    the generated C holds each once."""
     F = load("casadi", model="skid_steer")[DYNAMICS[(inputs, friction)]]
     n = N_X[friction]
     x, Y, u = ca.SX.sym("x", n), ca.SX.sym("Y", 2 * n), ca.SX.sym("u", 2)
@@ -308,6 +314,18 @@ def _step_function(inputs: str, friction: str = "regularized", guess: bool = Fal
     par = ca.vertcat(x, u, p, pd, pb, h)
     Gf = ca.Function("G", [Y, par], [G])
     rf = ca.rootfinder("radau", "fast_newton", Gf, {"abstol": 1e-12, "max_iter": 30, "error_on_fail": False})
+    # the sensitivities by the implicit-function theorem at the solution: dY/dq = -G_Y^-1 G_q for
+    # q = (x, p, pd), of which only the end state's rows are wanted: those are -W^T G_q with
+    # G_Y^T W = E (E the unit columns of the end state), a solve for n columns instead of
+    # 2n + N_P + N_D; expanded symbolically (:data:`SENSITIVITY_SOLVE`) or by a sparse QR of the
+    # evaluated G_Y
+    E = ca.DM.zeros(2 * n, n)
+    E[n:, :] = ca.DM.eye(n)
+    G_Y, G_q = ca.jacobian(G, Y), ca.jacobian(G, ca.vertcat(x, p, pd))
+    if SENSITIVITY_SOLVE[friction] == "symbolic":
+        sens = ca.Function("sens", [Y, par], [-(ca.solve(G_Y.T, E).T @ G_q)])
+    else:
+        G_jac = ca.Function("G_jac", [Y, par], [G_Y, G_q])
     # Newton's method starts from a linearly implicit Euler pass over the step (stable on the stiff
     # modes, so the guess is close wherever the friction law bends): PREDICTOR_STEPS substeps,
     # each x + (I - h J)^-1 h f(x) with J the model's Jacobian
@@ -317,30 +335,27 @@ def _step_function(inputs: str, friction: str = "regularized", guess: bool = Fal
     X, U, P, PD = ca.MX.sym("x", n), ca.MX.sym("u", 2), ca.MX.sym("p", N_P), ca.MX.sym("pd", N_D)
     PB, H = ca.MX.sym("pb", 2), ca.MX.sym("h")
     par_mx = ca.vertcat(X, U, P, PD, PB, H)
-    Y0 = ca.MX.sym("Y0", 2 * n)  # an input only with ``guess``
-    if guess:
-        start = Y0
-    else:
-        stages = [X]
-        for _ in range(PREDICTOR_STEPS):
-            stages.append(lin(stages[-1], U, P, PD, PB, H))
-        third = PREDICTOR_STEPS // 3
-        start = ca.vertcat(stages[third], stages[-1])  # a rootfinder's derivatives do not depend on its guess
-    sol = rf(start, par_mx)
-    # the sensitivities by the implicit-function theorem at the solution: dY/dq = -G_Y^-1 G_q for
-    # q = (x, p, pd), of which only the end state's rows are wanted: those are -W^T G_q with
-    # G_Y^T W = E (E the unit columns of the end state), a solve for n columns instead of 2n + N_P + N_D
-    E = ca.DM.zeros(2 * n, n)
-    E[n:, :] = ca.DM.eye(n)
-    W = ca.solve(ca.jacobian(G, Y).T, E)
-    sens = ca.Function("sens", [Y, par], [-(W.T @ ca.jacobian(G, ca.vertcat(x, p, pd)))])
-    D = sens(sol, par_mx)
-    xn = sol[n:]
-    res = ca.norm_inf(Gf(sol, par_mx))
-    return ca.Function("a4wd1_identify_step" + ("_from" if guess else ""), [X, U, P, PD, PB, H] + ([Y0] if guess else []),
-                       [xn, ca.densify(D[:, 0:n]), ca.densify(D[:, n:n + N_P]), ca.densify(D[:, n + N_P:]), res],
-                       ["x", "u", "p", "pd", "pb", "h"] + (["Y0"] if guess else []),
-                       ["x_next", "A", "B_p", "B_pd", "residual"])
+    Y0 = ca.MX.sym("Y0", 2 * n)
+    stages = [X]
+    for _ in range(PREDICTOR_STEPS):
+        stages.append(lin(stages[-1], U, P, PD, PB, H))
+    predicted = ca.vertcat(stages[PREDICTOR_STEPS // 3], stages[-1])  # a rootfinder's derivatives do not depend on its guess
+    steps = []
+    for guess in (False, True):
+        sol = rf(Y0 if guess else predicted, par_mx)
+        if SENSITIVITY_SOLVE[friction] == "symbolic":
+            D = sens(sol, par_mx)
+        else:
+            GY_at, Gq_at = G_jac(sol, par_mx)
+            D = -(ca.solve(GY_at.T, E, "qr").T @ Gq_at)
+        res = ca.norm_inf(Gf(sol, par_mx))
+        steps.append(ca.Function("a4wd1_identify_step" + ("_from" if guess else ""),
+                                 [X, U, P, PD, PB, H] + ([Y0] if guess else []),
+                                 [sol[n:], ca.densify(D[:, 0:n]), ca.densify(D[:, n:n + N_P]),
+                                  ca.densify(D[:, n + N_P:]), res],
+                                 ["x", "u", "p", "pd", "pb", "h"] + (["Y0"] if guess else []),
+                                 ["x_next", "A", "B_p", "B_pd", "residual"]))
+    return steps[0], steps[1]
 
 
 def _sample_function(step: ca.Function, n: int) -> ca.Function:
@@ -367,16 +382,16 @@ def _step_key(inputs: str, friction: str = "regularized") -> str:
     build it and the constants they read."""
     h = hashlib.sha256(f"identify-step\0{inputs}\0{friction}\0{casadi_version()}\0".encode())
     h.update(json.dumps(manifest()["files"], sort_keys=True).encode())
-    for f in (_step_function, _sample_function):
+    for f in (_step_functions, _sample_function):
         h.update(inspect.getsource(f).encode())
-    h.update(repr((RADAU_A, PREDICTOR_STEPS, SUBSTEPS, N_P, N_D, N_X, DYNAMICS)).encode())
+    h.update(repr((RADAU_A, PREDICTOR_STEPS, SUBSTEPS, N_P, N_D, N_X, DYNAMICS, SENSITIVITY_SOLVE)).encode())
     return h.hexdigest()
 
 
 @cache
 def _native_step(inputs: str, friction: str = "regularized") -> tuple[NativeFunction, NativeFunction, NativeFunction]:
     """The step, the step from a guess and the sample (:func:`_sample_function`) compiled to C
-    (written and built on first use into the cache at :data:`STEP_CFLAGS`, 15-25 s)."""
+    (written and built on first use into the cache at :data:`STEP_CFLAGS`, 10-15 s)."""
     key = _step_key(inputs, friction)
     where = cache_dir() / f"a4wd1_identify_{inputs}_{friction}_{key[:16]}"
     src = where / "a4wd1_identify_step.c"
@@ -385,9 +400,9 @@ def _native_step(inputs: str, friction: str = "regularized") -> tuple[NativeFunc
         tmp = Path(tempfile.mkdtemp(dir=where.parent, prefix=f".{where.name}."))
         try:
             gen = ca.CodeGenerator(src.stem, {"with_header": False})  # the file's name prefixes its symbols
-            step = _step_function(inputs, friction)
+            step, step_from = _step_functions(inputs, friction)
             gen.add(step)
-            gen.add(_step_function(inputs, friction, guess=True))
+            gen.add(step_from)
             gen.add(_sample_function(step, N_X[friction]))
             gen.generate(str(tmp) + "/")
             where.mkdir(exist_ok=True)
@@ -412,7 +427,7 @@ class _Stepper:
             self._nf, self._nf_from, self.sample = _native_step(inputs, friction)
             self._out = [np.empty(n) for n in self._nf.nnz_out]
         elif backend == "casadi":
-            self._f, self._f_from = _step_function(inputs, friction), _step_function(inputs, friction, guess=True)
+            self._f, self._f_from = _step_functions(inputs, friction)
         else:
             raise InputError(f"backend = {backend!r}: expected 'c' or 'casadi'")
 
