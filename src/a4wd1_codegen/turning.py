@@ -80,6 +80,10 @@ class SteadyTurn:
         The side torques that hold the rim speeds [N m].
     L : float
         The track, between the wheels' centres [m].
+    eigenvalues : tuple of complex
+        The body's velocity ``[u, w, omega]`` linearized about the turn, the rim speeds held
+        (the torques whatever holds them) [1/s]: the turn is :attr:`stable` where each has a
+        negative real part.
     """
 
     v_R: float
@@ -90,6 +94,13 @@ class SteadyTurn:
     tau_R: float
     tau_L: float
     L: float
+    eigenvalues: tuple[complex, ...]
+
+    @property
+    def stable(self) -> bool:
+        """Whether the robot returns to this turn from a small disturbance of its velocity, its
+        rim speeds held: every :attr:`eigenvalue <eigenvalues>` has a negative real part."""
+        return max(e.real for e in self.eigenvalues) < 0.0
 
     @property
     def track_width(self) -> float:
@@ -143,9 +154,21 @@ def _solver(params: SkidSteerParams, law: str, tyre: TyreParams | None) -> tuple
     x = ca.vertcat(ca.MX.zeros(5), u, w, om, wheels)
     acc = fd(x, z[3:5])[5:]
     res = ca.vertcat(acc[0] + om * w, acc[1] - om * u, acc[2], acc[3], acc[4])
-    g = ca.Function("steady_turn_residual", [z, wheels], [res])
+    g = ca.Function("steady_turn_residual", [z, wheels], [res, ca.jacobian(res, z)])
     opts = {"abstol": TOLERANCE, "max_iter": 200, "error_on_fail": False}
-    return ca.rootfinder("steady_turn", "newton", g, opts), g
+    root = ca.Function("steady_turn_root", [z, wheels], [res])
+    return ca.rootfinder("steady_turn", "newton", root, opts), g
+
+
+def held_jacobian(J: np.ndarray) -> np.ndarray:
+    """The Jacobian of the body's velocity ``[u, w, omega]`` with the rim speeds held, from that
+    of the steady-turn residual ``J`` (5 x 5, to ``[u, w, omega, tau_R, tau_L]``; its rows the
+    body-frame accelerations and the wheels'): the torques are those that keep the wheels'
+    accelerations zero, so the reduced matrix is the Schur complement ``A - B D^-1 C``. (On the
+    skid-steer model the torques act on the wheels alone, B = 0, so it is ``A``; the form holds
+    for a model whose mass matrix couples them.)"""
+    A, B, C, D = J[:3, :3], J[:3, 3:], J[3:, :3], J[3:, 3:]
+    return A - B @ np.linalg.solve(D, C)
 
 
 def _checked(params, law: str, tyre) -> TyreParams | None:
@@ -188,12 +211,14 @@ def _steady_turn(params: SkidSteerParams, v_R, v_L, law: str, solver: tuple[ca.F
     guess = [(v_R + v_L) / 2, 0.0, (v_R - v_L) / (chi0 * params.L), 0.0, 0.0]
     wheels = [v_R / params.r, v_L / params.r]
     z = np.asarray(solve(guess, wheels)).ravel()
-    res = np.abs(np.asarray(residual(z, wheels)).ravel()).max()
+    r, J = (np.asarray(v) for v in residual(z, wheels))
+    res = np.abs(r).max()
     if not (np.isfinite(z).all() and res < ACCEPT):
         raise InputError(f"Newton's method did not converge to a steady turn at v_R = {v_R:g}, v_L = {v_L:g} m/s "
                          f"on the {law} law (residual {res:.3g}, accepted below {ACCEPT:g}): try faster sides")
     u, w, omega, tau_R, tau_L = (float(v) for v in z)
-    return SteadyTurn(v_R, v_L, u, w, omega, tau_R, tau_L, params.L)
+    eig = tuple(complex(e) for e in sorted(np.linalg.eigvals(held_jacobian(J)), key=lambda e: (e.real, e.imag)))
+    return SteadyTurn(v_R, v_L, u, w, omega, tau_R, tau_L, params.L, eig)
 
 
 def _each(name: str, doc: str) -> property:
@@ -214,6 +239,7 @@ class TurningGeometry:
     icr_right = _each("icr_right", "The right side's ICRs [m].")
     icr_left = _each("icr_left", "The left side's ICRs [m].")
     radius = _each("radius", "The radii of G's circles [m].")
+    stable = _each("stable", "Whether each turn is stable, its rim speeds held.")
 
 
 def turning_geometry(params: SkidSteerParams, lam, speed: float = 0.3, law: str = "regularized",
@@ -232,5 +258,5 @@ def turning_geometry(params: SkidSteerParams, lam, speed: float = 0.3, law: str 
     return TurningGeometry(lam_, turns)
 
 
-__all__ = ["ACCEPT", "LAWS", "MAX_LAMBDA", "TOLERANCE", "SteadyTurn", "TurningGeometry", "pioneer_3at", "steady_turn",
-           "turning_geometry"]
+__all__ = ["ACCEPT", "LAWS", "MAX_LAMBDA", "TOLERANCE", "SteadyTurn", "TurningGeometry", "held_jacobian", "pioneer_3at",
+           "steady_turn", "turning_geometry"]

@@ -206,6 +206,63 @@ def test_the_steady_turn_is_an_equilibrium_of_the_simulated_robot():
         assert x[2] == pytest.approx(turn.omega, rel=1e-6)  # a full second at the yaw rate
 
 
+def _held_field(params, law: str, v: np.ndarray, wheels: np.ndarray) -> np.ndarray:
+    """The body-frame accelerations ``[du, dw, domega]`` at the body velocity ``v`` (theta = 0)
+    with the wheels held at ``wheels``: the torques that keep the wheels' accelerations zero,
+    solved from the generated dynamics (affine in the torques: three evaluations)."""
+    F = load("casadi", model="skid_steer")
+    p = params.as_vector()
+
+    def acc(tau):
+        x = np.r_[np.zeros(5), v, wheels]
+        out = F["forward_dynamics"](x, tau, p) if law == "regularized" else \
+            F["forward_dynamics_tyre"](x, tau, p, PT.as_vector())
+        return np.asarray(out).ravel()[5:]
+
+    a0, a1, a2 = acc(np.zeros(2)), acc(np.array([1.0, 0.0])), acc(np.array([0.0, 1.0]))
+    D = np.column_stack([a1[3:] - a0[3:], a2[3:] - a0[3:]])
+    tau = np.linalg.solve(D, -a0[3:])
+    a = acc(tau)
+    return np.array([a[0] + v[2] * v[1], a[1] - v[2] * v[0], a[2]])
+
+
+@pytest.mark.parametrize("law", ["regularized", "tyre"])
+def test_a_steady_turn_is_stable_with_its_rim_speeds_held(law):
+    """The linearization about the turn, the rim speeds held, equals the finite differences of
+    the held dynamics (the torques solved from the wheels' accelerations, another road than the
+    Schur complement of the residual's Jacobian), to 1e-4 of its largest entry; on the A4WD1 and
+    the Pioneer every turn of the tables is stable."""
+    for params in (SKID, pioneer_3at()):
+        for v_R, v_L in ((0.3, -0.3), (0.3, 0.1), (0.3, 0.3 * 6 / 8)):
+            turn = steady_turn(params, v_R, v_L, law)
+            v0, wheels = np.array([turn.u, turn.w, turn.omega]), np.array([v_R, v_L]) / params.r
+            assert np.abs(_held_field(params, law, v0, wheels)).max() < 1e-6  # the turn itself
+            fd = np.column_stack([(_held_field(params, law, v0 + e, wheels) - _held_field(params, law, v0 - e, wheels))
+                                  / (2 * 1e-7) for e in 1e-7 * np.eye(3)])
+            want = np.sort_complex(np.linalg.eigvals(fd))
+            got = np.sort_complex(np.array(turn.eigenvalues))
+            np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-4 * np.abs(want).max())
+            assert turn.stable and max(e.real for e in turn.eigenvalues) < 0
+    assert turning_geometry(SKID, [0, 1, 7], law=law).stable.all()
+
+
+def test_the_held_jacobian_is_the_schur_complement_and_an_unstable_turn_says_so():
+    """Where the torques cannot hold the wheels without pushing the body away, the turn reads
+    unstable: a residual Jacobian whose reduced block has a positive eigenvalue."""
+    from a4wd1_codegen.turning import SteadyTurn, held_jacobian
+
+    rng = np.random.default_rng(4)
+    J = rng.normal(size=(5, 5))
+    red = held_jacobian(J)
+    # by elimination: the torques t with C v + D t = 0, then A v + B t
+    v = rng.normal(size=3)
+    t = np.linalg.solve(J[3:, 3:], -J[3:, :3] @ v)
+    np.testing.assert_allclose(red @ v, J[:3, :3] @ v + J[:3, 3:] @ t, rtol=1e-12)
+    turn = SteadyTurn(0.3, 0.1, 0.2, 0.0, 0.5, 0.1, 0.1, 0.3, (complex(-3.0), complex(0.5)))
+    assert not turn.stable
+    assert SteadyTurn(0.3, 0.1, 0.2, 0.0, 0.5, 0.1, 0.1, 0.3, (complex(-3.0, 1.0), complex(-3.0, -1.0))).stable
+
+
 def test_the_a4wd1s_table_has_every_turn():
     geo = geometries(SKID, lam=(0.0, 3.0))
     text = a4wd1_table(geo)
