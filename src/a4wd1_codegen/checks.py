@@ -30,7 +30,8 @@ def _suffix(unit: str) -> str:
     return f" [{unit}]" if unit else ""
 
 
-def _show(value: Any) -> str:
+def shown(value: Any) -> str:
+    """``repr(value)``, cut to 40 characters: how an error message quotes what it was given."""
     text = repr(value)
     return text if len(text) <= 40 else text[:37] + "..."
 
@@ -46,7 +47,7 @@ def real_number(value: Any, name: str, *, unit: str = "", rule: str = "", what: 
     if isinstance(value, np.ndarray) and value.ndim == 0:
         value = value[()]
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InputError(f"{label} = {_show(value)}: must be a real number{_suffix(unit)}, "
+        raise InputError(f"{label} = {shown(value)}: must be a real number{_suffix(unit)}, "
                          f"not {type(value).__name__}")
     try:
         x = float(value)
@@ -71,7 +72,7 @@ def flag(value: Any, name: str, *, what: str = "parameter") -> bool:
     if isinstance(value, np.ndarray) and value.ndim == 0:
         value = value[()]
     if not isinstance(value, (bool, np.bool_)):
-        raise InputError(f"{_label(name, what)} = {_show(value)}: must be True or False, not {type(value).__name__}")
+        raise InputError(f"{_label(name, what)} = {shown(value)}: must be True or False, not {type(value).__name__}")
     return bool(value)
 
 
@@ -81,11 +82,11 @@ def real_vector(value: Any, name: str, size: int, names: Sequence[str] | None = 
     try:
         arr = np.asarray(value)
     except (ValueError, TypeError) as exc:
-        raise InputError(f"{name} = {_show(value)}: not an array of numbers ({exc})") from None
+        raise InputError(f"{name} = {shown(value)}: not an array of numbers ({exc})") from None
     if arr.size != size or sum(n != 1 for n in arr.shape) > 1:
         raise InputError(f"{name} has shape {arr.shape}: expected ({size},)")
     if arr.dtype.kind not in "iuf":
-        raise InputError(f"{name} = {_show(value)}: must be real numbers, not {arr.dtype} entries")
+        raise InputError(f"{name} = {shown(value)}: must be real numbers, not {arr.dtype} entries")
     try:
         arr = arr.astype(float).reshape(-1)
     except OverflowError:  # pragma: no cover - integer dtypes fit a float

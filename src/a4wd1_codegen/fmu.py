@@ -43,7 +43,7 @@ import numpy as np
 
 from . import __version__, manipulator
 from .artifacts import build_lock, cache_dir, compiler, extra_cflags, generated_dir, load, manifest, model_entry, verify_file
-from .engine import RK4_LIMIT, RK4_MARGIN, round_step
+from .engine import RK4_LIMIT, RK4_MARGIN, rate_at_rest, round_step
 from .errors import InputError, StaleArtifactError
 from .iohelpers import atomic_write, prepare_folder
 from .manipulator import ARM_IN_P, GripperTask, ManipulatorParams
@@ -130,15 +130,6 @@ class Spec:
         self.step = DEFAULT_STEP if self.lam * DEFAULT_STEP <= RK4_MARGIN else round_step(RK4_MARGIN / self.lam)
 
 
-def _fastest_rate(F, p: np.ndarray) -> float:
-    """|lambda|_max of d xdot / d x at rest (zero state and torques), as the runtime's
-    :func:`a4wd1_codegen.simulate.fastest_rate` takes it."""
-    fd = F["forward_dynamics"]
-    x = ca.MX.sym("x", fd.size1_in(0))
-    J = ca.Function("J", [x], [ca.jacobian(fd(x, ca.DM.zeros(fd.size1_in(1)), p), x)])
-    return float(np.abs(np.linalg.eigvals(np.asarray(J(np.zeros(fd.size1_in(0)))))).max())
-
-
 def _pattern(f, oind: int, iind: int) -> np.ndarray:
     return np.asarray(ca.DM(f.jac_sparsity(oind, iind), 1)) != 0
 
@@ -162,7 +153,7 @@ def open_loop(model: str) -> Spec:
                 for n, v in zip(pn, P.as_vector())],
         outputs=[("x_F", "m", "front point F, x"), ("y_F", "m", "front point F, y")],
         nq=nq, stop=2.0 if model == "skid_steer" else 20.0,
-        lam=0.0 if P.CONSTRAINED else _fastest_rate(F, P.as_vector()),
+        lam=0.0 if P.CONSTRAINED else rate_at_rest(model, "forward_dynamics", tuple(P.as_vector())),
         output_deps={o: [names[j] for j in range(nq) if dy[i, j]] for i, o in enumerate(("x_F", "y_F"))},
         derivative_deps=[[names[j] for j in range(len(names)) if dx[i, j]] +
                          [inputs[j][0] for j in range(2) if du[i, j]] for i in range(len(names))])
@@ -194,7 +185,7 @@ def open_loop_manipulator() -> Spec:
         model=model, closed_loop=False, states=[(n, state_unit(n), float(v)) for n, v in zip(names, x0)],
         inputs=inputs, params=[(n, u, float(v), f"robot parameter {n} (preset)")
                                for n, u, v in zip(pn, units, robot.as_vector())],
-        outputs=outs, nq=9, stop=1.0, lam=_fastest_rate(F, robot.as_vector()), grip=True,
+        outputs=outs, nq=9, stop=1.0, lam=rate_at_rest(model, "forward_dynamics", tuple(robot.as_vector())), grip=True,
         output_deps={o[0]: [names[j] for j in range(9) if dy[i, j]] for i, o in enumerate(outs)},
         derivative_deps=[[names[j] for j in range(len(names)) if dx[i, j]] +
                          [inputs[j][0] for j in range(6) if du[i, j]] for i in range(len(names))])

@@ -185,7 +185,10 @@ def plant_pose(pose, who: str) -> tuple[float, float, float]:
 def plant_state(x, size: int, who: str) -> np.ndarray:
     """A whole state to start a plant from: ``size`` real finite numbers, each within the models'
     range (+-1e6, SI); a copy."""
-    v = real_vector(x, f"{who}: x", size)
+    try:
+        v = real_vector(x, "x", size)
+    except InputError as exc:
+        raise InputError(f"{who}: {exc}") from None
     if np.abs(v).max() > MAX_MAGNITUDE:
         raise InputError(f"{who}: x has an entry of magnitude {np.abs(v).max():g}: each must be within "
                          f"+-{MAX_MAGNITUDE:g} (SI)")

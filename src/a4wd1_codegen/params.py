@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from . import contract
+from .checks import friction
 from .contract import (  # noqa: F401 - the contract's names, re-exported where callers find them
     CONTROLLER_UNITS,
     MAX_MAGNITUDE,
@@ -270,6 +271,7 @@ class SkidSteerParams(RigidBodyParams):
 
     def _validate_model(self) -> None:
         super()._validate_model()
+        friction(self.mu)
         if not self.slope < SLOPE_MAX:
             raise InputError(f"slope = {self.slope!r} rad: must be < pi/4 = {SLOPE_MAX:.6g} rad (45 degrees), the "
                              "steepest floor the model is checked for")

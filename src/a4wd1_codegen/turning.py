@@ -35,7 +35,7 @@ import numpy as np
 
 from . import contract
 from .artifacts import load
-from .checks import positive, real_number, real_vector
+from .checks import friction, positive, real_number, real_vector, shown
 from .errors import InputError
 from .params import SkidSteerParams
 from .tyre import TyreParams, tyre_params
@@ -47,6 +47,10 @@ LAWS = ("regularized", "tyre")
 TOLERANCE, ACCEPT = 1e-10, 1e-6
 #: the widest turn :func:`turning_geometry` takes: lambda half-tracks for an ideal differential drive
 MAX_LAMBDA = 1e4
+#: the fastest rim speed a steady turn is solved at [m/s], far beyond any robot the model describes
+MAX_SPEED = 100.0
+#: below this outer rim speed [m/s] a turn Newton's method misses is for want of speed
+SLOW = 0.05
 
 
 def pioneer_3at(mu: float = contract.MU_ESTIMATE) -> SkidSteerParams:
@@ -63,7 +67,7 @@ def pioneer_3at(mu: float = contract.MU_ESTIMATE) -> SkidSteerParams:
     return SkidSteerParams.paper().replace(
         r=r, L=2 * 0.197, a=0.1345, f_G=0.2, d=0.0, m_c=m_c, m_w=m_w, m_m=0.0,
         I_c=m_c * (length**2 + width**2) / 12, I_w=m_w * r**2 / 2, I_wz=m_w * (3 * r**2 + 0.075**2) / 12,
-        mu=positive(mu, "mu", unit=""), h_c=r)
+        mu=friction(mu), h_c=r)
 
 
 @dataclass(frozen=True)
@@ -160,7 +164,7 @@ def _solver(params: SkidSteerParams, law: str, tyre: TyreParams | None) -> tuple
     return ca.rootfinder("steady_turn", "newton", root, opts), g
 
 
-def held_jacobian(J: np.ndarray) -> np.ndarray:
+def _held_jacobian(J: np.ndarray) -> np.ndarray:
     """The Jacobian of the body's velocity ``[u, w, omega]`` with the rim speeds held, from that
     of the steady-turn residual ``J`` (5 x 5, to ``[u, w, omega, tau_R, tau_L]``; its rows the
     body-frame accelerations and the wheels'): the torques are those that keep the wheels'
@@ -193,9 +197,12 @@ def steady_turn(params: SkidSteerParams, v_R: float, v_L: float, law: str = "reg
     """The steady turn with the sides' rim speeds held at ``v_R`` and ``v_L`` [m/s] on the
     skid-steer model (a level floor) with the friction ``law`` (``"regularized"`` or ``"tyre"``,
     the latter with ``tyre``, :meth:`TyreParams.preset` by default). The speeds must differ (a
-    straight run has no turn). Newton's method starts from an ideal differential drive's turn
-    with the geometry's ICR coefficient; where it does not converge (below about 1 cm/s, where
-    the friction laws are at their steepest), an :class:`~a4wd1_codegen.errors.InputError` says so."""
+    straight run has no turn) and lie within +-:data:`MAX_SPEED`. Newton's method starts from an
+    ideal differential drive's turn with the geometry's ICR coefficient; where it does not
+    converge, an :class:`~a4wd1_codegen.errors.InputError` says so. The turn found is an
+    equilibrium; :attr:`SteadyTurn.stable` says whether the robot returns to it. Near the slip
+    speed ``v_s`` the tyre law's turns may be missed or unstable: turning in place at 1 mm/s,
+    Newton's method misses the A4WD1's and finds the Pioneer 3-AT an unstable one."""
     tyre = _checked(params, law, tyre)
     return _steady_turn(params, v_R, v_L, law, _solver(params, law, tyre))
 
@@ -203,6 +210,8 @@ def steady_turn(params: SkidSteerParams, v_R: float, v_L: float, law: str = "reg
 def _steady_turn(params: SkidSteerParams, v_R, v_L, law: str, solver: tuple[ca.Function, ca.Function]) -> SteadyTurn:
     v_R = real_number(v_R, "v_R", unit="m/s", what="", magnitude=None)
     v_L = real_number(v_L, "v_L", unit="m/s", what="", magnitude=None)
+    if max(abs(v_R), abs(v_L)) > MAX_SPEED:
+        raise InputError(f"v_R = {v_R:g}, v_L = {v_L:g} m/s: each rim speed must be within +-{MAX_SPEED:g} m/s")
     if abs(v_R - v_L) <= 1e-9 * max(1.0, abs(v_R) + abs(v_L)):
         raise InputError(f"v_R = {v_R:g}, v_L = {v_L:g} m/s: a steady turn needs the sides' speeds to differ")
     solve, residual = solver
@@ -214,10 +223,11 @@ def _steady_turn(params: SkidSteerParams, v_R, v_L, law: str, solver: tuple[ca.F
     r, J = (np.asarray(v) for v in residual(z, wheels))
     res = np.abs(r).max()
     if not (np.isfinite(z).all() and res < ACCEPT):
+        why = "try faster sides" if max(abs(v_R), abs(v_L)) < SLOW else "the model may have no steady turn there"
         raise InputError(f"Newton's method did not converge to a steady turn at v_R = {v_R:g}, v_L = {v_L:g} m/s "
-                         f"on the {law} law (residual {res:.3g}, accepted below {ACCEPT:g}): try faster sides")
+                         f"on the {law} law (residual {res:.3g}, accepted below {ACCEPT:g}): {why}")
     u, w, omega, tau_R, tau_L = (float(v) for v in z)
-    eig = tuple(complex(e) for e in sorted(np.linalg.eigvals(held_jacobian(J)), key=lambda e: (e.real, e.imag)))
+    eig = tuple(complex(e) for e in sorted(np.linalg.eigvals(_held_jacobian(J)), key=lambda e: (e.real, e.imag)))
     return SteadyTurn(v_R, v_L, u, w, omega, tau_R, tau_L, params.L, eig)
 
 
@@ -248,9 +258,10 @@ def turning_geometry(params: SkidSteerParams, lam, speed: float = 0.3, law: str 
     [0, :data:`MAX_LAMBDA`]) with the outer side's rim speed ``speed`` [m/s]: ``v_R = speed``,
     ``v_L = speed (lam - 1)/(lam + 1)`` (turning left)."""
     tyre = _checked(params, law, tyre)
-    lam_ = real_vector(lam, "lam", len(lam)) if isinstance(lam, (list, tuple, np.ndarray)) and len(lam) else None
+    sequence = isinstance(lam, (list, tuple)) or (isinstance(lam, np.ndarray) and lam.ndim >= 1)
+    lam_ = real_vector(lam, "lam", len(lam)) if sequence and len(lam) else None
     if lam_ is None or ((lam_ < 0) | (lam_ > MAX_LAMBDA)).any():
-        raise InputError(f"lam = {lam!r}: expected a non-empty sequence of numbers in [0, {MAX_LAMBDA:g}] "
+        raise InputError(f"lam = {shown(lam)}: expected a non-empty sequence of numbers in [0, {MAX_LAMBDA:g}] "
                          "(0: turning in place)")
     speed = positive(speed, "speed", unit="m/s")
     solver = _solver(params, law, tyre)
@@ -258,5 +269,5 @@ def turning_geometry(params: SkidSteerParams, lam, speed: float = 0.3, law: str 
     return TurningGeometry(lam_, turns)
 
 
-__all__ = ["ACCEPT", "LAWS", "MAX_LAMBDA", "TOLERANCE", "SteadyTurn", "TurningGeometry", "held_jacobian", "pioneer_3at",
+__all__ = ["ACCEPT", "LAWS", "MAX_LAMBDA", "MAX_SPEED", "TOLERANCE", "SteadyTurn", "TurningGeometry", "pioneer_3at",
            "steady_turn", "turning_geometry"]

@@ -69,10 +69,17 @@ def tyre_params(tyre) -> TyreParams:
     return tyre
 
 
-def tyre_fastest_rate(params: SkidSteerParams, tyre: TyreParams) -> float:
+def _robot(params, who: str) -> SkidSteerParams:
+    if not isinstance(params, SkidSteerParams):
+        raise InputError(f"params = {type(params).__name__} object: {who} needs SkidSteerParams")
+    return params
+
+
+def tyre_fastest_rate(params: SkidSteerParams, tyre: TyreParams | None = None) -> float:
     """|lambda|_max [1/s] of the tyre model at rest, where its law is steepest (the rolling speed
     is only ``v_s`` there, so the stiffness acts on the slip over ``v_s``): the mode that bounds
-    an explicit step (``engine.fastest_rate``'s, for the tyre law)."""
+    an explicit step (``engine.fastest_rate``'s, for the tyre law). ``tyre``: the preset if None."""
+    params, tyre = _robot(params, "the tyre law's fastest rate"), tyre_params(tyre)
     return rate_at_rest("skid_steer", "forward_dynamics_tyre", tuple(params.as_vector().tolist()),
                         tuple(tyre.as_vector().tolist()))
 
@@ -90,9 +97,7 @@ class TyreRobot(HeldRK4Plant):
 
     def __init__(self, params: SkidSteerParams, tyre: TyreParams | None = None, substep: float | None = None,
                  backend: str = "casadi"):
-        if not isinstance(params, SkidSteerParams):
-            raise InputError(f"params = {type(params).__name__} object: the tyre robot needs SkidSteerParams")
-        tyre = tyre_params(tyre)
+        params, tyre = _robot(params, "the tyre robot"), tyre_params(tyre)
         rate = tyre_fastest_rate(params, tyre)
         default = stable_step(SUBSTEP, rate)
         if substep is None:

@@ -246,14 +246,27 @@ def test_a_steady_turn_is_stable_with_its_rim_speeds_held(law):
     assert turning_geometry(SKID, [0, 1, 7], law=law).stable.all()
 
 
+def test_near_the_slip_speed_a_tyre_turn_can_be_unstable_and_says_so():
+    """Turning in place at 1 mm/s (below v_s = 3 mm/s) the tyre law's steady turn on the Pioneer
+    is an equilibrium the robot leaves: an eigenvalue with a positive real part, as the finite
+    differences of the held dynamics find too."""
+    p3 = pioneer_3at()
+    turn = steady_turn(p3, 1e-3, -1e-3, "tyre")
+    v0, wheels = np.array([turn.u, turn.w, turn.omega]), np.array([1e-3, -1e-3]) / p3.r
+    fd = np.column_stack([(_held_field(p3, "tyre", v0 + e, wheels) - _held_field(p3, "tyre", v0 - e, wheels))
+                          / (2 * 1e-9) for e in 1e-9 * np.eye(3)])
+    assert np.linalg.eigvals(fd).real.max() > 0
+    assert not turn.stable and max(e.real for e in turn.eigenvalues) > 0
+
+
 def test_the_held_jacobian_is_the_schur_complement_and_an_unstable_turn_says_so():
     """Where the torques cannot hold the wheels without pushing the body away, the turn reads
     unstable: a residual Jacobian whose reduced block has a positive eigenvalue."""
-    from a4wd1_codegen.turning import SteadyTurn, held_jacobian
+    from a4wd1_codegen.turning import SteadyTurn, _held_jacobian
 
     rng = np.random.default_rng(4)
     J = rng.normal(size=(5, 5))
-    red = held_jacobian(J)
+    red = _held_jacobian(J)
     # by elimination: the torques t with C v + D t = 0, then A v + B t
     v = rng.normal(size=3)
     t = np.linalg.solve(J[3:, 3:], -J[3:, :3] @ v)
@@ -281,14 +294,29 @@ def test_bad_input_is_refused_with_the_value_and_the_rule():
         TyreParams(k_x=10.0, k_y=-1.0)
     with pytest.raises(InputError, match="expected TyreParams"):
         steady_turn(SKID, 0.3, 0.1, "tyre", tyre=SKID)
-    for lam in ([-1.0], [], "abc", [True], [1e9]):
+    for lam in ([-1.0], [], "abc", [True], [1e9], np.array(2.0), 2.0):
         with pytest.raises(InputError, match="lam"):
             turning_geometry(SKID, lam)
+    with pytest.raises(InputError, match=r"lam = \[-1, 0, 1, .*\.\.\.: expected") as long:
+        turning_geometry(SKID, list(range(-1, 20000)))
+    assert len(str(long.value)) < 200  # the value quoted, not printed whole
+    for fast in ((1000.0, 0.0), (1e300, -1e300)):
+        with pytest.raises(InputError, match="each rim speed must be within [+]-100 m/s"):
+            steady_turn(SKID, *fast)
+    with pytest.raises(InputError, match=r"mu = 100: must be in \(0, 10\]"):
+        pioneer_3at(100.0)
+    with pytest.raises(InputError, match="params = NoneType object: the tyre law's fastest rate needs SkidSteerParams"):
+        tyre_fastest_rate(None)
+    with pytest.raises(InputError, match="tyre = SkidSteerParams object: expected TyreParams"):
+        tyre_fastest_rate(SKID, SKID)
+    assert tyre_fastest_rate(SKID) == tyre_fastest_rate(SKID, PT)  # None: the preset
+    with pytest.raises(InputError, match=r"^TyreRobot.set_state: x has entries that are not finite: x\[0\] = nan, x\[1\]"):
+        TyreRobot(SKID).set_state(np.full(10, np.nan))
     with pytest.raises(InputError, match="slope = 0.2 rad: a steady turn needs a level floor"):
         steady_turn(SKID.replace(slope=0.2), 0.3, 0.1)
     with pytest.raises(InputError, match="with the regularized law"):
         steady_turn(SKID, 0.3, 0.1, tyre=PT)
-    with pytest.raises(InputError, match="Newton's method did not converge"):
+    with pytest.raises(InputError, match="Newton's method did not converge.*: try faster sides"):
         steady_turn(SKID, 0.003, 0.001, "tyre")
     with pytest.raises(InputError, match="target = 1.9"):
         fit_k_y(10.0, target=1.9)
