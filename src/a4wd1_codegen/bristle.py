@@ -30,7 +30,7 @@ from .contract import BRISTLE_NAMES, BRISTLE_V_DAMP
 from .engine import RK4_LIMIT
 from .errors import InputError
 from .mujoco_plant import HeldRK4Plant, drive_record, plant_drive, plant_step, plant_torques, plant_volts, rk4_function, volts_rate
-from .params import G0, SkidSteerParams
+from .params import G0, SkidSteerParams, skid_steer_params
 from .paramset import ParamSet, parameters
 
 #: the bristle state's size (two deflections per wheel)
@@ -85,8 +85,7 @@ class BristleRobot(HeldRK4Plant):
 
     def __init__(self, params: SkidSteerParams, bristle: BristleParams | None = None, substep: float = SUBSTEP,
                  backend: str = "c", drive=None):
-        if not isinstance(params, SkidSteerParams):
-            raise InputError(f"params = {type(params).__name__} object: the bristle robot needs SkidSteerParams")
+        skid_steer_params(params, "the bristle robot")
         bristle = BristleParams.preset() if bristle is None else bristle
         if not isinstance(bristle, BristleParams):
             raise InputError(f"bristle = {type(bristle).__name__} object: expected BristleParams")

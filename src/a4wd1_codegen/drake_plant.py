@@ -55,7 +55,7 @@ from .mujoco_plant import (
     plant_volts,
     wheel_position,
 )
-from .params import SkidSteerParams
+from .params import SkidSteerParams, skid_steer_params
 
 #: Drake's time step [s]: its discrete (SAP) contact solver's, the same every time step
 TIMESTEP = 1e-3
@@ -106,9 +106,7 @@ class DrakeRobot:
     drive: Any = None
 
     def __post_init__(self) -> None:
-        p = self.params
-        if not isinstance(p, SkidSteerParams):
-            raise InputError(f"params = {type(p).__name__} object: the Drake robot needs SkidSteerParams")
+        p = skid_steer_params(self.params, "the Drake robot")
         if p.c_rr != 0:
             raise InputError(f"c_rr = {p.c_rr:g}: Drake has no rolling friction, so the Drake robot needs c_rr = 0 "
                              "(the MuJoCo robot has it)")

@@ -324,8 +324,15 @@ def _step_functions(inputs: str, friction: str = "regularized") -> tuple[ca.Func
     G_Y, G_q = ca.jacobian(G, Y), ca.jacobian(G, ca.vertcat(x, p, pd))
     if SENSITIVITY_SOLVE[friction] == "symbolic":
         sens = ca.Function("sens", [Y, par], [-(ca.solve(G_Y.T, E).T @ G_q)])
+
+        def sensitivities(sol: ca.MX, par_mx: ca.MX) -> ca.MX:
+            return sens(sol, par_mx)
     else:
         G_jac = ca.Function("G_jac", [Y, par], [G_Y, G_q])
+
+        def sensitivities(sol: ca.MX, par_mx: ca.MX) -> ca.MX:
+            GY_at, Gq_at = G_jac(sol, par_mx)
+            return -(ca.solve(GY_at.T, E, "qr").T @ Gq_at)
     # Newton's method starts from a linearly implicit Euler pass over the step (stable on the stiff
     # modes, so the guess is close wherever the friction law bends): PREDICTOR_STEPS substeps,
     # each x + (I - h J)^-1 h f(x) with J the model's Jacobian
@@ -343,11 +350,7 @@ def _step_functions(inputs: str, friction: str = "regularized") -> tuple[ca.Func
     steps = []
     for guess in (False, True):
         sol = rf(Y0 if guess else predicted, par_mx)
-        if SENSITIVITY_SOLVE[friction] == "symbolic":
-            D = sens(sol, par_mx)
-        else:
-            GY_at, Gq_at = G_jac(sol, par_mx)
-            D = -(ca.solve(GY_at.T, E, "qr").T @ Gq_at)
+        D = sensitivities(sol, par_mx)
         res = ca.norm_inf(Gf(sol, par_mx))
         steps.append(ca.Function("a4wd1_identify_step" + ("_from" if guess else ""),
                                  [X, U, P, PD, PB, H] + ([Y0] if guess else []),
@@ -391,7 +394,7 @@ def _step_key(inputs: str, friction: str = "regularized") -> str:
 @cache
 def _native_step(inputs: str, friction: str = "regularized") -> tuple[NativeFunction, NativeFunction, NativeFunction]:
     """The step, the step from a guess and the sample (:func:`_sample_function`) compiled to C
-    (written and built on first use into the cache at :data:`STEP_CFLAGS`, 10-15 s)."""
+    (written and built on first use into the cache at :data:`STEP_CFLAGS`, 12-18 s)."""
     key = _step_key(inputs, friction)
     where = cache_dir() / f"a4wd1_identify_{inputs}_{friction}_{key[:16]}"
     src = where / "a4wd1_identify_step.c"

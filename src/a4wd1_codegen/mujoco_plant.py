@@ -64,7 +64,7 @@ from .drive import DriveParams
 from .engine import check_rk4_step, fastest_rate, stable_step
 from .errors import InputError, SimulationError
 from .native import native_function
-from .params import G0, Params, SkidSteerParams
+from .params import G0, Params, SkidSteerParams, skid_steer_params
 from .servos import ServoParams
 from .whole_body import ManipulatorParams
 
@@ -499,8 +499,7 @@ class MujocoRobot:
     drive: Any = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.params, SkidSteerParams):
-            raise InputError(f"params = {type(self.params).__name__} object: the MuJoCo robot needs SkidSteerParams")
+        skid_steer_params(self.params, "the MuJoCo robot")
         if self.arm is not None:
             if not isinstance(self.arm, ArmParams):
                 raise InputError(f"arm = {type(self.arm).__name__} object: expected ArmParams or None")

@@ -310,6 +310,14 @@ class SkidSteerParams(RigidBodyParams):
         return cls(**rigid.as_dict(), mu=MU_ESTIMATE, v_s=0.003, h_c=rigid.r, c_rr=0.0, slope=0.0, slope_dir=0.0)
 
 
+def skid_steer_params(params: Any, who: str) -> SkidSteerParams:
+    """``params`` where it is :class:`SkidSteerParams`; otherwise an :class:`InputError` saying
+    that ``who`` (a plant, a study, a law's figure) needs them."""
+    if not isinstance(params, SkidSteerParams):
+        raise InputError(f"params = {type(params).__name__} object: {who} needs SkidSteerParams")
+    return params
+
+
 @parameters
 class SkidControllerParams(ParamSet):
     """What the skid-steer controller knows and may do: its model of the robot and the limits.

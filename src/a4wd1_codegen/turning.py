@@ -37,7 +37,7 @@ from . import contract
 from .artifacts import load
 from .checks import friction, positive, real_number, real_vector, shown
 from .errors import InputError
-from .params import SkidSteerParams
+from .params import SkidSteerParams, skid_steer_params
 from .tyre import TyreParams, tyre_params
 
 #: the friction laws a steady turn can be found on
@@ -178,8 +178,7 @@ def _held_jacobian(J: np.ndarray) -> np.ndarray:
 def _checked(params, law: str, tyre) -> TyreParams | None:
     """The arguments every steady turn shares, checked: the tyre law's constants where it is
     the law (the preset if None), None otherwise."""
-    if not isinstance(params, SkidSteerParams):
-        raise InputError(f"params = {type(params).__name__} object: a steady turn needs SkidSteerParams")
+    skid_steer_params(params, "a steady turn")
     if not isinstance(law, str) or law not in LAWS:
         raise InputError(f"unknown friction law {law!r}: expected one of {', '.join(LAWS)}")
     if params.slope != 0.0:

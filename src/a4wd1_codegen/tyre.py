@@ -27,7 +27,7 @@ from .checks import positive
 from .engine import check_rk4_step, rate_at_rest, stable_step
 from .errors import InputError
 from .mujoco_plant import SUBSTEP, HeldRK4Plant, plant_step, plant_torques, rk4_function
-from .params import SkidSteerParams
+from .params import SkidSteerParams, skid_steer_params
 from .paramset import ParamSet, parameters
 
 
@@ -69,17 +69,11 @@ def tyre_params(tyre) -> TyreParams:
     return tyre
 
 
-def _robot(params, who: str) -> SkidSteerParams:
-    if not isinstance(params, SkidSteerParams):
-        raise InputError(f"params = {type(params).__name__} object: {who} needs SkidSteerParams")
-    return params
-
-
 def tyre_fastest_rate(params: SkidSteerParams, tyre: TyreParams | None = None) -> float:
     """|lambda|_max [1/s] of the tyre model at rest, where its law is steepest (the rolling speed
     is only ``v_s`` there, so the stiffness acts on the slip over ``v_s``): the mode that bounds
     an explicit step (``engine.fastest_rate``'s, for the tyre law). ``tyre``: the preset if None."""
-    params, tyre = _robot(params, "the tyre law's fastest rate"), tyre_params(tyre)
+    params, tyre = skid_steer_params(params, "the tyre law's fastest rate"), tyre_params(tyre)
     return rate_at_rest("skid_steer", "forward_dynamics_tyre", tuple(params.as_vector().tolist()),
                         tuple(tyre.as_vector().tolist()))
 
@@ -97,7 +91,7 @@ class TyreRobot(HeldRK4Plant):
 
     def __init__(self, params: SkidSteerParams, tyre: TyreParams | None = None, substep: float | None = None,
                  backend: str = "casadi"):
-        params, tyre = _robot(params, "the tyre robot"), tyre_params(tyre)
+        params, tyre = skid_steer_params(params, "the tyre robot"), tyre_params(tyre)
         rate = tyre_fastest_rate(params, tyre)
         default = stable_step(SUBSTEP, rate)
         if substep is None:

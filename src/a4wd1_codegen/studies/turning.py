@@ -30,7 +30,7 @@ from ..checks import positive, real_number
 from ..control import make_controller
 from ..errors import InputError
 from ..mujoco_plant import ModelRobot, MujocoRobot
-from ..params import SkidSteerParams
+from ..params import SkidSteerParams, skid_steer_params
 from ..plan import start_pose
 from ..scenarios import get_scenario
 from ..turning import TurningGeometry, pioneer_3at, turning_geometry
@@ -109,8 +109,7 @@ def held_turn(plant: str, params: SkidSteerParams, v_R: float, v_L: float, durat
     ``average`` s (at least one sample) of ``duration``."""
     if plant not in PLANTS:
         raise InputError(f"plant = {plant!r}: expected one of {', '.join(PLANTS)}")
-    if not isinstance(params, SkidSteerParams):
-        raise InputError(f"params = {type(params).__name__} object: a held turn needs SkidSteerParams")
+    skid_steer_params(params, "a held turn")
     v_R = real_number(v_R, "v_R", unit="m/s", what="", magnitude=None)
     v_L = real_number(v_L, "v_L", unit="m/s", what="", magnitude=None)
     if v_R == v_L:
