@@ -61,7 +61,10 @@
 #endif
 
 #define PI 3.14159265358979323846
-#define NE 13 /* the estimator's state: x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, b_g, phi_R, phi_L */
+#define NE 14 /* the estimator's state: x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, rho, b_g, phi_R,
+                 phi_L */
+#define IRHO 10 /* where rho, phi_R and phi_L are in it */
+#define IPHI 12
 #define NP (NE * NE)
 #define NS 7 /* the controller's state */
 #define DELAY 1
@@ -77,8 +80,9 @@
 static const casadi_real P_MODEL[17] = {0.06, 0.34, 0.12, 0.02, 0.575, 0.332, 0.595, 0.00041500000000000006,
                                         0.0006609000000000001, 0.095, 0.0003984, 0.6, 0.003, 0.06, 0.0, 0.0, 0.0};
 /* EstimatorNoise.for_sensors(SensorSpec.preset("encoders+gyro+pose30"), 0.01, "mujoco"):
-   [q_u, q_omega, q_a, q_eps, q_x0, q_alpha, q_sd, q_slip_mean, q_slip_diff, q_bias, r_enc, r_gyro, r_xy, r_theta] */
-static const casadi_real NOISE[14] = {0.0005, 0.05, 0.1, 0.5, 0.002, 0.03, 0.005, 0.0005, 0.0005, 3e-06,
+   [q_u, q_omega, q_a, q_eps, q_x0, q_alpha, q_sd, q_rho, q_slip_mean, q_slip_diff, q_bias, r_enc, r_gyro, r_xy,
+   r_theta] */
+static const casadi_real NOISE[15] = {0.0005, 0.05, 0.1, 0.5, 0.002, 0.03, 0.005, 0.0002, 0.0005, 0.0005, 3e-06,
                                       0.00015114994701951814, 0.0008860806202983312, 0.002, 0.008726646259971648};
 /* robot_controller_params(DriveParams.a4wd1()): the model, then tau_max (the drive's stall torque),
    dphi_max (0.8 of the no-load speed), k_u, k_omega, ki_u, ki_omega, k_x0 */
@@ -91,9 +95,9 @@ static const casadi_real GAINS[8] = {6.0, 6.0, 3.0, 3.0, 2.0, 2.0, 3.0, 3.0};
 static const casadi_real P_DRIVE[8] = {6.291969955890626, 0.01909859317102744, 0.019098593171027443, 30.0, 0.7,
                                        1e-06, 12.0, 12.0};
 /* Estimator.reset's prior: the standard deviations of the pose (m, m, rad), the body velocity, the
-   accelerations, x0, alpha, s_d, the gyro bias (the sensors' turn-on bias), the wheel angles (r_enc);
+   accelerations, x0, alpha, s_d, rho, the gyro bias (the sensors' turn-on bias), the wheel angles (r_enc);
    x0 at the axle nearer the mass centre (+a: the mass centre is ahead of G in the preset) */
-static const double PRIOR_SIGMA[NE] = {0.01, 0.01, 0.01, 0.01, 0.01, 0.5, 2.0, 0.01, 0.05, 0.02,
+static const double PRIOR_SIGMA[NE] = {0.01, 0.01, 0.01, 0.01, 0.01, 0.5, 2.0, 0.01, 0.05, 0.02, 0.02,
                                        0.0017453292519943296, 0.00015114994701951814, 0.00015114994701951814};
 #define PRIOR_X0 0.095
 /* a standard deviation below this is raised to it (estimator.NOISE_FLOOR) */
@@ -218,7 +222,7 @@ static void estimator_update(double t, const double z[3], int has_fix, double tf
     sample_t *p = &S.ring[0];
     p->t = t;
     memcpy(p->x, S.prior_x, sizeof p->x);
-    p->x[11] = z[0], p->x[12] = z[1];
+    p->x[IPHI] = z[0], p->x[IPHI + 1] = z[1];
     memset(p->P, 0, sizeof p->P);
     for (int i = 0; i < NE; i++) {
       const double sd = PRIOR_SIGMA[i] > NOISE_FLOOR ? PRIOR_SIGMA[i] : NOISE_FLOOR;
@@ -252,6 +256,7 @@ void stack_reset(const double pose0[3]) {
   for (int i = 0; i < 3; i++) S.prior_x[i] = pose0[i];
   S.prior_x[7] = PRIOR_X0;
   S.prior_x[8] = 1.0;
+  S.prior_x[IRHO] = 1.0;
 }
 
 void stack_estimate(double x[10]) { memcpy(x, S.xs, sizeof S.xs); }
@@ -388,11 +393,11 @@ static void print_vector(const char *name, const double *v, int n) {
 static void print_params(void) {
   const double zero[3] = {0, 0, 0};
   double sd[NE];
-  print_vector("p", P_MODEL, 17);
-  print_vector("noise", NOISE, 14);
-  print_vector("p_ctrl", P_CTRL, 24);
-  print_vector("gains", GAINS, 8);
-  print_vector("pd", P_DRIVE, 8);
+  print_vector("p", P_MODEL, (int)(sizeof P_MODEL / sizeof P_MODEL[0]));
+  print_vector("noise", NOISE, (int)(sizeof NOISE / sizeof NOISE[0]));
+  print_vector("p_ctrl", P_CTRL, (int)(sizeof P_CTRL / sizeof P_CTRL[0]));
+  print_vector("gains", GAINS, (int)(sizeof GAINS / sizeof GAINS[0]));
+  print_vector("pd", P_DRIVE, (int)(sizeof P_DRIVE / sizeof P_DRIVE[0]));
   stack_reset(zero);
   print_vector("prior_x", S.prior_x, NE);
   for (int i = 0; i < NE; i++) sd[i] = PRIOR_SIGMA[i] > NOISE_FLOOR ? PRIOR_SIGMA[i] : NOISE_FLOOR;

@@ -170,6 +170,7 @@ ESTIMATOR_NOISE: tuple[Quantity, ...] = (
     Q("q_x0", "m/sqrt(s)", ">= 0", "random walk of the ICR offset x0 (the point of zero lateral velocity)"),
     Q("q_alpha", "1/sqrt(s)", ">= 0", "random walk of the effective track-width scale alpha"),
     Q("q_sd", "rad/s/sqrt(s)", ">= 0", "random walk of the sides' slip offset s_d (a yaw rate)"),
+    Q("q_rho", "1/sqrt(s)", ">= 0", "random walk of the rolling-radius scale rho (the wheels roll on rho r)"),
     Q("q_slip_mean", "rad/s/sqrt(Hz)", ">= 0", "noise density of the sides' mean wheel rate (the longitudinal slip the model leaves out)"),
     Q("q_slip_diff", "rad/s/sqrt(Hz)", ">= 0", "noise density of half the sides' wheel-rate difference (the turn's slip left out)"),
     Q("q_bias", "rad/s^2/sqrt(Hz)", ">= 0", "random walk of the gyro bias"),

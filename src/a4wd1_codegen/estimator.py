@@ -10,9 +10,10 @@ The filter is the generated extended Kalman filter of the skid-steer model
 ``ekf_predict``, ``ekf_update`` (encoders and gyro), ``ekf_update_pose`` and ``ekf_skid_state``, on
 the compiled C (``backend="c"``, through :func:`~a4wd1_codegen.native.native_function`) or the
 CasADi VM. Its state is :data:`STATE`, ``[x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d,
-b_g, phi_R, phi_L]``: the pose, the forward speed and yaw rate and their rates, the ICR offset
+rho, b_g, phi_R, phi_L]``: the pose, the forward speed and yaw rate and their rates, the ICR offset
 (lateral velocity ``-x0 omega``), the track-width scale and the slip offset of the slip-aware
-encoder model, the gyro bias and the wheel angles.
+encoder model, the rolling-radius scale (the wheels roll on ``rho r``: a radius measured a
+millimetre off, a tyre flattened by its load), the gyro bias and the wheel angles.
 
 Each :meth:`Estimator.update` predicts to the sample's time, fuses the wheel angles (from the
 counts: a count ``c`` of the floor-quantized encoder stands for ``(c + 1/2) 2 pi / cpr``, the
@@ -48,11 +49,13 @@ from .paramset import ParamSet, parameters
 from .sensors import SensorSpec
 
 #: the estimator's state (the generated functions' ``xe``)
-STATE = ("x_G", "y_G", "theta", "u", "omega", "a_u", "a_omega", "x0", "alpha", "s_d", "b_g", "phi_R", "phi_L")
+STATE = ("x_G", "y_G", "theta", "u", "omega", "a_u", "a_omega", "x0", "alpha", "s_d", "rho", "b_g", "phi_R",
+         "phi_L")
 #: the skid-steer layout of :meth:`Estimator.skid_state`
 SKID_STATE = ("x_G", "y_G", "theta", "phi_R", "phi_L", "dx_G", "dy_G", "dtheta", "dphi_R", "dphi_L")
 N = len(STATE)
 _PHI = slice(STATE.index("phi_R"), STATE.index("phi_L") + 1)
+_RHO = STATE.index("rho")
 #: two times closer than this are the same instant [s] (a caller's clock rounding)
 TIME_TOLERANCE = 1e-9
 #: the smallest measurement noise the filter takes (a perfect sensor's figure is raised to it), SI
@@ -74,14 +77,17 @@ NOISE_FLOOR = 1e-6
 #: (``q_x0``, ``q_alpha``, ``q_sd``; ``studies.estimation.plant_figures``).
 MOTION_PRESETS: dict[str, dict[str, float]] = {
     "model": {"q_u": 0.0005, "q_omega": 0.001, "q_a": 0.1, "q_eps": 0.5, "q_x0": 0.001, "q_alpha": 0.03,
-              "q_sd": 0.005, "q_slip_mean": 0.0001, "q_slip_diff": 0.0001},
+              "q_sd": 0.005, "q_rho": 0.0002, "q_slip_mean": 0.0001, "q_slip_diff": 0.0001},
     "mujoco": {"q_u": 0.0005, "q_omega": 0.05, "q_a": 0.1, "q_eps": 0.5, "q_x0": 0.002, "q_alpha": 0.03,
-               "q_sd": 0.005, "q_slip_mean": 0.0005, "q_slip_diff": 0.0005},
+               "q_sd": 0.005, "q_rho": 0.0002, "q_slip_mean": 0.0005, "q_slip_diff": 0.0005},
 }
 #: the names of the motion figures
 MOTION = tuple(MOTION_PRESETS["model"])
 #: the motion preset by default
 DEFAULT_MOTION = "mujoco"
+#: the rolling-radius scale's prior standard deviation by default: a radius of 60 mm measured
+#: within 1.2 mm (twice the 0.5 mm of calipers on a tyre; a loaded tyre rolls on less)
+SIGMA_RHO = 0.02
 
 
 @parameters
@@ -92,8 +98,12 @@ class EstimatorNoise(ParamSet):
     ----------
     q_u, q_omega : float
         Densities of the random forward and yaw acceleration [m/s^2/sqrt(Hz), rad/s^2/sqrt(Hz)].
+    q_a, q_eps : float
+        Jerk densities: the random walks of the held accelerations [m/s^3/sqrt(Hz), rad/s^3/sqrt(Hz)].
     q_x0, q_alpha : float
         Random walks of the ICR offset [m/sqrt(s)] and the track-width scale [1/sqrt(s)].
+    q_sd, q_rho : float
+        Random walks of the sides' slip offset [rad/s/sqrt(s)] and the rolling-radius scale [1/sqrt(s)].
     q_slip_mean, q_slip_diff : float
         Densities of the wheel-rate error the slip-aware side-speed model leaves [rad/s/sqrt(Hz)]:
         its part alike on both sides (the mean) and its part opposite on the two (half the difference).
@@ -118,6 +128,7 @@ class EstimatorNoise(ParamSet):
     q_x0: float
     q_alpha: float
     q_sd: float
+    q_rho: float
     q_slip_mean: float
     q_slip_diff: float
     q_bias: float
@@ -194,9 +205,9 @@ class Estimator:
     Attributes
     ----------
     state : np.ndarray
-        The estimate (13), :data:`STATE`.
+        The estimate (14), :data:`STATE`.
     P : np.ndarray
-        Its covariance (13 x 13).
+        Its covariance (14 x 14).
     nis : dict
         The normalized innovations squared of the last update: ``"odometry"`` (encoders and gyro,
         3 degrees of freedom) and ``"pose"`` (the fix fused at this update, 3 degrees of freedom,
@@ -262,8 +273,8 @@ class Estimator:
     def reset(self, pose0: Any = (0.0, 0.0, 0.0), *, sigma_pose: Any = (0.01, 0.01), velocity: Any = (0.0, 0.0),
               sigma_velocity: Any = (0.01, 0.01), sigma_acceleration: Any = (0.5, 2.0), x0: float | None = None,
               sigma_x0: float = 0.01,
-              alpha: float = 1.0, sigma_alpha: float = 0.05, sigma_sd: float = 0.02, sigma_bias: float | None = None,
-              phi0: Any = (0.0, 0.0)) -> None:
+              alpha: float = 1.0, sigma_alpha: float = 0.05, sigma_sd: float = 0.02, rho: float = 1.0,
+              sigma_rho: float = SIGMA_RHO, sigma_bias: float | None = None, phi0: Any = (0.0, 0.0)) -> None:
         """Start afresh at ``pose0 = (x_G, y_G, theta)``; the first :meth:`update` is the start's time.
 
         The prior: the pose within ``sigma_pose = (m per axis, rad)``, the body velocity
@@ -273,7 +284,10 @@ class Estimator:
         ``a sign(x_c)``: the more heavily loaded wheels roll while the others slide, measured
         x0 = 0.083..0.096 m with a = 0.095 m on the skid-steer model and MuJoCo over Test 2), the
         track-width scale ``alpha`` within ``sigma_alpha``, the slip offset 0 within ``sigma_sd``
-        [rad/s] (the skid-steer model's floor has 0.012 rad/s), the gyro bias 0 within
+        [rad/s] (the skid-steer model's floor has 0.012 rad/s), the rolling-radius scale ``rho``
+        within ``sigma_rho`` (the wheels roll on ``rho r``: by default 1 within
+        :data:`SIGMA_RHO`, a radius measured to a millimetre or so; 0 holds it where it starts,
+        for good if the noise's ``q_rho`` is 0 too), the gyro bias 0 within
         ``sigma_bias`` (the sensors' turn-on bias). The wheel angles start at the first
         update's counts; ``phi0``: the wheels' angles when the encoders read zero (for
         :meth:`skid_state`)."""
@@ -285,18 +299,23 @@ class Estimator:
         xc = self.params.mass_centre_offset
         x0 = self.params.a * float(np.sign(xc)) if x0 is None else real_number(x0, "x0", unit="m", what="", magnitude=None)
         alpha = real_number(alpha, "alpha", rule="> 0", what="", magnitude=None)
+        rho = real_number(rho, "rho", rule="> 0", what="", magnitude=None)
         sb = self.sensors.gyro_bias if sigma_bias is None else real_number(sigma_bias, "sigma_bias", unit="rad/s",
                                                                           rule=">= 0", what="", magnitude=None)
         sigmas = [*sp[[0, 0, 1]], *sv, *sa, real_number(sigma_x0, "sigma_x0", unit="m", rule=">= 0", what="", magnitude=None),
                   real_number(sigma_alpha, "sigma_alpha", rule=">= 0", what="", magnitude=None),
-                  real_number(sigma_sd, "sigma_sd", unit="rad/s", rule=">= 0", what="", magnitude=None), sb,
+                  real_number(sigma_sd, "sigma_sd", unit="rad/s", rule=">= 0", what="", magnitude=None),
+                  real_number(sigma_rho, "sigma_rho", rule=">= 0", what="", magnitude=None), sb,
                   self.noise.r_enc, self.noise.r_enc]
         if any(v < 0 for v in sigmas):
             raise InputError(f"sigma_pose = {sp.tolist()}, sigma_velocity = {sv.tolist()}, sigma_acceleration = {sa.tolist()}: "
                              "standard deviations must be >= 0")
         self._phi0 = real_vector(phi0, "phi0", 2, ("phi_R", "phi_L"))
-        self._x = np.array([*pose, *vel, 0.0, 0.0, x0, alpha, 0.0, 0.0, 0.0, 0.0])
-        self._P = np.diag(np.maximum(np.array(sigmas), NOISE_FLOOR) ** 2)
+        self._x = np.array([*pose, *vel, 0.0, 0.0, x0, alpha, 0.0, rho, 0.0, 0.0, 0.0])
+        var = np.maximum(np.array(sigmas), NOISE_FLOOR) ** 2
+        if sigmas[_RHO] == 0.0:  # rho known: held exactly where it starts (with q_rho = 0, for good)
+            var[_RHO] = 0.0
+        self._P = np.diag(var)
         self._t: float | None = None
         self._counts = np.zeros(2)
         self._hist: deque[_Sample] = deque()
@@ -411,4 +430,4 @@ class Estimator:
         self.nis = {"odometry": hist[-1].nis_odo, "pose": s.nis_fix[position]}
 
 
-__all__ = ["DEFAULT_MOTION", "MOTION", "MOTION_PRESETS", "SKID_STATE", "STATE", "Estimator", "EstimatorNoise"]
+__all__ = ["DEFAULT_MOTION", "MOTION", "MOTION_PRESETS", "SIGMA_RHO", "SKID_STATE", "STATE", "Estimator", "EstimatorNoise"]

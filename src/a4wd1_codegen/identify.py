@@ -86,7 +86,7 @@ from .bristle import BristleParams
 from .checks import in_range, positive
 from .drive import DriveParams
 from .errors import InputError, SimulationError
-from .estimator import Estimator
+from .estimator import Estimator, EstimatorNoise
 from .logs import RobotLog
 from .native import NativeFunction
 from .params import YAW_INERTIA_NAMES, SkidSteerParams, yaw_inertia
@@ -1206,15 +1206,16 @@ def _identifiability(cov_z: np.ndarray, free: tuple[str, ...]) -> dict[str, Any]
 
 
 def _estimator_states(log: RobotLog, params: SkidSteerParams, sensors: SensorSpec, dt: float) -> np.ndarray:
-    """The estimator's trajectory over the log (the fit's starting guess), segment by segment."""
+    """The estimator's trajectory over the log (the fit's starting guess), segment by segment, on
+    the fit's own model: the wheels rolling on the radius given (the rolling-radius scale held at 1)."""
     out = np.empty((log.n, 10))
-    est = Estimator(params, sensors, dt=dt)
+    est = Estimator(params, sensors, dt=dt, noise=EstimatorNoise.for_sensors(sensors, dt, q_rho=0.0))
     for rows in log.segments:
         first = np.flatnonzero(np.isfinite(log.pose_time[rows]))
         pose0 = tuple(log.pose[rows][first[0]]) if first.size else (0.0, 0.0, 0.0)
         if log.truth is not None and not first.size:
             pose0 = tuple(log.truth[rows.start, :3])
-        est.reset(pose0=pose0)
+        est.reset(pose0=pose0, sigma_rho=0.0)
         for k in range(rows.start, rows.stop):
             fix = np.isfinite(log.pose_time[k])
             est.update(float(log.t[k] - log.t[rows.start]),

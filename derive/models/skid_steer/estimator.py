@@ -3,7 +3,7 @@ r"""An extended Kalman filter for the skid-steer robot, composed in CasADi SX on
 It estimates what the skid-steer controller (``control.py``) reads, from what the A4WD1 has:
 wheel encoders, a yaw gyro and, when there is one, a late absolute pose fix.
 
-**State** (13), ``xe = [x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, b_g, phi_R, phi_L]``:
+**State** (14), ``xe = [x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, rho, b_g, phi_R, phi_L]``:
 
 * the pose of G, the body velocity (``u`` forward, ``omega`` yaw rate) and its rates ``a_u``,
   ``a_omega``. The lateral velocity is not a state of its own: a skid-steer robot turns about the
@@ -14,12 +14,19 @@ wheel encoders, a yaw gyro and, when there is one, a late absolute pose fix.
   with a random walk (white jerk) is right in both;
 * ``x0``, that ICR offset;
 * ``alpha`` and ``s_d``, the slip-aware encoder model: the sides' wheels slide while the robot
-  turns, so their speeds are not the body's, ``r dphi_{R,L} = u +- (L/2) (alpha omega + s_d
+  turns, so their speeds are not the body's, ``rho r dphi_{R,L} = u +- (L/2) (alpha omega + s_d
   tanh(omega / OMEGA_SLIP))``. ``alpha`` is the effective track-width scale of the sides' ICRs
   (1 without slip; it holds MuJoCo's floor, 1.00..1.05 over Test 2); ``s_d`` a yaw-rate offset of
   the slip, set in over ``OMEGA_SLIP`` (it holds the skid-steer model's regularized Coulomb floor,
   where ``r (dphi_R - dphi_L) / L - omega`` stays at 0.012 rad/s whatever the turn rate, which a
   scale alone would follow only by changing with omega);
+* ``rho``, the rolling-radius scale: the wheels roll on ``rho r``, not on the radius ``r`` the
+  model was given. A radius measured 1 mm off (1.7 %), a tyre pressed flatter under the load or
+  the steady longitudinal slip of a driven wheel all make the encoders read the same fraction
+  too fast or too slow at every speed; without this state the filter takes the encoders' speed
+  over the pose fixes' and lags the truth by the distance that fraction accumulates between
+  them (15-20 mm on Test 2 for a radius 1.4 mm off, with fixes at 30 Hz). The fixes make it
+  observable whenever the robot drives; it holds its prior while the robot stands or only spins;
 * ``b_g``, the gyro's bias;
 * ``phi_R, phi_L``, the wheel angles since reset that the side speeds integrate to. The encoder
   increment over a sample is the difference of two consecutive counts. Fed as a speed
@@ -38,7 +45,7 @@ of the same SX expressions, and its C is a fixed sequence of operations without 
 (the innovation covariance is factored by LDL^T); a UKF's 27 sigma points and a matrix square
 root per step would cost many times as much for no gain here.
 
-**Prediction** over ``dt``: the accelerations, ``x0``, ``alpha``, ``s_d`` and the bias are held,
+**Prediction** over ``dt``: the accelerations, ``x0``, ``alpha``, ``s_d``, ``rho`` and the bias are held,
 the speeds change linearly, and the pose moves along the arc of the step's mean speeds
 ``u_m = u + a_u dt/2``, ``omega_m = omega + a_omega dt/2`` (exact for constant speeds; the rest
 is of order ``a omega dt^3``, below a micrometre):
@@ -46,13 +53,13 @@ is of order ``a omega dt^3``, below a micrometre):
 .. math::
 
     \Delta [x_G, y_G] = dt\, \mathrm{sinc}(\omega_m dt/2)\, R(\theta + \omega_m dt/2) [u_m, -x_0 \omega_m]^T,
-    \quad \Delta\theta = \omega_m dt, \quad \Delta\phi_{R,L} = dt\, (u_m \pm v(\omega_m)) / r
+    \quad \Delta\theta = \omega_m dt, \quad \Delta\phi_{R,L} = dt\, (u_m \pm v(\omega_m)) / (\rho r)
 
 (``sinc(a) = sin(a)/a``, its series below ``SINC_SERIES``; ``v`` the half difference of the side
 speeds above). The noise enters as white noise on the rates of ``u``, ``omega`` (densities
 ``q_u``, ``q_omega``: what the held acceleration misses within a sample), ``a_u``, ``a_omega``
-(``q_a``, ``q_eps``: the jerk), ``x0``, ``alpha``, ``s_d``, ``b_g`` (random walks ``q_x0``,
-``q_alpha``, ``q_sd``, ``q_bias``) and ``phi_R``, ``phi_L``: the slip the side-speed model leaves
+(``q_a``, ``q_eps``: the jerk), ``x0``, ``alpha``, ``s_d``, ``rho``, ``b_g`` (random walks ``q_x0``,
+``q_alpha``, ``q_sd``, ``q_rho``, ``q_bias``) and ``phi_R``, ``phi_L``: the slip the side-speed model leaves
 out, as a mean part alike on both sides (``q_slip_mean``) and a part opposite on the two
 (``q_slip_diff``). With ``A`` the continuous model's Jacobian and ``Q_c`` those densities
 squared, the discrete covariance is Van Loan's integral with the transition's series to
@@ -88,9 +95,10 @@ from ...codegen.free import ldl_solve
 from ...core import symbols as s
 
 #: the estimator's state
-STATE = ("x_G", "y_G", "theta", "u", "omega", "a_u", "a_omega", "x0", "alpha", "s_d", "b_g", "phi_R", "phi_L")
+STATE = ("x_G", "y_G", "theta", "u", "omega", "a_u", "a_omega", "x0", "alpha", "s_d", "rho", "b_g", "phi_R",
+         "phi_L")
 #: its units, in order
-UNITS = ("m", "m", "rad", "m/s", "rad/s", "m/s^2", "rad/s^2", "m", "1", "rad/s", "rad/s", "rad", "rad")
+UNITS = ("m", "m", "rad", "m/s", "rad/s", "m/s^2", "rad/s^2", "m", "1", "rad/s", "1", "rad/s", "rad", "rad")
 #: the yaw rate over which the sides' slip offset s_d sets in, tanh(omega / OMEGA_SLIP) [rad/s]
 OMEGA_SLIP = 0.05
 #: the noise figures (the input ``noise``), the contract's order
@@ -128,12 +136,13 @@ def continuous(xe: ca.SX, r: ca.SX, l: ca.SX) -> ca.SX:
     out[_I["x_G"]], out[_I["y_G"]], out[_I["theta"]] = u * c - w * sn, u * sn + w * c, om
     out[_I["u"]], out[_I["omega"]] = xe[_I["a_u"]], xe[_I["a_omega"]]
     v = turning(xe, l)
-    out[_I["phi_R"]], out[_I["phi_L"]] = (u + v) / r, (u - v) / r
+    rr = xe[_I["rho"]] * r
+    out[_I["phi_R"]], out[_I["phi_L"]] = (u + v) / rr, (u - v) / rr
     return ca.vertcat(*out)
 
 
 def transition(xe: ca.SX, dt: ca.SX, r: ca.SX, l: ca.SX) -> ca.SX:
-    """The state after ``dt`` with the accelerations, x0, alpha and s_d held: the speeds change
+    """The state after ``dt`` with the accelerations, x0, alpha, s_d and rho held: the speeds change
     linearly, the pose moves along the arc of the step's mean speeds (exact for constant speeds)."""
     th, x0 = xe[_I["theta"]], xe[_I["x0"]]
     u_m = xe[_I["u"]] + xe[_I["a_u"]] * dt / 2  # the step's mean speeds
@@ -151,8 +160,9 @@ def transition(xe: ca.SX, dt: ca.SX, r: ca.SX, l: ca.SX) -> ca.SX:
     out[_I["omega"]] = xe[_I["omega"]] + xe[_I["a_omega"]] * dt
     mean = ca.vertcat(*[u_m if i == _I["u"] else om_m if i == _I["omega"] else xe[i] for i in range(N)])
     v = turning(mean, l)
-    out[_I["phi_R"]] = xe[_I["phi_R"]] + dt * (u_m + v) / r
-    out[_I["phi_L"]] = xe[_I["phi_L"]] + dt * (u_m - v) / r
+    rr = xe[_I["rho"]] * r
+    out[_I["phi_R"]] = xe[_I["phi_R"]] + dt * (u_m + v) / rr
+    out[_I["phi_L"]] = xe[_I["phi_L"]] + dt * (u_m - v) / rr
     return ca.vertcat(*out)
 
 
@@ -166,7 +176,7 @@ def process_noise(xe: ca.SX, dt: ca.SX, r: ca.SX, l: ca.SX, noise: ca.SX) -> ca.
     semidefinite: an integral of such terms)."""
     q = {name: noise[i] for i, name in enumerate(NOISE)}
     dens = {"u": q["q_u"], "omega": q["q_omega"], "a_u": q["q_a"], "a_omega": q["q_eps"], "x0": q["q_x0"],
-            "alpha": q["q_alpha"], "s_d": q["q_sd"], "b_g": q["q_bias"]}
+            "alpha": q["q_alpha"], "s_d": q["q_sd"], "rho": q["q_rho"], "b_g": q["q_bias"]}
     Qc = ca.SX.zeros(N, N)
     for name, d in dens.items():
         Qc[_I[name], _I[name]] = d**2
@@ -219,13 +229,15 @@ def pose(xe: ca.SX) -> ca.SX:
 
 def skid_state(xe: ca.SX, phi: ca.SX, r: ca.SX, l: ca.SX) -> ca.SX:
     """The estimate in the skid-steer layout (10): the wheel angles given (from the encoders), the
-    pose's rate from the body velocity and x0, the wheel rates from the slip-aware side speeds."""
+    pose's rate from the body velocity and x0, the wheel rates from the slip-aware side speeds on
+    the rolling radius ``rho r``."""
     th, u, om, x0 = xe[_I["theta"]], xe[_I["u"]], xe[_I["omega"]], xe[_I["x0"]]
     w = -x0 * om
     c, sn = ca.cos(th), ca.sin(th)
     v = turning(xe, l)
+    rr = xe[_I["rho"]] * r
     return ca.vertcat(xe[_I["x_G"]], xe[_I["y_G"]], th, phi[0], phi[1], u * c - w * sn, u * sn + w * c, om,
-                      (u + v) / r, (u - v) / r)
+                      (u + v) / rr, (u - v) / rr)
 
 
 def ekf_functions(ctx) -> None:
@@ -249,8 +261,8 @@ def ekf_functions(ctx) -> None:
     F = ca.jacobian(x_next, xe)
     P_next = ca.mtimes([F, P, F.T]) + process_noise(xe, dt, r, l, noise)
     add("ekf_predict", [("xe", xe), ("P", P), ("dt", dt), ("p", p), ("noise", noise)],
-        [("xe_next", x_next, state_doc), ("P_next", (P_next + P_next.T) / 2, "covariance (13 x 13, SI)"),
-         ("F", F, "Jacobian d xe_next / d xe (13 x 13)")],
+        [("xe_next", x_next, state_doc), ("P_next", (P_next + P_next.T) / 2, "covariance (14 x 14, SI)"),
+         ("F", F, "Jacobian d xe_next / d xe (14 x 14)")],
         "skid-steer EKF", "the estimator's prediction over dt: held accelerations, the pose along the arc of "
         "the step's mean speeds (w = -x0 omega), P <- F P F^T + Q (white jerk, Van Loan's Q with the series to A^3)")
 
@@ -261,10 +273,10 @@ def ekf_functions(ctx) -> None:
     R = ca.diag(ca.vertcat(q["r_enc"] ** 2, q["r_enc"] ** 2, q["r_gyro"] ** 2))
     x_u, P_u, S, nis = kalman_update(xe, P, nu, H, R)
     add("ekf_update", [("xe", xe), ("P", P), ("z_odo", z_odo), ("p", p), ("noise", noise)],
-        [("xe_new", x_u, state_doc), ("P_new", P_u, "covariance (13 x 13, SI), Joseph form"),
+        [("xe_new", x_u, state_doc), ("P_new", P_u, "covariance (14 x 14, SI), Joseph form"),
          ("nu", nu, "innovation z_odo - [phi_R, phi_L, omega + b_g] (rad, rad, rad/s)"),
          ("S", S, "innovation covariance (3 x 3)"), ("nis", nis, "normalized innovation squared nu^T S^-1 nu"),
-         ("H", H, "Jacobian of the measurement (3 x 13)")],
+         ("H", H, "Jacobian of the measurement (3 x 14)")],
         "skid-steer EKF", "the estimator's update on the encoders' wheel angles and the gyro (bias b_g)")
 
     z_pose = ca.SX.sym("z_pose", 3)
@@ -275,10 +287,10 @@ def ekf_functions(ctx) -> None:
     Rp = ca.diag(ca.vertcat(q["r_xy"] ** 2, q["r_xy"] ** 2, q["r_theta"] ** 2))
     x_p, P_p, S_p, nis_p = kalman_update(xe, P, nu_p, Hp, Rp)
     add("ekf_update_pose", [("xe", xe), ("P", P), ("z_pose", z_pose), ("p", p), ("noise", noise)],
-        [("xe_new", x_p, state_doc), ("P_new", P_p, "covariance (13 x 13, SI), Joseph form"),
+        [("xe_new", x_p, state_doc), ("P_new", P_p, "covariance (14 x 14, SI), Joseph form"),
          ("nu", nu_p, "innovation z_pose - [x_G, y_G, theta], heading wrapped to [-pi, pi] (m, m, rad)"),
          ("S", S_p, "innovation covariance (3 x 3)"), ("nis", nis_p, "normalized innovation squared nu^T S^-1 nu"),
-         ("H", Hp, "Jacobian of the measurement (3 x 13)")],
+         ("H", Hp, "Jacobian of the measurement (3 x 14)")],
         "skid-steer EKF", "the estimator's update on a pose fix, at the time it was taken")
 
     phi = ca.SX.sym("phi", 2)

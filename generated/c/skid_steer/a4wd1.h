@@ -608,14 +608,14 @@ int a4wd1_skid_steer_rk4_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res,
 #define a4wd1_skid_steer_rk4_step_SZ_W 0
 /*
  * a4wd1_skid_steer_ekf_predict: the estimator's prediction over dt: held accelerations, the pose along the arc of the step's mean speeds (w = -x0 omega), P <- F P F^T + Q (white jerk, Van Loan's Q with the series to A^3) (paper skid-steer EKF)
- *   in  0  xe [13]: estimator state [x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, b_g, phi_R, phi_L] (m, m, rad, m/s, rad/s, m/s^2, rad/s^2, m, 1, rad/s, rad/s, rad, rad)
- *   in  1  P [13x13]: the estimator's covariance (13 x 13, SI)
+ *   in  0  xe [14]: estimator state [x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, rho, b_g, phi_R, phi_L] (m, m, rad, m/s, rad/s, m/s^2, rad/s^2, m, 1, rad/s, 1, rad/s, rad, rad)
+ *   in  1  P [14x14]: the estimator's covariance (13 x 13, SI)
  *   in  2  dt [1]: prediction step (s)
  *   in  3  p [17]: parameter vector [r, L, f_G, d, m_c, m_w, m_m, I_c, I_w, a, I_wz, mu, v_s, h_c, c_rr, slope, slope_dir] (SI)
- *   in  4  noise [14]: the estimator's noise figures [q_u, q_omega, q_a, q_eps, q_x0, q_alpha, q_sd, q_slip_mean, q_slip_diff, q_bias, r_enc, r_gyro, r_xy, r_theta] (SI, a4wd1_codegen.contract.ESTIMATOR_NOISE)
- *   out 0  xe_next [13]: estimator state [x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, b_g, phi_R, phi_L] (m, m, rad, m/s, rad/s, m/s^2, rad/s^2, m, 1, rad/s, rad/s, rad, rad)
- *   out 1  P_next [13x13]: covariance (13 x 13, SI)
- *   out 2  F [13x13]: Jacobian d xe_next / d xe (13 x 13)
+ *   in  4  noise [15]: the estimator's noise figures [q_u, q_omega, q_a, q_eps, q_x0, q_alpha, q_sd, q_rho, q_slip_mean, q_slip_diff, q_bias, r_enc, r_gyro, r_xy, r_theta] (SI, a4wd1_codegen.contract.ESTIMATOR_NOISE)
+ *   out 0  xe_next [14]: estimator state [x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, rho, b_g, phi_R, phi_L] (m, m, rad, m/s, rad/s, m/s^2, rad/s^2, m, 1, rad/s, 1, rad/s, rad, rad)
+ *   out 1  P_next [14x14]: covariance (14 x 14, SI)
+ *   out 2  F [14x14]: Jacobian d xe_next / d xe (14 x 14)
  * Call a4wd1_skid_steer_ekf_predict(arg, res, iw, w, 0): arg[i] points at input i, res[j] at output j (dense,
  * column-major); iw and w hold a4wd1_skid_steer_ekf_predict_SZ_IW integers and a4wd1_skid_steer_ekf_predict_SZ_W reals.
  */
@@ -639,17 +639,17 @@ int a4wd1_skid_steer_ekf_predict_work_bytes(casadi_int *sz_arg, casadi_int* sz_r
 #define a4wd1_skid_steer_ekf_predict_SZ_W 0
 /*
  * a4wd1_skid_steer_ekf_update: the estimator's update on the encoders' wheel angles and the gyro (bias b_g) (paper skid-steer EKF)
- *   in  0  xe [13]: estimator state [x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, b_g, phi_R, phi_L] (m, m, rad, m/s, rad/s, m/s^2, rad/s^2, m, 1, rad/s, rad/s, rad, rad)
- *   in  1  P [13x13]: the estimator's covariance (13 x 13, SI)
+ *   in  0  xe [14]: estimator state [x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, rho, b_g, phi_R, phi_L] (m, m, rad, m/s, rad/s, m/s^2, rad/s^2, m, 1, rad/s, 1, rad/s, rad, rad)
+ *   in  1  P [14x14]: the estimator's covariance (13 x 13, SI)
  *   in  2  z_odo [3]: [phi_R, phi_L, gyro]: wheel angles from the encoder counts since reset (rad), the gyro's yaw rate (rad/s)
  *   in  3  p [17]: parameter vector [r, L, f_G, d, m_c, m_w, m_m, I_c, I_w, a, I_wz, mu, v_s, h_c, c_rr, slope, slope_dir] (SI)
- *   in  4  noise [14]: the estimator's noise figures [q_u, q_omega, q_a, q_eps, q_x0, q_alpha, q_sd, q_slip_mean, q_slip_diff, q_bias, r_enc, r_gyro, r_xy, r_theta] (SI, a4wd1_codegen.contract.ESTIMATOR_NOISE)
- *   out 0  xe_new [13]: estimator state [x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, b_g, phi_R, phi_L] (m, m, rad, m/s, rad/s, m/s^2, rad/s^2, m, 1, rad/s, rad/s, rad, rad)
- *   out 1  P_new [13x13]: covariance (13 x 13, SI), Joseph form
+ *   in  4  noise [15]: the estimator's noise figures [q_u, q_omega, q_a, q_eps, q_x0, q_alpha, q_sd, q_rho, q_slip_mean, q_slip_diff, q_bias, r_enc, r_gyro, r_xy, r_theta] (SI, a4wd1_codegen.contract.ESTIMATOR_NOISE)
+ *   out 0  xe_new [14]: estimator state [x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, rho, b_g, phi_R, phi_L] (m, m, rad, m/s, rad/s, m/s^2, rad/s^2, m, 1, rad/s, 1, rad/s, rad, rad)
+ *   out 1  P_new [14x14]: covariance (14 x 14, SI), Joseph form
  *   out 2  nu [3]: innovation z_odo - [phi_R, phi_L, omega + b_g] (rad, rad, rad/s)
  *   out 3  S [3x3]: innovation covariance (3 x 3)
  *   out 4  nis [1]: normalized innovation squared nu^T S^-1 nu
- *   out 5  H [3x13]: Jacobian of the measurement (3 x 13)
+ *   out 5  H [3x14]: Jacobian of the measurement (3 x 14)
  * Call a4wd1_skid_steer_ekf_update(arg, res, iw, w, 0): arg[i] points at input i, res[j] at output j (dense,
  * column-major); iw and w hold a4wd1_skid_steer_ekf_update_SZ_IW integers and a4wd1_skid_steer_ekf_update_SZ_W reals.
  */
@@ -673,17 +673,17 @@ int a4wd1_skid_steer_ekf_update_work_bytes(casadi_int *sz_arg, casadi_int* sz_re
 #define a4wd1_skid_steer_ekf_update_SZ_W 0
 /*
  * a4wd1_skid_steer_ekf_update_pose: the estimator's update on a pose fix, at the time it was taken (paper skid-steer EKF)
- *   in  0  xe [13]: estimator state [x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, b_g, phi_R, phi_L] (m, m, rad, m/s, rad/s, m/s^2, rad/s^2, m, 1, rad/s, rad/s, rad, rad)
- *   in  1  P [13x13]: the estimator's covariance (13 x 13, SI)
+ *   in  0  xe [14]: estimator state [x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, rho, b_g, phi_R, phi_L] (m, m, rad, m/s, rad/s, m/s^2, rad/s^2, m, 1, rad/s, 1, rad/s, rad, rad)
+ *   in  1  P [14x14]: the estimator's covariance (13 x 13, SI)
  *   in  2  z_pose [3]: a pose fix [x_G, y_G, theta] (m, m, rad)
  *   in  3  p [17]: parameter vector [r, L, f_G, d, m_c, m_w, m_m, I_c, I_w, a, I_wz, mu, v_s, h_c, c_rr, slope, slope_dir] (SI)
- *   in  4  noise [14]: the estimator's noise figures [q_u, q_omega, q_a, q_eps, q_x0, q_alpha, q_sd, q_slip_mean, q_slip_diff, q_bias, r_enc, r_gyro, r_xy, r_theta] (SI, a4wd1_codegen.contract.ESTIMATOR_NOISE)
- *   out 0  xe_new [13]: estimator state [x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, b_g, phi_R, phi_L] (m, m, rad, m/s, rad/s, m/s^2, rad/s^2, m, 1, rad/s, rad/s, rad, rad)
- *   out 1  P_new [13x13]: covariance (13 x 13, SI), Joseph form
+ *   in  4  noise [15]: the estimator's noise figures [q_u, q_omega, q_a, q_eps, q_x0, q_alpha, q_sd, q_rho, q_slip_mean, q_slip_diff, q_bias, r_enc, r_gyro, r_xy, r_theta] (SI, a4wd1_codegen.contract.ESTIMATOR_NOISE)
+ *   out 0  xe_new [14]: estimator state [x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, rho, b_g, phi_R, phi_L] (m, m, rad, m/s, rad/s, m/s^2, rad/s^2, m, 1, rad/s, 1, rad/s, rad, rad)
+ *   out 1  P_new [14x14]: covariance (14 x 14, SI), Joseph form
  *   out 2  nu [3]: innovation z_pose - [x_G, y_G, theta], heading wrapped to [-pi, pi] (m, m, rad)
  *   out 3  S [3x3]: innovation covariance (3 x 3)
  *   out 4  nis [1]: normalized innovation squared nu^T S^-1 nu
- *   out 5  H [3x13]: Jacobian of the measurement (3 x 13)
+ *   out 5  H [3x14]: Jacobian of the measurement (3 x 14)
  * Call a4wd1_skid_steer_ekf_update_pose(arg, res, iw, w, 0): arg[i] points at input i, res[j] at output j (dense,
  * column-major); iw and w hold a4wd1_skid_steer_ekf_update_pose_SZ_IW integers and a4wd1_skid_steer_ekf_update_pose_SZ_W reals.
  */
@@ -707,7 +707,7 @@ int a4wd1_skid_steer_ekf_update_pose_work_bytes(casadi_int *sz_arg, casadi_int* 
 #define a4wd1_skid_steer_ekf_update_pose_SZ_W 0
 /*
  * a4wd1_skid_steer_ekf_skid_state: the estimate in the skid-steer layout: wheel angles from the encoders, rates from the estimate (paper skid-steer EKF)
- *   in  0  xe [13]: estimator state [x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, b_g, phi_R, phi_L] (m, m, rad, m/s, rad/s, m/s^2, rad/s^2, m, 1, rad/s, rad/s, rad, rad)
+ *   in  0  xe [14]: estimator state [x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, rho, b_g, phi_R, phi_L] (m, m, rad, m/s, rad/s, m/s^2, rad/s^2, m, 1, rad/s, 1, rad/s, rad, rad)
  *   in  1  phi [2]: wheel angles [phi_R, phi_L] from the encoder counts (rad)
  *   in  2  p [17]: parameter vector [r, L, f_G, d, m_c, m_w, m_m, I_c, I_w, a, I_wz, mu, v_s, h_c, c_rr, slope, slope_dir] (SI)
  *   out 0  x [10]: the skid-steer state (10), what the controller reads

@@ -18,6 +18,7 @@ SKID = SkidSteerParams.paper()
 POSE30 = SensorSpec.preset("encoders+gyro+pose30")
 DEAD = SensorSpec.preset("encoders+gyro")
 N = len(STATE)
+PHI = slice(STATE.index("phi_R"), STATE.index("phi_L") + 1)
 NOISE_INDEX = {name: i for i, name in enumerate(EstimatorNoise.NAMES)}
 
 
@@ -33,11 +34,13 @@ def vm():
 
 
 def _state(rng: np.random.Generator, omega: float | None = None) -> np.ndarray:
-    """A plausible estimator state: pose, speeds, accelerations, ICR, track scale, slip, bias, wheel angles."""
+    """A plausible estimator state: pose, speeds, accelerations, ICR, track scale, slip, rolling-radius
+    scale, bias, wheel angles."""
     om = rng.uniform(-1, 1) if omega is None else omega
     return np.array([rng.uniform(-2, 2), rng.uniform(-2, 2), rng.uniform(-4, 4), rng.uniform(-0.4, 0.4), om,
                      rng.uniform(-0.5, 0.5), rng.uniform(-2, 2), rng.uniform(-0.05, 0.1), rng.uniform(0.95, 1.1),
-                     rng.uniform(-0.02, 0.02), rng.uniform(-0.01, 0.01), rng.uniform(-50, 50), rng.uniform(-50, 50)])
+                     rng.uniform(-0.02, 0.02), rng.uniform(0.97, 1.03), rng.uniform(-0.01, 0.01), rng.uniform(-50, 50),
+                     rng.uniform(-50, 50)])
 
 
 def _covariance(rng: np.random.Generator) -> np.ndarray:
@@ -127,6 +130,35 @@ def test_skid_state_follows_the_plant(truth):
     assert np.abs(x[8:10] - xt[8:10]).max() < np.abs(no_slip - xt[8:10]).max()
 
 
+@pytest.mark.parametrize("error", [-1.4e-3, 1.4e-3])
+def test_a_radius_measured_wrong_is_learnt_from_the_fixes(truth, error):
+    """Given a wheel radius 1.4 mm off (2.3 %), the filter learns the rolling-radius scale from the
+    pose fixes within a lap (rho -> r_true / r_given) and keeps the pose within millimetres. With
+    rho held at 1 it takes the encoders' wrong speed and lags the truth by the distance the error
+    accumulates between fixes (measured: 0.65 mm against 18 mm rms after 5 s)."""
+    given = SKID.replace(r=SKID.r + error)
+    errs = []
+    for sigma_rho in (None, 0.0):
+        sim = POSE30.simulator(7)
+        noise = EstimatorNoise.for_sensors(POSE30, 0.01, "model", **({} if sigma_rho is None else {"q_rho": 0.0}))
+        est = Estimator(given, POSE30, 0.01, noise=noise)
+        est.reset(truth.x[0, :3], **({} if sigma_rho is None else {"sigma_rho": 0.0}))
+        e = []
+        for k in range(len(truth.t)):
+            est.update(float(truth.t[k]), sim.measure(float(truth.t[k]), truth.x[k]))
+            if truth.t[k] >= 5.0:
+                e.append(np.hypot(*(est.state[0:2] - truth.x[k, 0:2])))
+        errs.append(math.sqrt(np.mean(np.square(e))))
+        rho = est.state[STATE.index("rho")]
+        if sigma_rho is None:
+            assert rho == pytest.approx(SKID.r / given.r, rel=1e-3)
+            assert abs(rho - SKID.r / given.r) < 3 * math.sqrt(est.P[STATE.index("rho"), STATE.index("rho")])
+        else:
+            assert rho == 1.0  # held exactly
+    learnt, held = errs
+    assert learnt < 0.0015 and held > 10 * learnt, errs
+
+
 def test_a_fix_older_than_the_history_is_dropped(truth):
     est = Estimator(SKID, POSE30, 0.01, history=0.1)
     est.reset(truth.x[0, :3])
@@ -147,9 +179,9 @@ def test_casadi_vm_and_c_agree(vm, name):
     for _ in range(5):
         x, P = _state(rng), _covariance(rng)
         args = {"ekf_predict": (x, P, 0.01, SKID.as_vector(), _noise()),
-                "ekf_update": (x, P, [x[11] + 1e-3, x[12] - 1e-3, x[4] + 0.01], SKID.as_vector(), _noise()),
+                "ekf_update": (x, P, [x[PHI][0] + 1e-3, x[PHI][1] - 1e-3, x[4] + 0.01], SKID.as_vector(), _noise()),
                 "ekf_update_pose": (x, P, [x[0] + 0.01, x[1], x[2] + 6.3], SKID.as_vector(), _noise()),
-                "ekf_skid_state": (x, x[11:13], SKID.as_vector())}[name]
+                "ekf_skid_state": (x, x[PHI], SKID.as_vector())}[name]
         for a, b in zip(vm[name].call(list(args)), c[name].call(list(args))):
             assert np.allclose(np.asarray(a), np.asarray(b), rtol=1e-10, atol=1e-13)
 
