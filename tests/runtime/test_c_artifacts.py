@@ -154,7 +154,7 @@ def test_generated_c_derivatives_equal_the_vms(model, c_with_derivatives):
             _compare(fc.jacobian(), fv.jacobian(), model, rng)
         else:
             # only chunks go without, another model's controller on this plant, and the estimator's
-            # updates: their Jacobian with respect to the covariance (169 entries in, 169 out) is
+            # updates: their Jacobian with respect to the covariance (196 entries in, 196 out) is
             # beyond the budget
             cross = name.startswith(NO_JACOBIAN)
             assert name.endswith("_chunk") or "_chunk_" in name or name.startswith("ekf_update") or cross, name

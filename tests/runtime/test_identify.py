@@ -327,14 +327,17 @@ def test_the_study_sums_up_against_the_acceptance_figures():
         return StudyRow(seed, {}, {}, {}, {"mu": mu_err, "d": d_err, "yaw_inertia": 0.05, "k_t/R": 0.01},
                         {"mu": covered_mu, "d": True, "yaw_inertia": True, "k_t/R": False}, 10.0 * seed, track, [])
 
-    rows = [row(1, 0.05, 0.004, True, {"identified": 5.0, "true": 4.5, "preset": 6.0}),
-            row(2, -0.2, -0.02, False, {"identified": 7.0, "true": 5.0, "preset": 6.0})]
+    rows = [row(1, 0.05, 0.004, True, {"identified": 5.0, "true": 4.5, "preset": 6.0,
+                                       "identified_rms": 2.0, "true_rms": 1.9, "preset_rms": 2.5}),
+            row(2, -0.2, -0.02, False, {"identified": 7.0, "true": 5.0, "preset": 6.0,
+                                        "identified_rms": 2.0, "true_rms": 2.1, "preset_rms": 2.5})]
     text = "\n".join(acceptance_markdown(rows))
     assert "| mu | 10 % | 1 of 2 | -20.00 % | 1 of 2 |" in text
     assert "| d | 1 cm | 1 of 2 | -2.00 cm | 2 of 2 |" in text
     assert "hold the truth in 5 of 8 (robot, figure) pairs (62 %)" in text
     assert "The slowest fit took 20 s" in text
-    assert "within 20 % of the true ones' max |e| on 1 of 2 robots, better than the presets' on 1 of 2" in text
+    assert "within 20 % of the true ones' max |e| after 3 s on 1 of 2 robots, better than the presets' on 1 of 2" in text
+    assert "within 20 % of the true ones' RMS |e| after 3 s on 2 of 2 robots, better than the presets' on 2 of 2" in text
 
 
 def test_a_long_log_takes_the_wider_of_the_fisher_and_the_sandwich_intervals(robot):

@@ -467,6 +467,7 @@ def study_robot(seed: int, plan: Plan, free: Sequence[str] = DEFAULT_FREE, track
                               ("preset", None, None)):
             run = run_stack(plant, robot, SENSORS, stack_params=sp, stack_drive=sd)
             tracking[label] = 1e3 * run.metrics["max_e_after_3s"]
+            tracking[f"{label}_rms"] = 1e3 * run.metrics["rms_e_after_3s"]
     return StudyRow(seed, truth, est.estimate, est.ci95, errors, covered, est.seconds, tracking, est.unidentifiable)
 
 
@@ -474,8 +475,8 @@ def study_markdown(rows: list[StudyRow], free: Sequence[str], plan: Plan, naive:
     """The study's tables: per robot, and the summary against the acceptance figures."""
     lines = [f"Plan: {plan.name}, {plan.t[-1] + DT:.0f} s. Sensors: {SENSORS}.", "",
              "| seed | " + " | ".join(f"{n} error" for n in (*free, "k_t/R", "yaw_inertia")) +
-             " | fit [s] | Test 2 max e after 3 s, identified / true / preset [mm] |",
-             "|---" * (len(free) + 5) + "|"]
+             " | fit [s] | Test 2 max e after 3 s, identified / true / preset [mm] | RMS e after 3 s [mm] |",
+             "|---" * (len(free) + 6) + "|"]
     for r in rows:
         errs = []
         for n in (*free, "k_t/R", "yaw_inertia"):
@@ -487,7 +488,9 @@ def study_markdown(rows: list[StudyRow], free: Sequence[str], plan: Plan, naive:
             errs.append(f"{1e2 * e:+.2f} cm{mark}" if n in ADDITIVE else f"{1e2 * e:+.1f} %{mark}")
         tr = r.tracking
         trk = " / ".join(f"{tr[k]:.2f}" for k in ("identified", "true", "preset")) if tr else ""
-        lines.append(f"| {r.seed} | " + " | ".join(errs) + f" | {r.seconds:.0f} | {trk} |")
+        rms = " / ".join(f"{tr[k]:.2f}" for k in ("identified_rms", "true_rms", "preset_rms")) \
+            if "identified_rms" in tr else ""
+        lines.append(f"| {r.seed} | " + " | ".join(errs) + f" | {r.seconds:.0f} | {trk} | {rms} |")
     if len(rows) > 1:
         lines += ["", *acceptance_markdown(rows)]
     return "\n".join(lines) + "\n"
@@ -517,11 +520,14 @@ def acceptance_markdown(rows: list[StudyRow]) -> list[str]:
         out += ["", f"The 95 % intervals of these figures hold the truth in {held} of {pairs} (robot, figure) "
                     f"pairs ({100.0 * held / pairs:.0f} %). The slowest fit took {max(r.seconds for r in rows):.0f} s."]
     tracked = [r.tracking for r in rows if r.tracking]
-    if tracked:
-        near = sum(t["identified"] <= 1.2 * t["true"] for t in tracked)
-        better = sum(t["identified"] < t["preset"] for t in tracked)
-        out += ["", f"Test 2 on the identified parameters: within 20 % of the true ones' max |e| on {near} of "
-                    f"{len(tracked)} robots, better than the presets' on {better} of {len(tracked)}."]
+    for key, what in (("", "max |e|"), ("_rms", "RMS |e|")):
+        have = [t for t in tracked if f"identified{key}" in t]
+        if not have:
+            continue
+        near = sum(t[f"identified{key}"] <= 1.2 * t[f"true{key}"] for t in have)
+        better = sum(t[f"identified{key}"] < t[f"preset{key}"] for t in have)
+        out += ["", f"Test 2 on the identified parameters: within 20 % of the true ones' {what} after 3 s on {near} "
+                    f"of {len(have)} robots, better than the presets' on {better} of {len(have)}."]
     return out
 
 
