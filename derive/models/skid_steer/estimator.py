@@ -26,7 +26,8 @@ wheel encoders, a yaw gyro and, when there is one, a late absolute pose fix.
   too fast or too slow at every speed; without this state the filter takes the encoders' speed
   over the pose fixes' and lags the truth by the distance that fraction accumulates between
   them (15-20 mm on Test 2 for a radius 1.4 mm off, with fixes at 30 Hz). The fixes make it
-  observable whenever the robot drives; it holds its prior while the robot stands or only spins;
+  observable whenever the robot drives; without them only a turn speaks of it, the gyro against
+  the sides' speed difference, and then of ``alpha / rho`` alone;
 * ``b_g``, the gyro's bias;
 * ``phi_R, phi_L``, the wheel angles since reset that the side speeds integrate to. The encoder
   increment over a sample is the difference of two consecutive counts. Fed as a speed

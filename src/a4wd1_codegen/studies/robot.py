@@ -27,6 +27,7 @@ from ..artifacts import load
 from ..checks import friction, positive
 from ..drive import DriveParams
 from ..errors import InputError
+from ..estimator import STATE
 from ..iohelpers import ReportFolder
 from ..logs import RobotLog, Tracking, from_samples, write_mcap
 from ..mujoco_plant import ModelRobot, MujocoRobot
@@ -180,6 +181,7 @@ def run_stack(plant: str, robot: Robot, sensors: str | SensorSpec = "encoders+gy
     yh = np.asarray(out(XH[:, :5].T, nominal.as_vector())).T
     run = StackRun(robot, plant, label, t, X, XH, V, I, y, yh, ref[:, :2], secs, spec.pose_rate)
     run.metrics = run_metrics(run)
+    run.metrics["final_rho"] = float(stack.estimator.state[STATE.index("rho")])
     if record and log is not None:
         run.log = from_samples(t, [m for _, m, _ in log[first:]], V, "volts", truth=X, estimate=XH,
                                meta={"plant": plant, "sensors": label, "mu": robot.mu, "seed": robot.seed,
@@ -405,6 +407,34 @@ def rate_sweep(rates=RATES, presets=PRESETS, mu: float = 0.6, duration: float | 
             for rate in rates for pre in presets]
 
 
+#: the wheel radius's errors the report gives the stack [m]: a radius measured that far off
+RADIUS_ERRORS = (-2e-3, -1e-3, 0.0, 1e-3, 2e-3)
+
+
+def radius_sweep(errors=RADIUS_ERRORS, presets=PRESETS, mu: float = 0.6, duration: float | None = None,
+                 plant: str = "mujoco", seed: int = 1) -> list[tuple[float, str, dict]]:
+    """What a wheel radius measured wrong costs: the stack given the drawn robot's radius off by
+    each of ``errors`` (and everything else nominal), at each sensor preset, ``(error, preset,
+    metrics)``; the metrics' ``final_rho`` is the estimator's rolling-radius scale at the end."""
+    robot = draw_robot(seed, mu=mu)
+    nominal = SkidSteerParams.paper()
+    return [(err, pre, run_stack(plant, robot, pre, duration=duration,
+                                 stack_params=nominal.replace(r=robot.params.r + err)).metrics)
+            for err in errors for pre in presets]
+
+
+def radius_markdown(rows: list[tuple[float, str, dict]], r_true: float) -> str:
+    """The wheel-radius table."""
+    L = ["| radius given [mm] | sensors | max \\|e\\| after 3 s [mm] | final \\|e\\| [mm] | max \\|F_hat - F\\| [mm] | "
+         "rho at the end (true r / given r) |",
+         "|---|---|---|---|---|---|"]
+    for err, pre, m in rows:
+        L.append(f"| {1e3 * (r_true + err):.1f} ({1e3 * err:+.0f}) | {pre} | {1e3 * m['max_e_after_3s']:.1f} | "
+                 f"{1e3 * m['final_e']:.1f} | {1e3 * m['max_estimate_error']:.1f} | "
+                 f"{m['final_rho']:.4f} ({r_true / (r_true + err):.4f}) |")
+    return "\n".join(L)
+
+
 def rate_markdown(rows: list[tuple[float, str, dict]]) -> str:
     """The loop-rate table."""
     L = ["| loop rate [Hz] | sensors | max \\|e\\| after 3 s [mm] | final \\|e\\| [mm] | max \\|F_hat - F\\| [mm] |",
@@ -421,8 +451,10 @@ REPORT = "stack.md"
 
 def write_stack_report(out: str | Path, mus=MUS, presets=PRESETS, runs: int = 0, duration: float | None = None,
                        plant: str = "mujoco", workers: int = 2, seed: int = 0, rates=RATES,
-                       progress: bool = False, mcap: bool = False) -> tuple[list[StackRun], RobotMonteCarlo | None]:
-    """The stack at each floor and sensor preset, at each loop rate of ``rates`` (on mu = 0.6), and
+                       progress: bool = False, mcap: bool = False,
+                       radius_errors=RADIUS_ERRORS) -> tuple[list[StackRun], RobotMonteCarlo | None]:
+    """The stack at each floor and sensor preset, at each loop rate of ``rates`` (on mu = 0.6),
+    given the wheel radius off by each of ``radius_errors`` (on mu = 0.6), and
     with ``runs`` a Monte Carlo of that many drawn robots with pose fixes: ``stack.md`` and its
     figures in ``out``, written as one set; with ``mcap``, each floor's and preset's run as MCAP
     too (:func:`mcap_name`)."""
@@ -435,12 +467,19 @@ def write_stack_report(out: str | Path, mus=MUS, presets=PRESETS, runs: int = 0,
         sweep = rate_sweep(rates, presets, duration=duration, plant=plant) if rates else []
         if progress and sweep:
             print(f"stack: loop rates done ({time.perf_counter() - t0:.1f} s)", flush=True)
+        radii = radius_sweep(radius_errors, presets, duration=duration, plant=plant) if radius_errors else []
+        if progress and radii:
+            print(f"stack: wheel radii done ({time.perf_counter() - t0:.1f} s)", flush=True)
         mc = robot_monte_carlo(runs, seed, PRESETS[0], plant, duration, workers=workers) if runs else None
         figs = plot_stack_runs(rs, rep.path)
         text = "# The stack on the robot\n\nWritten by `a4wd1 stack`.\n\n" + stack_markdown(rs, figs, mc, level="##")
         if sweep:
             text += ("\n## The loop rate\n\nThe same robot on mu = 0.6, one sample of computation delay at every "
                      "rate:\n\n" + rate_markdown(sweep) + "\n")
+        if radii:
+            text += ("\n## A wheel radius measured wrong\n\nThe same robot on mu = 0.6, the stack given its wheel "
+                     "radius off by a millimetre or two (the rest of its model nominal):\n\n"
+                     + radius_markdown(radii, draw_robot(1).params.r) + "\n")
         rep.write_text(REPORT, text)
         for name, r in zip(logs, rs):
             write_run_mcap(r, rep.path(name))
@@ -449,6 +488,7 @@ def write_stack_report(out: str | Path, mus=MUS, presets=PRESETS, runs: int = 0,
 
 
 __all__ = ["AFTER", "MEASUREMENT_COLUMNS", "MUS", "PLANTS", "PRESETS", "RATES", "Robot", "RobotMonteCarlo", "StackRun",
-           "criteria", "draw_robot", "mcap_name", "plot_stack_runs", "rate_markdown", "rate_sweep", "robot_monte_carlo",
+           "criteria", "draw_robot", "mcap_name", "plot_stack_runs", "radius_markdown", "radius_sweep", "rate_markdown",
+           "rate_sweep", "robot_monte_carlo",
            "run_metrics", "run_stack", "stack_markdown", "stack_runs", "write_measurements", "write_run_mcap",
            "write_stack_report"]
