@@ -85,9 +85,14 @@ MOTION_PRESETS: dict[str, dict[str, float]] = {
 MOTION = tuple(MOTION_PRESETS["model"])
 #: the motion preset by default
 DEFAULT_MOTION = "mujoco"
-#: the rolling-radius scale's prior standard deviation by default: a radius of 60 mm measured
-#: within 1.2 mm (twice the 0.5 mm of calipers on a tyre; a loaded tyre rolls on less)
+#: the rolling-radius scale's prior standard deviation by default, with a pose source: a radius
+#: of 60 mm known within 1.2 mm (a tyre measured with calipers, then flattened by its load).
+#: Without a pose source the scale cannot be observed and is held at its start: every reading
+#: then depends on u / rho, and a filter left free drifts along that direction (a lap of Test 2
+#: on the model's robot: rho 1.00 -> 1.13, the position 146 mm off mid-lap against 24 mm held)
 SIGMA_RHO = 0.02
+#: the plausible rolling-radius scales [-]
+RHO_RANGE = (0.5, 2.0)
 
 
 @parameters
@@ -142,7 +147,8 @@ class EstimatorNoise(ParamSet):
                     **figures: float) -> EstimatorNoise:
         """The figures for ``sensors`` sampled every ``dt`` [s]; the motion model's from the preset
         ``motion`` (:data:`MOTION_PRESETS`) unless given by name in ``figures``. A sensor's zero
-        noise is raised to :data:`NOISE_FLOOR` (a Kalman update needs some)."""
+        noise is raised to :data:`NOISE_FLOOR` (a Kalman update needs some). Without a pose
+        source ``q_rho`` is 0: the rolling-radius scale is held (:data:`SIGMA_RHO`)."""
         if not isinstance(sensors, SensorSpec):
             raise InputError(f"sensors = {type(sensors).__name__} object: expected a SensorSpec")
         dt = positive(dt, "dt")
@@ -154,7 +160,9 @@ class EstimatorNoise(ParamSet):
         count = 2 * math.pi / sensors.encoder_cpr
         interval = max(dt, 1.0 / sensors.gyro_rate)  # the gyro's reading averages over the sample
         r_gyro = math.sqrt(sensors.gyro_sigma**2 / interval + sensors.gyro_lsb**2 / 12)
-        return cls(**{**MOTION_PRESETS[motion], **figures}, q_bias=sensors.gyro_bias_walk, r_enc=count / math.sqrt(12),
+        held = {} if sensors.pose_rate > 0 else {"q_rho": 0.0}
+        return cls(**{**MOTION_PRESETS[motion], **held, **figures}, q_bias=sensors.gyro_bias_walk,
+                   r_enc=count / math.sqrt(12),
                    r_gyro=max(r_gyro, NOISE_FLOOR), r_xy=max(sensors.pose_sigma, NOISE_FLOOR),
                    r_theta=max(sensors.pose_sigma_theta, NOISE_FLOOR))
 
@@ -229,6 +237,9 @@ class Estimator:
         noise = EstimatorNoise.for_sensors(sensors, self.dt, motion) if noise is None else noise
         if not isinstance(noise, EstimatorNoise):
             raise InputError(f"noise = {type(noise).__name__} object: expected an EstimatorNoise")
+        if noise.q_rho > 0 and sensors.pose_rate == 0:
+            raise InputError(f"noise.q_rho = {noise.q_rho!r} with sensors that have no pose source: the rolling-radius "
+                             "scale is not observable without one (a free one drifts); give q_rho = 0")
         if delay not in ("replay", "ignore"):
             raise InputError(f"delay = {delay!r}: expected 'replay' (apply a fix when it was taken) or 'ignore'")
         self.history = in_range(history, "history", 0.0, 60.0, unit="s", lo_open=False)
@@ -274,7 +285,7 @@ class Estimator:
               sigma_velocity: Any = (0.01, 0.01), sigma_acceleration: Any = (0.5, 2.0), x0: float | None = None,
               sigma_x0: float = 0.01,
               alpha: float = 1.0, sigma_alpha: float = 0.05, sigma_sd: float = 0.02, rho: float = 1.0,
-              sigma_rho: float = SIGMA_RHO, sigma_bias: float | None = None, phi0: Any = (0.0, 0.0)) -> None:
+              sigma_rho: float | None = None, sigma_bias: float | None = None, phi0: Any = (0.0, 0.0)) -> None:
         """Start afresh at ``pose0 = (x_G, y_G, theta)``; the first :meth:`update` is the start's time.
 
         The prior: the pose within ``sigma_pose = (m per axis, rad)``, the body velocity
@@ -286,7 +297,7 @@ class Estimator:
         track-width scale ``alpha`` within ``sigma_alpha``, the slip offset 0 within ``sigma_sd``
         [rad/s] (the skid-steer model's floor has 0.012 rad/s), the rolling-radius scale ``rho``
         within ``sigma_rho`` (the wheels roll on ``rho r``: by default 1 within
-        :data:`SIGMA_RHO`, a radius measured to a millimetre or so; 0 holds it where it starts,
+        :data:`SIGMA_RHO` with a pose source, held at 1 without one; 0 holds it where it starts,
         for good if the noise's ``q_rho`` is 0 too), the gyro bias 0 within
         ``sigma_bias`` (the sensors' turn-on bias). The wheel angles start at the first
         update's counts; ``phi0``: the wheels' angles when the encoders read zero (for
@@ -299,13 +310,19 @@ class Estimator:
         xc = self.params.mass_centre_offset
         x0 = self.params.a * float(np.sign(xc)) if x0 is None else real_number(x0, "x0", unit="m", what="", magnitude=None)
         alpha = real_number(alpha, "alpha", rule="> 0", what="", magnitude=None)
-        rho = real_number(rho, "rho", rule="> 0", what="", magnitude=None)
+        rho = in_range(rho, "rho", *RHO_RANGE, lo_open=False)
+        if sigma_rho is None:
+            sigma_rho = SIGMA_RHO if self.sensors.pose_rate > 0 else 0.0
+        sigma_rho = in_range(sigma_rho, "sigma_rho", 0.0, 0.5, lo_open=False)
+        if sigma_rho > 0 and self.sensors.pose_rate == 0:
+            raise InputError(f"sigma_rho = {sigma_rho!r} with sensors that have no pose source: the rolling-radius "
+                             "scale is not observable without one (a free one drifts); give sigma_rho = 0")
         sb = self.sensors.gyro_bias if sigma_bias is None else real_number(sigma_bias, "sigma_bias", unit="rad/s",
                                                                           rule=">= 0", what="", magnitude=None)
         sigmas = [*sp[[0, 0, 1]], *sv, *sa, real_number(sigma_x0, "sigma_x0", unit="m", rule=">= 0", what="", magnitude=None),
                   real_number(sigma_alpha, "sigma_alpha", rule=">= 0", what="", magnitude=None),
                   real_number(sigma_sd, "sigma_sd", unit="rad/s", rule=">= 0", what="", magnitude=None),
-                  real_number(sigma_rho, "sigma_rho", rule=">= 0", what="", magnitude=None), sb,
+                  sigma_rho, sb,
                   self.noise.r_enc, self.noise.r_enc]
         if any(v < 0 for v in sigmas):
             raise InputError(f"sigma_pose = {sp.tolist()}, sigma_velocity = {sv.tolist()}, sigma_acceleration = {sa.tolist()}: "
@@ -430,4 +447,4 @@ class Estimator:
         self.nis = {"odometry": hist[-1].nis_odo, "pose": s.nis_fix[position]}
 
 
-__all__ = ["DEFAULT_MOTION", "MOTION", "MOTION_PRESETS", "SIGMA_RHO", "SKID_STATE", "STATE", "Estimator", "EstimatorNoise"]
+__all__ = ["DEFAULT_MOTION", "MOTION", "MOTION_PRESETS", "RHO_RANGE", "SIGMA_RHO", "SKID_STATE", "STATE", "Estimator", "EstimatorNoise"]

@@ -102,22 +102,22 @@ def test_stack_tracks_on_the_model_in_volts():
     assert np.max(np.abs(run.x_hat[:, :2] - run.x[:, :2])) < 0.02  # the estimate follows the truth
 
 
-def test_a_wheel_radius_measured_wrong_is_learnt_with_fixes_and_not_without():
+def test_a_wheel_radius_measured_wrong_is_learnt_with_fixes_and_held_without():
     """The stack given the radius 2 mm small (3.3 %) on the model's robot: with pose fixes its
     estimator's rolling-radius scale comes to the true radius over the given one and F's estimate
-    stays as close to the truth as with the right radius. Without a pose source only the gyro
-    against the sides' speed difference speaks of it, and of its product with the track-width
-    scale alone: the scale stays short of the truth and the estimate drifts away."""
+    stays as close to the truth as with the right radius. Without a pose source the scale cannot
+    be observed and is held at 1, whatever the radius, and the wrong radius's estimate drifts
+    away (measured over 10 s: 72 mm against 20 mm; with fixes 3.3 mm both)."""
     rows = radius_sweep((-2e-3, 0.0), duration=10.0, plant="model")
     by = {(err, pre): m for err, pre, m in rows}
     r = draw_robot(1).params.r
     wrong, right = by[(-2e-3, "encoders+gyro+pose30")], by[(0.0, "encoders+gyro+pose30")]
     assert wrong["final_rho"] == pytest.approx(r / (r - 2e-3), rel=2e-3)
     assert wrong["max_estimate_error"] < right["max_estimate_error"] + 1e-3
-    blind, ratio = by[(-2e-3, "encoders+gyro")], r / (r - 2e-3)
-    assert abs(blind["final_rho"] - ratio) > 5 * abs(wrong["final_rho"] - ratio)
-    assert blind["final_estimate_error"] > 3 * wrong["final_estimate_error"]
-    text = radius_markdown(rows, r)
+    blind_wrong, blind_right = by[(-2e-3, "encoders+gyro")], by[(0.0, "encoders+gyro")]
+    assert blind_wrong["final_rho"] == blind_right["final_rho"] == 1.0
+    assert blind_wrong["max_estimate_error"] > 2 * blind_right["max_estimate_error"]
+    text = radius_markdown(rows)
     assert "| 58.0 (-2) | encoders+gyro+pose30 |" in text and text.count("\n") == len(rows) + 1
 
 

@@ -415,20 +415,25 @@ def radius_sweep(errors=RADIUS_ERRORS, presets=PRESETS, mu: float = 0.6, duratio
                  plant: str = "mujoco", seed: int = 1) -> list[tuple[float, str, dict]]:
     """What a wheel radius measured wrong costs: the stack given the drawn robot's radius off by
     each of ``errors`` (and everything else nominal), at each sensor preset, ``(error, preset,
-    metrics)``; the metrics' ``final_rho`` is the estimator's rolling-radius scale at the end."""
+    metrics)``; the metrics' ``final_rho`` is the estimator's rolling-radius scale at the end,
+    ``r_true`` the robot's radius."""
     robot = draw_robot(seed, mu=mu)
     nominal = SkidSteerParams.paper()
-    return [(err, pre, run_stack(plant, robot, pre, duration=duration,
-                                 stack_params=nominal.replace(r=robot.params.r + err)).metrics)
-            for err in errors for pre in presets]
+    rows = []
+    for err in errors:
+        for pre in presets:
+            m = run_stack(plant, robot, pre, duration=duration, stack_params=nominal.replace(r=robot.params.r + err)).metrics
+            rows.append((err, pre, {**m, "r_true": robot.params.r}))
+    return rows
 
 
-def radius_markdown(rows: list[tuple[float, str, dict]], r_true: float) -> str:
+def radius_markdown(rows: list[tuple[float, str, dict]]) -> str:
     """The wheel-radius table."""
     L = ["| radius given [mm] | sensors | max \\|e\\| after 3 s [mm] | final \\|e\\| [mm] | max \\|F_hat - F\\| [mm] | "
          "rho at the end (true r / given r) |",
          "|---|---|---|---|---|---|"]
     for err, pre, m in rows:
+        r_true = m["r_true"]
         L.append(f"| {1e3 * (r_true + err):.1f} ({1e3 * err:+.0f}) | {pre} | {1e3 * m['max_e_after_3s']:.1f} | "
                  f"{1e3 * m['final_e']:.1f} | {1e3 * m['max_estimate_error']:.1f} | "
                  f"{m['final_rho']:.4f} ({r_true / (r_true + err):.4f}) |")
@@ -479,7 +484,7 @@ def write_stack_report(out: str | Path, mus=MUS, presets=PRESETS, runs: int = 0,
         if radii:
             text += ("\n## A wheel radius measured wrong\n\nThe same robot on mu = 0.6, the stack given its wheel "
                      "radius off by a millimetre or two (the rest of its model nominal):\n\n"
-                     + radius_markdown(radii, draw_robot(1).params.r) + "\n")
+                     + radius_markdown(radii) + "\n")
         rep.write_text(REPORT, text)
         for name, r in zip(logs, rs):
             write_run_mcap(r, rep.path(name))
