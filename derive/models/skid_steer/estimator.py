@@ -21,13 +21,14 @@ wheel encoders, a yaw gyro and, when there is one, a late absolute pose fix.
   where ``r (dphi_R - dphi_L) / L - omega`` stays at 0.012 rad/s whatever the turn rate, which a
   scale alone would follow only by changing with omega);
 * ``rho``, the rolling-radius scale: the wheels roll on ``rho r``, not on the radius ``r`` the
-  model was given. A radius measured 1 mm off (1.7 %), a tyre pressed flatter under the load or
-  the steady longitudinal slip of a driven wheel all make the encoders read the same fraction
-  too fast or too slow at every speed; without this state the filter takes the encoders' speed
-  over the pose fixes' and lags the truth by the distance that fraction accumulates between
-  them (15-20 mm on Test 2 for a radius 1.4 mm off, with fixes at 30 Hz). The fixes make it
-  observable whenever the robot drives; without them only a turn speaks of it, the gyro against
-  the sides' speed difference, and then of ``alpha / rho`` alone;
+  model was given. A radius measured 1 mm off (1.7 %) or a tyre pressed flatter under the load
+  makes the encoders read the same fraction too fast or too slow at every speed (a driven
+  wheel's longitudinal slip, which follows the traction force, shows in it only on average);
+  with the scale held at 1 the filter takes the encoders' speed over the pose fixes' and lags the
+  truth by the distance that fraction accumulates between them (15-20 mm on Test 2 for a radius
+  1.4 mm off, with fixes at 30 Hz). The fixes make it observable whenever the robot drives.
+  Without a pose source every reading depends on ``u / rho`` alone, and the runtime holds it at
+  its start (its prior variance and random walk zero);
 * ``b_g``, the gyro's bias;
 * ``phi_R, phi_L``, the wheel angles since reset that the side speeds integrate to. The encoder
   increment over a sample is the difference of two consecutive counts. Fed as a speed
@@ -43,7 +44,7 @@ pose's rotation over a sample (``omega dt``, a few hundredths of a radian at 100
 products ``alpha omega``, ``x0 omega`` of well-known factors, where the linearization error is
 far below the noise. The EKF's Jacobians come exactly from CasADi's algorithmic differentiation
 of the same SX expressions, and its C is a fixed sequence of operations without a square root
-(the innovation covariance is factored by LDL^T); a UKF's 27 sigma points and a matrix square
+(the innovation covariance is factored by LDL^T); a UKF's 29 sigma points and a matrix square
 root per step would cost many times as much for no gain here.
 
 **Prediction** over ``dt``: the accelerations, ``x0``, ``alpha``, ``s_d``, ``rho`` and the bias are held,

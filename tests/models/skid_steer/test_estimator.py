@@ -81,6 +81,7 @@ def test_dead_reckoning_drifts_and_fixes_hold_it(truth):
     """With encoders and gyro only the estimate drifts over one lap (20 s, about 5 m): finite, below
     2 % of the distance (measured 17 mm), and far above the drift with the pose fixes (0.2 mm)."""
     dead = E.lap_drift(truth, DEAD, seed=0, motion="model")
+    assert EstimatorNoise.for_sensors(DEAD, 0.01).q_rho == 0.0  # no pose source: the radius's scale is held
     fixed = E.lap_drift(truth, POSE30, seed=0, motion="model")
     assert all(math.isfinite(v) for v in (dead.position, dead.heading, fixed.position, fixed.heading))
     assert dead.position < 0.1 and dead.heading < 0.05
@@ -153,8 +154,8 @@ def test_a_radius_measured_wrong_is_learnt_from_the_fixes(truth, error):
         if sigma_rho is None:
             assert rho == pytest.approx(SKID.r / given.r, rel=1e-3)
             assert abs(rho - SKID.r / given.r) < 3 * math.sqrt(est.P[STATE.index("rho"), STATE.index("rho")])
-        else:
-            assert rho == 1.0  # held exactly
+        else:  # held exactly: its row and column of P stay zero, so nothing else feels it
+            assert rho == 1.0 and not est.P[STATE.index("rho")].any() and not est.P[:, STATE.index("rho")].any()
     learnt, held = errs
     assert learnt < 0.0015 and held > 10 * learnt, errs
 
@@ -232,8 +233,9 @@ def test_covariance_symmetric_positive_and_joseph(vm):
         x, P = _state(rng), _covariance(rng)
         _, Pn, F = (np.asarray(o) for o in vm["ekf_predict"](x, P, 0.01, p, nv))
         assert np.linalg.eigvalsh(Pn - F @ P @ F.T).min() > -1e-15
-        z = np.array([x[11] + 2e-3, x[12], x[4] + x[10] + 0.02])
+        z = np.array([x[PHI][0] + 2e-3, x[PHI][1], x[4] + x[STATE.index("b_g")] + 0.02])
         xu, Pu, nu, S, nis, H = (np.asarray(o) for o in vm["ekf_update"](x, P, z, p, nv))
+        assert np.allclose(nu.ravel(), [2e-3, 0.0, 0.02], rtol=0, atol=1e-12)
         K = P @ H.T @ np.linalg.inv(S)
         joseph = (np.eye(N) - K @ H) @ P @ (np.eye(N) - K @ H).T + K @ R_odo @ K.T
         assert np.array_equal(Pu, Pu.T) and np.linalg.eigvalsh(Pu).min() > 0
@@ -301,6 +303,7 @@ def test_time_must_not_go_backwards():
     ({"noise": [1, 2]}, "EstimatorNoise"),
     ({"motion": "ice"}, "motion"),
     ({"history": -1.0}, "history"),
+    ({"sensors": DEAD, "noise": EstimatorNoise.paper()}, r"noise.q_rho = 0.0002 with sensors that have no pose source"),
 ])
 def test_bad_construction_is_refused(kwargs, message):
     with pytest.raises(InputError, match=message):
@@ -315,3 +318,12 @@ def test_bad_reset_is_refused():
         est.reset((0.0, 0.0, 0.0), sigma_pose=(-0.01, 0.01))
     with pytest.raises(InputError, match="alpha"):
         est.reset((0.0, 0.0, 0.0), alpha=0.0)
+    for bad, rule in ((0.0, r"rho = 0: must be in \[0.5, 2\]"), (float("nan"), "rho = nan"), (True, "rho"),
+                      ("1", "rho"), (3.0, r"\[0.5, 2\]")):
+        with pytest.raises(InputError, match=rule):
+            est.reset((0.0, 0.0, 0.0), rho=bad)
+    for bad in (-0.01, 0.6, float("inf")):
+        with pytest.raises(InputError, match="sigma_rho"):
+            est.reset((0.0, 0.0, 0.0), sigma_rho=bad)
+    with pytest.raises(InputError, match="sigma_rho = 0.02 with sensors that have no pose source"):
+        Estimator(SKID, DEAD, 0.01).reset((0.0, 0.0, 0.0), sigma_rho=0.02)
