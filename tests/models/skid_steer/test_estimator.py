@@ -58,20 +58,20 @@ def test_consistency_over_a_monte_carlo(truth):
     prior. At each sample the runs' mean NEES (pose and velocity, 5 dof) and NIS (3 dof each) of a
     consistent filter lies within [chi2_0.025(12 n), chi2_0.975(12 n)] / 12 with probability 0.95:
     NEES 3.37..6.94, NIS 1.78..4.54. The mean over the samples must lie within those bounds, and at
-    least 80 % of the samples (measured: 92 %, 88 %, 98 %; samples are correlated in time)."""
+    least 80 % of the samples (measured: 98 %, 84 %, 99 %; samples are correlated in time)."""
     c = E.consistency(truth, POSE30, runs=12, duration=4.0, motion="model")
     assert c.nees.bounds == pytest.approx((3.37, 6.94), abs=0.01)
     for stat in (c.nees, c.nis_odometry, c.nis_pose):
         lo, hi = stat.bounds
         assert lo <= stat.mean <= hi, stat
         assert stat.inside >= 0.8, stat
-    assert c.position_rms < 0.002  # after each run's first second (the prior's 1 cm settling): measured 0.6 mm
+    assert c.position_rms < 0.002  # after each run's first second (the prior's 1 cm settling): measured 0.75 mm
 
 
 def test_late_fixes_replayed_beat_fixes_applied_as_if_current(truth):
     """The 30 ms late fixes applied when they were taken give a several times smaller pose error than
-    the same fixes applied on arrival (same runs, same seeds; measured 0.55 mm and 1.6 mrad against
-    8.0 mm and 9.3 mrad rms)."""
+    the same fixes applied on arrival (same runs, same seeds; measured 0.74 mm and 1.6 mrad against
+    8.1 mm and 9.3 mrad rms)."""
     d = E.delay_comparison(truth, POSE30, runs=5, duration=4.0, motion="model")
     (pos_r, head_r), (pos_i, head_i) = d["replay"], d["ignore"]
     assert pos_r < 0.25 * pos_i and head_r < 0.25 * head_i, d
