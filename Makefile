@@ -5,6 +5,9 @@ OUT ?= out
 INSTALLED := $(VENV)/.installed
 #: what the main job needs (the derivation and MuJoCo): a quicker first install than the dev extras
 RUN_INSTALLED := $(VENV)/.installed-run
+#: pip leaves the byte-compiling to each module's first import: the install of sympy, matplotlib
+#: and MuJoCo takes about 15 s instead of 27 s, and the imports the project makes cost 3 s once
+PIP_INSTALL := $(VENV)/bin/pip install -q --no-compile
 
 .PHONY: help setup derive check-generated check-units mutation build test test-fast lint typecheck report manipulator bench docs examples fmu all clean
 
@@ -15,12 +18,12 @@ setup: $(INSTALLED)  ## create .venv and install the project with its dev extras
 
 $(INSTALLED): pyproject.toml
 	python3 -m venv $(VENV)
-	$(VENV)/bin/pip install -q -e '.[dev]'
+	$(PIP_INSTALL) -e '.[dev]'
 	touch $@ $(RUN_INSTALLED)
 
 $(RUN_INSTALLED): pyproject.toml
 	python3 -m venv $(VENV)
-	$(VENV)/bin/pip install -q -e '.[derive,mujoco]'
+	$(PIP_INSTALL) -e '.[derive,mujoco]'
 	touch $@
 
 derive: $(RUN_INSTALLED)  ## regenerate generated/ from the SymPy derivation
@@ -53,7 +56,8 @@ report: $(RUN_INSTALLED)  ## simulate the paper's Tests 1-4: figures and the cla
 manipulator: $(RUN_INSTALLED)  ## the mobile manipulator: gripper on a world path, platform on the ellipse, model and MuJoCo, in $(OUT)/manipulator
 	$(PYTHON) -m a4wd1_codegen manipulator --out $(OUT)/manipulator
 
-all: derive report manipulator  ## regenerate, then simulate and plot the paper's tests and the mobile manipulator
+all: derive  ## regenerate, then simulate and plot the paper's tests and the mobile manipulator (the two at once, on both cores)
+	$(MAKE) --no-print-directory -j2 --output-sync=target report manipulator
 
 mutation: $(INSTALLED)  ## run every mutant of tests/tools/mutation.py against the fast suite on both cores (one to two hours); writes docs/mutation.md
 	$(PYTHON) tests/tools/mutation.py --markdown docs/mutation.md
