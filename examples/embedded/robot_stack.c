@@ -63,7 +63,9 @@
 #define PI 3.14159265358979323846
 #define NE 14 /* the estimator's state: x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, rho, b_g, phi_R,
                  phi_L */
-#define IRHO 10 /* where rho, phi_R and phi_L are in it */
+#define IX0 7 /* where x0, alpha, rho and phi_R (phi_L after it) are in it */
+#define IALPHA 8
+#define IRHO 10
 #define IPHI 12
 #define NP (NE * NE)
 #define NS 7 /* the controller's state */
@@ -254,8 +256,8 @@ static void estimator_update(double t, const double z[3], int has_fix, double tf
 void stack_reset(const double pose0[3]) {
   memset(&S, 0, sizeof S);
   for (int i = 0; i < 3; i++) S.prior_x[i] = pose0[i];
-  S.prior_x[7] = PRIOR_X0;
-  S.prior_x[8] = 1.0;
+  S.prior_x[IX0] = PRIOR_X0;
+  S.prior_x[IALPHA] = 1.0;
   S.prior_x[IRHO] = 1.0;
 }
 
