@@ -34,7 +34,7 @@ FREE_INPUT_DOC = {
     "s": "controller state [z1, z2, u_r, omega_r, i_u, i_omega, x0] (rad s, rad s, m/s, rad/s, m, rad, m)",
     "p_ctrl": "the controller's model parameters (SI), that model's layout",
     "xe": f"estimator state [{', '.join(STATE)}] ({', '.join(UNITS)})",
-    "P": "the estimator's covariance (13 x 13, SI)",
+    "P": f"the estimator's covariance ({len(STATE)} x {len(STATE)}, SI)",
     "dt": "prediction step (s)",
     "noise": f"the estimator's noise figures [{', '.join(NOISE)}] (SI, a4wd1_codegen.contract.ESTIMATOR_NOISE)",
     "z_odo": "[phi_R, phi_L, gyro]: wheel angles from the encoder counts since reset (rad), the gyro's yaw rate (rad/s)",

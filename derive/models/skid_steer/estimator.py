@@ -258,13 +258,14 @@ def ekf_functions(ctx) -> None:
     noise = ca.SX.sym("noise", len(NOISE))
     q = {name: noise[i] for i, name in enumerate(NOISE)}
     state_doc = f"estimator state [{', '.join(STATE)}] ({', '.join(UNITS)})"
+    square, rows = f"{N} x {N}", f"3 x {N}"  # the covariance's and the measurements' Jacobians' shapes
 
     x_next = transition(xe, dt, r, l)
     F = ca.jacobian(x_next, xe)
     P_next = ca.mtimes([F, P, F.T]) + process_noise(xe, dt, r, l, noise)
     add("ekf_predict", [("xe", xe), ("P", P), ("dt", dt), ("p", p), ("noise", noise)],
-        [("xe_next", x_next, state_doc), ("P_next", (P_next + P_next.T) / 2, "covariance (14 x 14, SI)"),
-         ("F", F, "Jacobian d xe_next / d xe (14 x 14)")],
+        [("xe_next", x_next, state_doc), ("P_next", (P_next + P_next.T) / 2, f"covariance ({square}, SI)"),
+         ("F", F, f"Jacobian d xe_next / d xe ({square})")],
         "skid-steer EKF", "the estimator's prediction over dt: held accelerations, the pose along the arc of "
         "the step's mean speeds (w = -x0 omega), P <- F P F^T + Q (white jerk, Van Loan's Q with the series to A^3)")
 
@@ -275,10 +276,10 @@ def ekf_functions(ctx) -> None:
     R = ca.diag(ca.vertcat(q["r_enc"] ** 2, q["r_enc"] ** 2, q["r_gyro"] ** 2))
     x_u, P_u, S, nis = kalman_update(xe, P, nu, H, R)
     add("ekf_update", [("xe", xe), ("P", P), ("z_odo", z_odo), ("p", p), ("noise", noise)],
-        [("xe_new", x_u, state_doc), ("P_new", P_u, "covariance (14 x 14, SI), Joseph form"),
+        [("xe_new", x_u, state_doc), ("P_new", P_u, f"covariance ({square}, SI), Joseph form"),
          ("nu", nu, "innovation z_odo - [phi_R, phi_L, omega + b_g] (rad, rad, rad/s)"),
          ("S", S, "innovation covariance (3 x 3)"), ("nis", nis, "normalized innovation squared nu^T S^-1 nu"),
-         ("H", H, "Jacobian of the measurement (3 x 14)")],
+         ("H", H, f"Jacobian of the measurement ({rows})")],
         "skid-steer EKF", "the estimator's update on the encoders' wheel angles and the gyro (bias b_g)")
 
     z_pose = ca.SX.sym("z_pose", 3)
@@ -289,10 +290,10 @@ def ekf_functions(ctx) -> None:
     Rp = ca.diag(ca.vertcat(q["r_xy"] ** 2, q["r_xy"] ** 2, q["r_theta"] ** 2))
     x_p, P_p, S_p, nis_p = kalman_update(xe, P, nu_p, Hp, Rp)
     add("ekf_update_pose", [("xe", xe), ("P", P), ("z_pose", z_pose), ("p", p), ("noise", noise)],
-        [("xe_new", x_p, state_doc), ("P_new", P_p, "covariance (14 x 14, SI), Joseph form"),
+        [("xe_new", x_p, state_doc), ("P_new", P_p, f"covariance ({square}, SI), Joseph form"),
          ("nu", nu_p, "innovation z_pose - [x_G, y_G, theta], heading wrapped to [-pi, pi] (m, m, rad)"),
          ("S", S_p, "innovation covariance (3 x 3)"), ("nis", nis_p, "normalized innovation squared nu^T S^-1 nu"),
-         ("H", Hp, "Jacobian of the measurement (3 x 14)")],
+         ("H", Hp, f"Jacobian of the measurement ({rows})")],
         "skid-steer EKF", "the estimator's update on a pose fix, at the time it was taken")
 
     phi = ca.SX.sym("phi", 2)

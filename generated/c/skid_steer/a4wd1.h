@@ -609,7 +609,7 @@ int a4wd1_skid_steer_rk4_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res,
 /*
  * a4wd1_skid_steer_ekf_predict: the estimator's prediction over dt: held accelerations, the pose along the arc of the step's mean speeds (w = -x0 omega), P <- F P F^T + Q (white jerk, Van Loan's Q with the series to A^3) (paper skid-steer EKF)
  *   in  0  xe [14]: estimator state [x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, rho, b_g, phi_R, phi_L] (m, m, rad, m/s, rad/s, m/s^2, rad/s^2, m, 1, rad/s, 1, rad/s, rad, rad)
- *   in  1  P [14x14]: the estimator's covariance (13 x 13, SI)
+ *   in  1  P [14x14]: the estimator's covariance (14 x 14, SI)
  *   in  2  dt [1]: prediction step (s)
  *   in  3  p [17]: parameter vector [r, L, f_G, d, m_c, m_w, m_m, I_c, I_w, a, I_wz, mu, v_s, h_c, c_rr, slope, slope_dir] (SI)
  *   in  4  noise [15]: the estimator's noise figures [q_u, q_omega, q_a, q_eps, q_x0, q_alpha, q_sd, q_rho, q_slip_mean, q_slip_diff, q_bias, r_enc, r_gyro, r_xy, r_theta] (SI, a4wd1_codegen.contract.ESTIMATOR_NOISE)
@@ -640,7 +640,7 @@ int a4wd1_skid_steer_ekf_predict_work_bytes(casadi_int *sz_arg, casadi_int* sz_r
 /*
  * a4wd1_skid_steer_ekf_update: the estimator's update on the encoders' wheel angles and the gyro (bias b_g) (paper skid-steer EKF)
  *   in  0  xe [14]: estimator state [x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, rho, b_g, phi_R, phi_L] (m, m, rad, m/s, rad/s, m/s^2, rad/s^2, m, 1, rad/s, 1, rad/s, rad, rad)
- *   in  1  P [14x14]: the estimator's covariance (13 x 13, SI)
+ *   in  1  P [14x14]: the estimator's covariance (14 x 14, SI)
  *   in  2  z_odo [3]: [phi_R, phi_L, gyro]: wheel angles from the encoder counts since reset (rad), the gyro's yaw rate (rad/s)
  *   in  3  p [17]: parameter vector [r, L, f_G, d, m_c, m_w, m_m, I_c, I_w, a, I_wz, mu, v_s, h_c, c_rr, slope, slope_dir] (SI)
  *   in  4  noise [15]: the estimator's noise figures [q_u, q_omega, q_a, q_eps, q_x0, q_alpha, q_sd, q_rho, q_slip_mean, q_slip_diff, q_bias, r_enc, r_gyro, r_xy, r_theta] (SI, a4wd1_codegen.contract.ESTIMATOR_NOISE)
@@ -674,7 +674,7 @@ int a4wd1_skid_steer_ekf_update_work_bytes(casadi_int *sz_arg, casadi_int* sz_re
 /*
  * a4wd1_skid_steer_ekf_update_pose: the estimator's update on a pose fix, at the time it was taken (paper skid-steer EKF)
  *   in  0  xe [14]: estimator state [x_G, y_G, theta, u, omega, a_u, a_omega, x0, alpha, s_d, rho, b_g, phi_R, phi_L] (m, m, rad, m/s, rad/s, m/s^2, rad/s^2, m, 1, rad/s, 1, rad/s, rad, rad)
- *   in  1  P [14x14]: the estimator's covariance (13 x 13, SI)
+ *   in  1  P [14x14]: the estimator's covariance (14 x 14, SI)
  *   in  2  z_pose [3]: a pose fix [x_G, y_G, theta] (m, m, rad)
  *   in  3  p [17]: parameter vector [r, L, f_G, d, m_c, m_w, m_m, I_c, I_w, a, I_wz, mu, v_s, h_c, c_rr, slope, slope_dir] (SI)
  *   in  4  noise [15]: the estimator's noise figures [q_u, q_omega, q_a, q_eps, q_x0, q_alpha, q_sd, q_rho, q_slip_mean, q_slip_diff, q_bias, r_enc, r_gyro, r_xy, r_theta] (SI, a4wd1_codegen.contract.ESTIMATOR_NOISE)
