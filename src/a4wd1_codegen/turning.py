@@ -101,10 +101,16 @@ class SteadyTurn:
     eigenvalues: tuple[complex, ...]
 
     @property
+    def slowest(self) -> float:
+        """The largest real part of the :attr:`eigenvalues` [1/s]: the slowest decay of a small
+        disturbance of the velocity (the fastest growth where positive)."""
+        return max(e.real for e in self.eigenvalues)
+
+    @property
     def stable(self) -> bool:
         """Whether the robot returns to this turn from a small disturbance of its velocity, its
         rim speeds held: every :attr:`eigenvalue <eigenvalues>` has a negative real part."""
-        return max(e.real for e in self.eigenvalues) < 0.0
+        return self.slowest < 0.0
 
     @property
     def track_width(self) -> float:

@@ -224,15 +224,11 @@ def a4wd1_table(geo: dict[str, TurningGeometry]) -> str:
     out = ["| λ | χ: regularized / tyre | effective track: regularized / tyre | right side's ICR y_R | left side's ICR y_L "
            "| G's radius | slowest eigenvalue, rim speeds held |", "|---|---|---|---|---|---|---|"]
     reg, tyre = geo["regularized"], geo["tyre"]
-
-    def slowest(turn) -> str:
-        return f"{max(e.real for e in turn.eigenvalues):.0f}"
-
     for i, lam in enumerate(reg.lam):
         out.append(f"| {lam:g} | {reg.chi[i]:.3f} / {tyre.chi[i]:.3f} | {reg.track_width[i] * 100:.1f} / "
                    f"{tyre.track_width[i] * 100:.1f} cm | {reg.icr_right[i] * 100:.1f} / {tyre.icr_right[i] * 100:.1f} cm | "
                    f"{reg.icr_left[i] * 100:.1f} / {tyre.icr_left[i] * 100:.1f} cm | "
-                   f"{reg.radius[i]:.2f} / {tyre.radius[i]:.2f} m | {slowest(reg.turns[i])} / {slowest(tyre.turns[i])} 1/s |")
+                   f"{reg.radius[i]:.2f} / {tyre.radius[i]:.2f} m | {reg.turns[i].slowest:.0f} / {tyre.turns[i].slowest:.0f} 1/s |")
     return "\n".join(out)
 
 
