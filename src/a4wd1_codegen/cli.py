@@ -301,10 +301,18 @@ def _measured_std(text: str | None) -> dict[str, float] | None:
     return name_values(text, "--measured-std", "name=value[,name=value] (SI units)") if text else None
 
 
+def _model_std(text: str | None) -> dict[str, float] | str | None:
+    """``--model-std mujoco`` (the figures measured on MuJoCo robots) or ``mu=0.015,d=0.004``."""
+    if not text or text == "mujoco":
+        return text or None
+    return name_values(text, "--model-std", "'mujoco' or name=value[,name=value] (relative; m for d)")
+
+
 def _cmd_identify(args: argparse.Namespace) -> int:
     est = write_identification_report(args.log, args.out, free=args.free, params_file=args.params,
                                       loss=args.loss, chunk=args.chunk, friction=args.friction,
-                                      measured_std=_measured_std(args.measured_std))
+                                      measured_std=_measured_std(args.measured_std),
+                                      model_std=_model_std(args.model_std))
     print(est.markdown())
     print(f"report written to {Path(args.out) / 'identification.md'} ({est.seconds:.1f} s, {est.iterations} iterations)")
     return 0
@@ -520,6 +528,10 @@ def build_parser() -> argparse.ArgumentParser:
     ide.add_argument("--measured-std", default=None,
                      help="the measured parameters' standard deviations, e.g. r=0.0005,L=0.003 (SI): held at "
                           "their values, their spread widens the intervals")
+    ide.add_argument("--model-std", default=None,
+                     help="the model's own error in the intervals: 'mujoco' (measured on MuJoCo robots, "
+                          "docs/identification.md) or figures, e.g. mu=0.015,yaw_inertia=0.03,d=0.004 (relative; m "
+                          "for an offset)")
     ide.add_argument("--loss", default="l2", choices=("l2", "huber"), help="huber: robust to outliers")
     ide.add_argument("--chunk", type=float, default=0.5, help="shooting interval [s]")
     ide.add_argument("--friction", default="regularized", choices=("regularized", "bristle"),

@@ -56,6 +56,16 @@ how far the measurements' spread moves the estimate, ``-H_ww^-1 H_wm`` at the op
 Gauss-Newton matrix's blocks of the unknowns and the measured parameters). Fitting them as well,
 each held by a prior of its spread, was tried: on MuJoCo logs the model's mismatch then pulled
 them several spreads away (the masses by 7 %, f_G by 15 %) and the estimates grew worse.
+
+**The model's own error.** The intervals above carry the sensors' noise and the measured
+parameters' spread. A robot is not the model: where its contact differs, the fit of even a
+perfect log lands off the truth by an amount no residual shows, because the model at the
+shifted parameters reproduces the log to the sensors' noise. ``model_std`` names reported
+figures (free parameters and the derived ``k_t/R`` and ``yaw_inertia``) with that error's
+standard deviation (relative, in log, for a positive figure; in metres for an offset): each
+interval widens by it in quadrature, and ``fit_ci95`` keeps the intervals without it. How large
+it is must be measured against a robot whose truth is known: ``model_std="mujoco"`` gives
+:data:`MUJOCO_MODEL_STD`, measured on MuJoCo robots (docs/identification.md).
 """
 
 from __future__ import annotations
@@ -171,6 +181,15 @@ SENSITIVITY_SOLVE = {"regularized": "symbolic", "bristle": "qr"}
 #: the generated forward dynamics the step integrates, by (the log's inputs, the friction law)
 DYNAMICS = {("volts", "regularized"): "forward_dynamics_volts", ("torque", "regularized"): "forward_dynamics",
             ("volts", "bristle"): "forward_dynamics_volts_bristle", ("torque", "bristle"): "forward_dynamics_bristle"}
+#: the figures :func:`identify` derives from the free parameters, by the parameters that bring each
+DERIVED = {"k_t/R": ("k_t", "R"), "yaw_inertia": YAW_INERTIA_NAMES}
+#: the model's own error on a MuJoCo robot, per reported figure (relative, in log; metres for d),
+#: what ``model_std="mujoco"`` gives: the RMS error of the default free parameters' fit given
+#: every other parameter exactly, over twenty robots that the identification study does not use
+#: (seeds 101-120: ``python -m a4wd1_codegen.studies.identification --seeds $(seq -s, 101 120)
+#: --exact-measurements --no-track``, its summary's "RMS" column; docs/identification.md)
+MUJOCO_MODEL_STD = {"mu": 0.0117, "I_c": 1.46, "d": 0.0037, "k_t": 0.00236, "R": 0.0053, "k_t/R": 0.00544,
+                    "yaw_inertia": 0.0225}
 
 
 @dataclass
@@ -188,9 +207,12 @@ class Identification:
     ci95 : dict
         Each free parameter's 95 % interval ``(lo, hi)``.
     std : dict
-        Each free parameter's standard deviation (at the estimate, linearized).
+        Each free parameter's standard deviation (at the estimate, linearized; with the model's
+        own error where ``model_std`` names the parameter).
     correlation : np.ndarray
-        The free parameters' correlation matrix, in ``free``'s order.
+        The free parameters' correlation matrix, in ``free``'s order (of the sensors' noise and
+        the measured parameters' spread: the model's own error is given per figure, without
+        correlations).
     residual_rms : dict
         The residuals' RMS per channel (:data:`CHANNELS`; rad, rad/s, m, rad).
     unidentifiable : list of str
@@ -248,6 +270,12 @@ class Identification:
     #: the free parameters that ended at the edge of the range the fit searches (:data:`Z_MAX`
     #: steps from their start): the log may want them further; start them nearer
     at_limit: list[str] = field(default_factory=list)
+    #: the model's own error per figure that is in the intervals (``model_std``; relative, or in
+    #: metres for an offset)
+    model_std: dict[str, float] = field(default_factory=dict)
+    #: the free and the derived figures' 95 % intervals without the model's own error: the
+    #: sensors' noise and the measured parameters' spread only (``ci95`` where no ``model_std``)
+    fit_ci95: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     def misfit(self) -> float:
         """The fit's negative log-likelihood with each channel's noise at its residuals' RMS, up to
@@ -273,6 +301,10 @@ class Identification:
         if self.measured_std:
             lines += ["", "Given as measured, held at their values, their spread in the intervals: "
                       + ", ".join(f"{n} ± {v:.3g}" for n, v in self.measured_std.items()) + "."]
+        if self.model_std:
+            lines += ["", "The model's own error in the intervals (one standard deviation): "
+                      + ", ".join(f"{n} ± {v:.3g} m" if n in ADDITIVE else f"{n} ± {100 * v:.3g} %"
+                                  for n, v in self.model_std.items()) + "."]
         lines += ["", "| channel | residual RMS | correlation time [samples] |", "|---|---|---|"]
         units = {"encoder": "rad", "gyro": "rad/s", "pose_xy": "m", "pose_theta": "rad"}
         lines += [f"| {c} | {v:.3g} {units[c]} | {self.correlation_time.get(c, float('nan')):.3g} |"
@@ -565,6 +597,32 @@ def _check_measured(measured_std: Any, free: tuple[str, ...], base: np.ndarray, 
     return out
 
 
+def _check_model_std(model_std: Any, free: tuple[str, ...], at_truth: bool) -> dict[str, float]:
+    """``model_std`` checked: reported figures by name (free parameters, or a derived figure one
+    of them brings), each a positive standard deviation (relative for a positive figure, at most
+    Z_MAX; metres for an offset, at most Z_MAX of its steps); ``"mujoco"``: those of
+    :data:`MUJOCO_MODEL_STD` that the fit reports."""
+    if model_std is None:
+        return {}
+    reported = (*free, *(k for k, by in DERIVED.items() if any(f in free for f in by)))
+    if isinstance(model_std, str):
+        if model_std != "mujoco":
+            raise InputError(f"model_std = {model_std!r}: expected 'mujoco' or a mapping of figure names to "
+                             "standard deviations")
+        model_std = {n: v for n, v in MUJOCO_MODEL_STD.items() if n in reported}
+    if not isinstance(model_std, Mapping):
+        raise InputError(f"model_std = {model_std!r}: expected a mapping of figure names to standard deviations")
+    out: dict[str, float] = {}
+    for n, sd in model_std.items():
+        if n not in reported:
+            raise InputError(f"model_std: {n!r} is not a figure this fit reports; expected any of {', '.join(reported)}")
+        top = Z_MAX * ADDITIVE[n] if n in ADDITIVE else Z_MAX
+        out[n] = in_range(sd, f"model_std[{n!r}]", 0.0, top, unit="m" if n in ADDITIVE else "")
+    if out and at_truth:
+        raise InputError("model_std and at_truth=True: the intervals at the truth are the log's alone")
+    return out
+
+
 def _check_free(free: Any) -> tuple[str, ...]:
     allowed = contract.SKID_PARAM_NAMES + contract.DRIVE_NAMES
     if isinstance(free, str):
@@ -611,7 +669,8 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
              backend: str = "c", at_truth: bool = False, friction: str = "regularized",
              bristle: BristleParams | None = None,
              starts: Sequence[dict[str, float]] | None = None,
-             measured_std: Mapping[str, float] | None = None) -> Identification:
+             measured_std: Mapping[str, float] | None = None,
+             model_std: Mapping[str, float] | str | None = None) -> Identification:
     """Fit the ``free`` parameters of ``model`` to ``log``, the others fixed at ``params`` and
     ``drive`` (default: the presets); see the module's text for the method and the outputs.
 
@@ -631,6 +690,9 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
     start's misfit in its ``starts``. The friction's fit has several minima (a wrong μ and d can
     make up for each other on a short log), which one start cannot tell apart.
 
+    ``measured_std`` and ``model_std``: the given parameters' measurements' spread and the
+    model's own error, each widening the intervals (see the module's text).
+
     ``at_truth=True`` (a simulated log, whose ``truth`` holds the states, made with ``params``
     and ``drive``): no fit; the intervals and the identifiability report are those the log would
     give at the truth, with the sensors' own noise figures (what an excitation design scores)."""
@@ -638,18 +700,19 @@ def identify(log: RobotLog, model: str = "skid_steer", free: Sequence[str] | str
         return _multi_start(log, starts, dict(model=model, free=free, params=params, drive=drive, sensors=sensors,
                                               chunk=chunk, loss=loss, max_iter=max_iter, backend=backend,
                                               at_truth=at_truth, friction=friction, bristle=bristle,
-                                              measured_std=measured_std))
+                                              measured_std=measured_std, model_std=model_std))
     # the fit's matrices are small, and BLAS threads left spinning after one of them take the
     # cores from the threads that step the model: BLAS runs on one thread here
     with threadpool_limits(limits=1, user_api="blas"):
         return _identify(log, model, free, params, drive, sensors, chunk, loss, max_iter, backend, at_truth, friction,
-                         bristle, measured_std)
+                         bristle, measured_std, model_std)
 
 
 def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: SkidSteerParams | None,
               drive: DriveParams | None, sensors: SensorSpec | None, chunk: float, loss: str, max_iter: int,
               backend: str, at_truth: bool, friction: str, bristle: BristleParams | None,
-              measured_std: Mapping[str, float] | None = None) -> Identification:
+              measured_std: Mapping[str, float] | None = None,
+              model_std: Mapping[str, float] | str | None = None) -> Identification:
     """:func:`identify` from one start."""
     t_start = time.perf_counter()
     if model not in MODELS:
@@ -690,6 +753,7 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
     names = contract.SKID_PARAM_NAMES + contract.DRIVE_NAMES
     base = np.concatenate([params.as_vector(), drive.as_vector()])
     measured = _check_measured(measured_std, free, base, at_truth)
+    form = _check_model_std(model_std, free, at_truth)
     n_free = len(free)
     zn = free + tuple(measured)  # z's names: the measured ones ride along, held at 0, for their sensitivities
     idx = [names.index(f) for f in zn]
@@ -1036,22 +1100,27 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
     sd = np.where(std_z > 0, std_z, 1.0)
     corr = cov_z / np.outer(sd, sd)
     estimate, start, ci95, std = {}, {}, {}, {}
+    fit_ci95: dict[str, tuple[float, float]] = {}
     fit_all = np.concatenate([p_fit, pd_fit])
     for i, (n, j) in enumerate(zip(free, idx)):
         estimate[n], start[n] = float(fit_all[j]), float(base[j])
         if n in ADDITIVE:
-            w = 1.96 * std_z[i] * ADDITIVE[n]
-            ci95[n] = (estimate[n] - w, estimate[n] + w)
-            std[n] = float(std_z[i] * ADDITIVE[n])
+            s_fit = float(std_z[i] * ADDITIVE[n])
+            s = math.hypot(s_fit, form.get(n, 0.0))
+            ci95[n], fit_ci95[n] = (estimate[n] - 1.96 * s, estimate[n] + 1.96 * s), \
+                (estimate[n] - 1.96 * s_fit, estimate[n] + 1.96 * s_fit)
+            std[n] = s
         else:  # in log, by the delta method (I_c moves with d and m_c as well as its own z)
             grad = D[j] / fit_all[j]
-            s_log = math.sqrt(max(float(grad @ cov_all @ grad), 0.0))
+            s_fit = math.sqrt(max(float(grad @ cov_all @ grad), 0.0))
+            s_log = math.hypot(s_fit, form.get(n, 0.0))
             ci95[n] = (estimate[n] * math.exp(-1.96 * s_log), estimate[n] * math.exp(1.96 * s_log))
+            fit_ci95[n] = (estimate[n] * math.exp(-1.96 * s_fit), estimate[n] * math.exp(1.96 * s_fit))
             std[n] = float(estimate[n] * s_log)
     unident = sorted({n for d in report["directions"] if d["std"] > UNIDENTIFIABLE_SPREAD for n in d["names"]},
                      key=free.index)
     derived: dict[str, tuple[float, float, float]] = {}
-    if "k_t" in free or "R" in free:
+    if any(n in free for n in DERIVED["k_t/R"]):
         grad = np.zeros(nz)  # d log(k_t/R) / dz
         if "k_t" in zn:
             grad[zn.index("k_t")] = 1.0
@@ -1059,8 +1128,10 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
             grad[zn.index("R")] = -1.0
         v = float(fit_all[names.index("k_t")] / fit_all[names.index("R")])
         s = math.sqrt(max(float(grad @ cov_all @ grad), 0.0))
+        fit_ci95["k_t/R"] = (v * math.exp(-1.96 * s), v * math.exp(1.96 * s))
+        s = math.hypot(s, form.get("k_t/R", 0.0))
         derived["k_t/R"] = (v, v * math.exp(-1.96 * s), v * math.exp(1.96 * s))
-    if any(n in free for n in YAW_INERTIA_NAMES):
+    if any(n in free for n in DERIVED["yaw_inertia"]):
         # the robot's yaw inertia about G (what turning the robot sees, SkidSteerParams.yaw_inertia):
         # with d free the log fixes it and not I_c alone, which is about 1 % of it
         def yaw(v: np.ndarray) -> float:
@@ -1069,6 +1140,8 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
         v_yaw = yaw(fit_all)
         grad = np.array([(yaw(fit_all + 1e-6 * Dz) - yaw(fit_all - 1e-6 * Dz)) / 2e-6 for Dz in D.T])
         s = math.sqrt(max(float(grad @ cov_all @ grad), 0.0))
+        fit_ci95["yaw_inertia"] = (v_yaw - 1.96 * s, v_yaw + 1.96 * s)
+        s = math.hypot(s, form.get("yaw_inertia", 0.0) * v_yaw)
         derived["yaw_inertia"] = (v_yaw, v_yaw - 1.96 * s, v_yaw + 1.96 * s)
     # the fitted parameter objects (the tie of k_e to k_t is in fit_all already)
     try:
@@ -1087,7 +1160,7 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
                           res_arrays, correlation_time=corr_time,
                           interval_method="fisher+sandwich" if robust else "fisher",
                           at_limit=[n for n, v in zip(free, z) if abs(v) >= Z_MAX * (1 - 1e-9)],
-                          measured_std=measured)
+                          measured_std=measured, model_std=form, fit_ci95=fit_ci95)
 
 
 def _multi_start(log: RobotLog, starts: Any, kw: dict[str, Any]) -> Identification:

@@ -3,6 +3,7 @@ reads CSV and MCAP alike, and refuses bad input with one line."""
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
 
@@ -264,14 +265,23 @@ def _cli(*args, cwd=None):
 def test_cli_identify_and_excite(model_log, tmp_path):
     write_csv(model_log.rows(slice(0, 300)), tmp_path / "run.csv")
     res = _cli("identify", "--log", str(tmp_path / "run.csv"), "--free", "mu", "--measured-std", "r=0.0005,L=0.003",
-               "--out", str(tmp_path / "id"))
+               "--model-std", "mujoco", "--out", str(tmp_path / "id"))
     assert res.returncode == 0, res.stderr
     for name in ("identification.md", "identification.json", "params.toml", "residuals.png"):
         assert (tmp_path / "id" / name).stat().st_size > 0
     import json
 
+    from a4wd1_codegen.identify import MUJOCO_MODEL_STD
+
     doc = json.loads((tmp_path / "id" / "identification.json").read_text())
     assert doc["measured_std"] == {"r": 0.0005, "L": 0.003} and doc["free"] == ["mu"]
+    assert doc["model_std"] == {"mu": MUJOCO_MODEL_STD["mu"]}  # the figures this fit reports, of those measured on MuJoCo
+    lo, hi = doc["ci95"]["mu"]
+    flo, fhi = doc["fit_ci95"]["mu"]
+    assert lo < flo < doc["estimate"]["mu"] < fhi < hi
+    res = _cli("identify", "--log", str(tmp_path / "run.csv"), "--free", "mu", "--model-std", "yaw_inertia=0.02",
+               "--out", str(tmp_path / "id5"))
+    assert res.returncode == 2 and "model_std: 'yaw_inertia' is not a figure this fit reports" in res.stderr
     res = _cli("identify", "--log", str(tmp_path / "run.csv"), "--free", "mu", "--measured-std", "r:0.0005",
                "--out", str(tmp_path / "id4"))
     assert res.returncode == 2 and "--measured-std 'r:0.0005': expected name=value" in res.stderr
@@ -331,10 +341,13 @@ def test_the_study_sums_up_against_the_acceptance_figures():
                                        "identified_rms": 2.0, "true_rms": 1.9, "preset_rms": 2.5}),
             row(2, -0.2, -0.02, False, {"identified": 7.0, "true": 5.0, "preset": 6.0,
                                         "identified_rms": 2.0, "true_rms": 2.1, "preset_rms": 2.5})]
+    rows[0].fit_covered = {"mu": False, "d": False, "yaw_inertia": True, "k_t/R": False}
     text = "\n".join(acceptance_markdown(rows))
-    assert "| mu | 10 % | 1 of 2 | -20.00 % | 1 of 2 |" in text
-    assert "| d | 1 cm | 1 of 2 | -2.00 cm | 2 of 2 |" in text
-    assert "hold the truth in 5 of 8 (robot, figure) pairs (62 %)" in text
+    rms_mu = 100 * math.sqrt((math.log1p(0.05) ** 2 + math.log1p(-0.2) ** 2) / 2)  # 15.84 %, in log
+    assert f"| mu | 10 % | 1 of 2 | -20.00 % | {rms_mu:.2f} % | 1 of 2 | 0 of 2 |" in text
+    assert "| d | 1 cm | 1 of 2 | -2.00 cm | 1.44 cm | 2 of 2 | 1 of 2 |" in text
+    assert "hold the truth in 5 of 8 (robot, figure) pairs (62 %); without the model's own error in them, in 3 (38 %)" \
+        in text
     assert "The slowest fit took 20 s" in text
     assert "within 20 % of the true ones' max |e| after 3 s on 1 of 2 robots, better than the presets' on 1 of 2" in text
     assert "within 20 % of the true ones' RMS |e| after 3 s on 2 of 2 robots, better than the presets' on 2 of 2" in text
@@ -471,6 +484,53 @@ def test_a_measured_parameter_held_at_its_value_widens_the_intervals_by_its_spre
 def test_bad_measurement_spreads_are_refused(model_log, spread, message):
     with pytest.raises(InputError, match=message):
         identify(model_log, free=("mu",), measured_std=spread)
+
+
+def test_the_models_own_error_widens_the_named_intervals_in_quadrature(robot, model_log):
+    """``model_std`` leaves the estimates where they are and widens each named figure's interval
+    by its standard deviation in quadrature: in log for a positive one (mu), in metres for the
+    offset d, relative to the value for the derived yaw inertia's; a figure it does not name keeps
+    the fit's own interval."""
+    free = ("mu", "I_c", "d")
+    p0, d0 = measured(robot, free)
+    plain = identify(model_log, free=free, params=p0, drive=d0)
+    form = {"mu": 0.02, "d": 0.004, "yaw_inertia": 0.03}
+    wide = identify(model_log, free=free, params=p0, drive=d0, model_std=form)
+    assert wide.model_std == form and plain.model_std == {}
+    assert plain.fit_ci95 == {**plain.ci95, "yaw_inertia": plain.derived["yaw_inertia"][1:]}
+    for n in free:
+        assert wide.estimate[n] == plain.estimate[n]
+        assert wide.fit_ci95[n] == pytest.approx(plain.ci95[n], rel=1e-12)
+    mu, (lo, hi), (flo, fhi) = wide.estimate["mu"], wide.ci95["mu"], wide.fit_ci95["mu"]
+    assert math.log(hi / mu) == pytest.approx(math.hypot(math.log(fhi / mu), 1.96 * 0.02), rel=1e-9)
+    assert math.log(mu / lo) == pytest.approx(math.hypot(math.log(mu / flo), 1.96 * 0.02), rel=1e-9)
+    d, (lo, hi), (flo, fhi) = wide.estimate["d"], wide.ci95["d"], wide.fit_ci95["d"]
+    assert hi - d == pytest.approx(math.hypot(fhi - d, 1.96 * 0.004), rel=1e-9)
+    assert wide.std["d"] == pytest.approx(math.hypot(plain.std["d"], 0.004), rel=1e-9)
+    v, lo, hi = wide.derived["yaw_inertia"]
+    assert hi - v == pytest.approx(math.hypot(plain.derived["yaw_inertia"][2] - v, 1.96 * 0.03 * v), rel=1e-9)
+    assert wide.ci95["I_c"] == wide.fit_ci95["I_c"] == pytest.approx(plain.ci95["I_c"], rel=1e-12)
+    text = wide.markdown()
+    assert "The model's own error in the intervals" in text and "mu ± 2 %" in text and "d ± 0.004 m" in text
+
+
+@pytest.mark.parametrize("form, message", [
+    ({"v_s": 0.1}, "model_std: 'v_s' is not a figure this fit reports; expected any of mu, R, k_t/R"),
+    ({"yaw_inertia": 0.1}, "model_std: 'yaw_inertia' is not a figure this fit reports"),
+    ({"mu": -0.1}, "model_std\\['mu'\\] = -0.1: must be in \\(0, 5\\]"),
+    ({"mu": float("nan")}, "model_std\\['mu'\\]"),
+    ({"mu": 0.0}, "model_std\\['mu'\\] = 0: must be in \\(0, 5\\]"),
+    ([("mu", 0.1)], "model_std = .*expected a mapping"),
+    ("drake", "model_std = 'drake': expected 'mujoco' or a mapping"),
+])
+def test_bad_model_errors_are_refused(model_log, form, message):
+    with pytest.raises(InputError, match=message):
+        identify(model_log, free=("mu", "R"), model_std=form)
+
+
+def test_the_models_own_error_is_not_at_the_truth(model_log):
+    with pytest.raises(InputError, match="model_std and at_truth=True"):
+        identify(model_log, free=("mu",), model_std={"mu": 0.01}, at_truth=True)
 
 
 def test_block_programs_pair_each_move_with_its_reverse_within_the_battery():

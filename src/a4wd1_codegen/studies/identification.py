@@ -22,13 +22,15 @@ constants); each logs one run of a plan on MuJoCo with the "encoders+gyro+pose30
 fit starts from the presets for the free parameters and is given what a user measures with a
 scale and a ruler (the masses and the geometry), each off by a seeded draw of its
 :data:`MEASUREMENT_STD` and given with that spread (``identify(measured_std=...)``). It reports each estimate's error, whether its
-95 % interval holds the truth, and the tracking on Test 2 with the identified, the true and the
-preset parameters.
+95 % interval holds the truth (with the model's own error measured on other MuJoCo robots,
+``identify(model_std="mujoco")``, and without it), and the tracking on Test 2 with the
+identified, the true and the preset parameters.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 from collections.abc import Sequence
@@ -420,18 +422,22 @@ class StudyRow:
     seconds: float
     tracking: dict[str, float]
     unidentifiable: list[str]
+    #: whether each figure's interval without the model's own error holds the truth
+    fit_covered: dict[str, bool] = field(default_factory=dict)
 
 
 def study_robot(seed: int, plan: Plan, free: Sequence[str] = DEFAULT_FREE, track: bool = True,
                 plant: str = "mujoco", start: str = "presets", friction: str = "regularized",
                 bristle: BristleParams | None = None, starts: Sequence[dict[str, float]] | None = None,
-                measurement_error: bool = True) -> StudyRow:
+                measurement_error: bool = True, model_std: dict[str, float] | str = "mujoco") -> StudyRow:
     """One robot of the study: log ``plan`` on it, identify, and track Test 2 with the identified,
     true and preset parameters (max |e| after 3 s, mm). ``start``: the free parameters start at
     the presets (what a user has) or at the truth (does the truth stay where the fit's cost is
     least?); ``friction``, ``bristle`` and ``starts``: as :func:`identify` takes them.
     ``measurement_error``: the given parameters are measured with :func:`measurement_std`'s
-    errors, and the fit is told their spread (``identify(measured_std=...)``); else exact."""
+    errors, and the fit is told their spread (``identify(measured_std=...)``); else exact.
+    ``model_std``: the model's own error the fit is given (default ``"mujoco"``,
+    :data:`~a4wd1_codegen.identify.MUJOCO_MODEL_STD`; ``{}``: none)."""
     if start not in ("presets", "truth"):
         raise InputError(f"start = {start!r}: expected 'presets' or 'truth'")
     robot = draw_truth(seed)
@@ -440,27 +446,28 @@ def study_robot(seed: int, plan: Plan, free: Sequence[str] = DEFAULT_FREE, track
     spread = {n: v for n, v in measurement_std(robot.params).items() if n not in free} \
         if measurement_error and start == "presets" else None
     est = identify(log, free=tuple(free), params=p0, drive=d0, friction=friction, bristle=bristle, starts=starts,
-                   measured_std=spread)
+                   measured_std=spread, model_std=model_std or None)
     truth_all = {**robot.params.as_dict(), **robot.drive.as_dict()}
     truth = {n: float(truth_all[n]) for n in free}
-    errors, covered = {}, {}
+    errors, covered, fit_covered = {}, {}, {}
     for n in free:
         if n in NOT_IN_MUJOCO and plant in ("mujoco", "drake"):
             continue  # the regularized law's constant: the engines' contacts have no such parameter
         t, e = truth[n], est.estimate[n]
         errors[n] = (e - t) if n in ADDITIVE else (e - t) / abs(t)
-        lo, hi = est.ci95[n]
-        covered[n] = bool(lo <= t <= hi)
+        covered[n] = bool(est.ci95[n][0] <= t <= est.ci95[n][1])
+        fit_covered[n] = bool(est.fit_ci95[n][0] <= t <= est.fit_ci95[n][1])
     errors["yaw_inertia"] = (est.params.yaw_inertia - robot.params.yaw_inertia) / robot.params.yaw_inertia
     if "yaw_inertia" in est.derived:
-        _, lo, hi = est.derived["yaw_inertia"]
-        covered["yaw_inertia"] = bool(lo <= robot.params.yaw_inertia <= hi)
         truth["yaw_inertia"] = robot.params.yaw_inertia
     if "k_t/R" in est.derived:
-        v, lo, hi = est.derived["k_t/R"]
-        t = robot.drive.k_t / robot.drive.R
-        errors["k_t/R"], covered["k_t/R"] = (v - t) / t, bool(lo <= t <= hi)
-        truth["k_t/R"] = t
+        truth["k_t/R"] = robot.drive.k_t / robot.drive.R
+        errors["k_t/R"] = (est.derived["k_t/R"][0] - truth["k_t/R"]) / truth["k_t/R"]
+    for n in ("yaw_inertia", "k_t/R"):
+        if n in est.derived:
+            t = truth[n]
+            covered[n] = bool(est.derived[n][1] <= t <= est.derived[n][2])
+            fit_covered[n] = bool(est.fit_ci95[n][0] <= t <= est.fit_ci95[n][1])
     tracking: dict[str, float] = {}
     if track:
         for label, sp, sd in (("identified", est.params, est.drive), ("true", robot.params, robot.drive),
@@ -468,7 +475,8 @@ def study_robot(seed: int, plan: Plan, free: Sequence[str] = DEFAULT_FREE, track
             run = run_stack(plant, robot, SENSORS, stack_params=sp, stack_drive=sd)
             tracking[label] = 1e3 * run.metrics["max_e_after_3s"]
             tracking[f"{label}_rms"] = 1e3 * run.metrics["rms_e_after_3s"]
-    return StudyRow(seed, truth, est.estimate, est.ci95, errors, covered, est.seconds, tracking, est.unidentifiable)
+    return StudyRow(seed, truth, est.estimate, est.ci95, errors, covered, est.seconds, tracking, est.unidentifiable,
+                    fit_covered)
 
 
 def study_markdown(rows: list[StudyRow], free: Sequence[str], plan: Plan, naive: dict | None = None) -> str:
@@ -500,25 +508,45 @@ def study_markdown(rows: list[StudyRow], free: Sequence[str], plan: Plan, naive:
 ACCEPTANCE = {"mu": 0.10, "d": 0.01, "yaw_inertia": 0.20, "k_t/R": 0.10}
 
 
+def model_error(rows: list[StudyRow]) -> dict[str, float]:
+    """Each figure's RMS error over the robots, as :func:`~a4wd1_codegen.identify.identify`'s
+    ``model_std`` takes it: in log for a positive figure, in metres for an offset. Of a study
+    given exact values, the model's own error (:data:`~a4wd1_codegen.identify.MUJOCO_MODEL_STD`)."""
+    names = dict.fromkeys(n for r in rows for n in r.errors)
+    return {n: math.sqrt(float(np.mean([(r.errors[n] if n in ADDITIVE else math.log1p(r.errors[n])) ** 2
+                                        for r in rows if n in r.errors]))) for n in names}
+
+
 def acceptance_markdown(rows: list[StudyRow]) -> list[str]:
-    """The summary over the robots: how many land within each acceptance bound, how often the
-    95 % intervals of those figures hold the truth, the slowest fit, and the tracking."""
-    out = ["| figure | bound | within | worst | interval holds the truth |", "|---|---|---|---|---|"]
-    pairs = held = 0
+    """The summary over the robots: how many land within each acceptance bound, the RMS error
+    (in log for a positive figure, :func:`model_error`), how often the 95 % intervals of those
+    figures hold the truth (with and without the model's own error), the slowest fit, and the
+    tracking."""
+    out = ["| figure | bound | within | worst | RMS | interval holds the truth | without the model's error |",
+           "|---|---|---|---|---|---|---|"]
+    pairs = held = fit_held = 0
+    rms = model_error(rows)
     for n, bound in ACCEPTANCE.items():
         errs = [r.errors[n] for r in rows if n in r.errors]
         cov = [r.covered[n] for r in rows if n in r.covered]
+        fit_cov = [r.fit_covered.get(n, r.covered[n]) for r in rows if n in r.covered]
         if not errs:
             continue
-        pairs, held = pairs + len(cov), held + sum(cov)
+        pairs, held, fit_held = pairs + len(cov), held + sum(cov), fit_held + sum(fit_cov)
         unit = "cm" if n in ADDITIVE else "%"
         scale = 1e2
         worst = max(errs, key=abs)
         out.append(f"| {n} | {scale * bound:g} {unit} | {sum(abs(e) <= bound for e in errs)} of {len(errs)} | "
-                   f"{scale * worst:+.2f} {unit} | {sum(cov)} of {len(cov)} |")
+                   f"{scale * worst:+.2f} {unit} | {scale * rms[n]:.2f} {unit} | {sum(cov)} of {len(cov)} | "
+                   f"{sum(fit_cov)} of {len(cov)} |")
     if pairs:
         out += ["", f"The 95 % intervals of these figures hold the truth in {held} of {pairs} (robot, figure) "
-                    f"pairs ({100.0 * held / pairs:.0f} %). The slowest fit took {max(r.seconds for r in rows):.0f} s."]
+                    f"pairs ({100.0 * held / pairs:.0f} %); without the model's own error in them, in {fit_held} "
+                    f"({100.0 * fit_held / pairs:.0f} %). The slowest fit took {max(r.seconds for r in rows):.0f} s."]
+        others = [n for n in rms if n not in ACCEPTANCE]
+        if others:
+            out += ["", "RMS error of the other figures (in log; cm for an offset): "
+                        + ", ".join(f"{n} {1e2 * rms[n]:.3g} {'cm' if n in ADDITIVE else '%'}" for n in others) + "."]
     tracked = [r.tracking for r in rows if r.tracking]
     for key, what in (("", "max |e|"), ("_rms", "RMS |e|")):
         have = [t for t in tracked if f"identified{key}" in t]
@@ -551,7 +579,8 @@ def plot_residuals(est: Identification, path: Any) -> None:
 def write_identification(log_path: str, out: str, free: str | Sequence[str] = DEFAULT_FREE,
                          params_file: str | None = None, loss: str = "l2", chunk: float = 0.5,
                          friction: str = "regularized",
-                         measured_std: dict[str, float] | None = None) -> Identification:
+                         measured_std: dict[str, float] | None = None,
+                         model_std: dict[str, float] | str | None = None) -> Identification:
     """``a4wd1 identify``: read the log, fit, write the report (Markdown, JSON, the fitted
     parameters as TOML, the residuals' figure) into ``out``."""
     with ReportFolder(out, IDENTIFY_FILES) as rep:
@@ -559,13 +588,14 @@ def write_identification(log_path: str, out: str, free: str | Sequence[str] = DE
         params = SkidSteerParams.paper() if params_file is None else load_params(params_file,
                                                                                  SkidSteerParams.paper())
         est = identify(log, free=free, params=params, loss=loss, chunk=chunk, friction=friction,
-                       measured_std=measured_std)
+                       measured_std=measured_std, model_std=model_std)
         rep.write_text("identification.md", "# Identification\n\n" + f"Log: {show(log_path)}, {log.n} samples.\n\n"
                        + est.markdown())
         doc = {"free": list(est.free), "estimate": est.estimate, "start": est.start,
                "ci95": {k: list(v) for k, v in est.ci95.items()}, "std": est.std,
                "correlation": est.correlation.tolist(), "residual_rms": est.residual_rms,
                "unidentifiable": est.unidentifiable, "at_limit": est.at_limit, "measured_std": est.measured_std,
+               "model_std": est.model_std, "fit_ci95": {k: list(v) for k, v in est.fit_ci95.items()},
                "derived": {k: list(v) for k, v in est.derived.items()},
                "gyro_bias": est.gyro_bias, "iterations": est.iterations, "seconds": est.seconds,
                "identifiability": {k: v for k, v in est.identifiability.items() if k != "directions"}
@@ -596,6 +626,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--starts", default=None,
                     help="several starts of the fit, ';'-separated, each name=value[,name=value] (e.g. 'mu=0.4;mu=1.0')")
     ap.add_argument("--out", default=None, help="write the table (Markdown) here too")
+    ap.add_argument("--json", default=None, help="write each robot's truth, estimates and intervals (JSON) here")
+    ap.add_argument("--no-model-std", action="store_true",
+                    help="leave the model's own error (identify.MUJOCO_MODEL_STD) out of the intervals: the sensors' noise and the "
+                         "measurements' spread only")
     ap.add_argument("--exact-measurements", action="store_true",
                     help="give the fit the robot's other parameters exactly (default: measured with MEASUREMENT_STD's errors)")
     ap.add_argument("--refine", type=int, default=16, help="steps of the local search that improves the designed program")
@@ -625,12 +659,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     for seed in seeds:
         rows.append(study_robot(seed, plan, track=not args.no_track, plant=args.plant, start=args.start,
                                 friction=args.friction, bristle=bristle, starts=starts,
-                                measurement_error=not args.exact_measurements))
+                                measurement_error=not args.exact_measurements,
+                                model_std={} if args.no_model_std else "mujoco"))
         print(study_markdown(rows[-1:], DEFAULT_FREE, plan).splitlines()[-1], flush=True)
     md = study_markdown(rows, DEFAULT_FREE, plan)
     print(md)
     if args.out:
         atomic_write_text(args.out, md)
+    if args.json:
+        atomic_write_text(args.json, json.dumps([dataclasses.asdict(r) for r in rows], indent=1, sort_keys=True) + "\n")
     return 0
 
 
