@@ -305,6 +305,8 @@ def _model_std(text: str | None) -> dict[str, float] | str | None:
     """``--model-std mujoco`` (the figures measured on MuJoCo robots) or ``mu=0.015,d=0.004``."""
     if not text or text == "mujoco":
         return text or None
+    if "mujoco" in (piece.strip() for piece in text.split(",")):
+        raise InputError(f"--model-std {text!r}: either 'mujoco' or figures name=value[,name=value], not both")
     return name_values(text, "--model-std", "'mujoco' or name=value[,name=value] (relative; m for d)")
 
 

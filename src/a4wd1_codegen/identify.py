@@ -57,15 +57,17 @@ Gauss-Newton matrix's blocks of the unknowns and the measured parameters). Fitti
 each held by a prior of its spread, was tried: on MuJoCo logs the model's mismatch then pulled
 them several spreads away (the masses by 7 %, f_G by 15 %) and the estimates grew worse.
 
-**The model's own error.** The intervals above carry the sensors' noise and the measured
-parameters' spread. A robot is not the model: where its contact differs, the fit of even a
-perfect log lands off the truth by an amount no residual shows, because the model at the
-shifted parameters reproduces the log to the sensors' noise. ``model_std`` names reported
-figures (free parameters and the derived ``k_t/R`` and ``yaw_inertia``) with that error's
-standard deviation (relative, in log, for a positive figure; in metres for an offset): each
-interval widens by it in quadrature, and ``fit_ci95`` keeps the intervals without it. How large
-it is must be measured against a robot whose truth is known: ``model_std="mujoco"`` gives
-:data:`MUJOCO_MODEL_STD`, measured on MuJoCo robots (docs/identification.md).
+**The model's own error.** The intervals above carry the sensors' noise, widened where the
+residuals are not white, and the measured parameters' spread. A robot is not the model: where
+its contact differs, the fit of even a perfect log lands off the truth by a bias that pulls the
+same way through the whole log, and no statistic of the residuals widens the intervals for
+that. ``model_std`` names reported figures (free parameters and the derived ``k_t/R`` and
+``yaw_inertia``) with that error's standard deviation (relative, in log, for a positive figure,
+a fraction of the value for the yaw inertia's symmetric interval; in its unit for an additive
+parameter such as d): each interval widens by it in quadrature, and ``fit_ci95`` keeps the
+intervals without it. How large it is must be measured against a robot whose truth is known:
+``model_std="mujoco"`` gives :data:`MUJOCO_MODEL_STD`, measured on MuJoCo robots for the
+default fit (docs/identification.md).
 """
 
 from __future__ import annotations
@@ -302,9 +304,13 @@ class Identification:
             lines += ["", "Given as measured, held at their values, their spread in the intervals: "
                       + ", ".join(f"{n} ± {v:.3g}" for n, v in self.measured_std.items()) + "."]
         if self.model_std:
-            lines += ["", "The model's own error in the intervals (one standard deviation): "
-                      + ", ".join(f"{n} ± {v:.3g} m" if n in ADDITIVE else f"{n} ± {100 * v:.3g} %"
-                                  for n, v in self.model_std.items()) + "."]
+            def spread(n: str, v: float) -> str:
+                if n in ADDITIVE:
+                    return f"{n} ± {v:.3g} {_unit(n)}".rstrip()
+                return f"{n} ± {100 * v:.3g} %" if v < 0.1 else f"{n} ×/÷ {math.exp(v):.3g}"
+
+            lines += ["", "The model's own error in the intervals (one standard deviation; in log for a positive "
+                          "figure): " + ", ".join(spread(n, v) for n, v in self.model_std.items()) + "."]
         lines += ["", "| channel | residual RMS | correlation time [samples] |", "|---|---|---|"]
         units = {"encoder": "rad", "gyro": "rad/s", "pose_xy": "m", "pose_theta": "rad"}
         lines += [f"| {c} | {v:.3g} {units[c]} | {self.correlation_time.get(c, float('nan')):.3g} |"
@@ -597,11 +603,12 @@ def _check_measured(measured_std: Any, free: tuple[str, ...], base: np.ndarray, 
     return out
 
 
-def _check_model_std(model_std: Any, free: tuple[str, ...], at_truth: bool) -> dict[str, float]:
+def _check_model_std(model_std: Any, free: tuple[str, ...], friction: str, at_truth: bool) -> dict[str, float]:
     """``model_std`` checked: reported figures by name (free parameters, or a derived figure one
-    of them brings), each a positive standard deviation (relative for a positive figure, at most
-    Z_MAX; metres for an offset, at most Z_MAX of its steps); ``"mujoco"``: those of
-    :data:`MUJOCO_MODEL_STD` that the fit reports."""
+    of them brings), each a positive standard deviation (relative, in log, for a positive figure,
+    at most Z_MAX; in its unit for an additive one, at most Z_MAX of its steps); ``"mujoco"``:
+    :data:`MUJOCO_MODEL_STD`, for the fit it was measured with only (the default free
+    parameters, the regularized law)."""
     if model_std is None:
         return {}
     reported = (*free, *(k for k, by in DERIVED.items() if any(f in free for f in by)))
@@ -609,7 +616,11 @@ def _check_model_std(model_std: Any, free: tuple[str, ...], at_truth: bool) -> d
         if model_std != "mujoco":
             raise InputError(f"model_std = {model_std!r}: expected 'mujoco' or a mapping of figure names to "
                              "standard deviations")
-        model_std = {n: v for n, v in MUJOCO_MODEL_STD.items() if n in reported}
+        if set(free) != set(DEFAULT_FREE) or friction != "regularized":
+            raise InputError(f"model_std = 'mujoco': measured for the fit of the default free parameters "
+                             f"({', '.join(DEFAULT_FREE)}) with the regularized friction law, not of "
+                             f"{', '.join(free)} with the {friction} law: give the model's error as figures")
+        model_std = dict(MUJOCO_MODEL_STD)
     if not isinstance(model_std, Mapping):
         raise InputError(f"model_std = {model_std!r}: expected a mapping of figure names to standard deviations")
     out: dict[str, float] = {}
@@ -617,10 +628,16 @@ def _check_model_std(model_std: Any, free: tuple[str, ...], at_truth: bool) -> d
         if n not in reported:
             raise InputError(f"model_std: {n!r} is not a figure this fit reports; expected any of {', '.join(reported)}")
         top = Z_MAX * ADDITIVE[n] if n in ADDITIVE else Z_MAX
-        out[n] = in_range(sd, f"model_std[{n!r}]", 0.0, top, unit="m" if n in ADDITIVE else "")
+        out[n] = in_range(sd, f"model_std[{n!r}]", 0.0, top, unit=_unit(n) if n in ADDITIVE else "")
     if out and at_truth:
         raise InputError("model_std and at_truth=True: the intervals at the truth are the log's alone")
     return out
+
+
+def _unit(name: str) -> str:
+    """A parameter's unit as a report prints it ("" for a pure number)."""
+    unit = {**contract.PARAM_UNITS, **contract.DRIVE_UNITS}.get(name, "")
+    return "" if unit == "1" else unit
 
 
 def _check_free(free: Any) -> tuple[str, ...]:
@@ -753,7 +770,7 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
     names = contract.SKID_PARAM_NAMES + contract.DRIVE_NAMES
     base = np.concatenate([params.as_vector(), drive.as_vector()])
     measured = _check_measured(measured_std, free, base, at_truth)
-    form = _check_model_std(model_std, free, at_truth)
+    model_err = _check_model_std(model_std, free, friction, at_truth)
     n_free = len(free)
     zn = free + tuple(measured)  # z's names: the measured ones ride along, held at 0, for their sensitivities
     idx = [names.index(f) for f in zn]
@@ -1106,17 +1123,10 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
         estimate[n], start[n] = float(fit_all[j]), float(base[j])
         if n in ADDITIVE:
             s_fit = float(std_z[i] * ADDITIVE[n])
-            s = math.hypot(s_fit, form.get(n, 0.0))
-            ci95[n], fit_ci95[n] = (estimate[n] - 1.96 * s, estimate[n] + 1.96 * s), \
-                (estimate[n] - 1.96 * s_fit, estimate[n] + 1.96 * s_fit)
-            std[n] = s
         else:  # in log, by the delta method (I_c moves with d and m_c as well as its own z)
             grad = D[j] / fit_all[j]
             s_fit = math.sqrt(max(float(grad @ cov_all @ grad), 0.0))
-            s_log = math.hypot(s_fit, form.get(n, 0.0))
-            ci95[n] = (estimate[n] * math.exp(-1.96 * s_log), estimate[n] * math.exp(1.96 * s_log))
-            fit_ci95[n] = (estimate[n] * math.exp(-1.96 * s_fit), estimate[n] * math.exp(1.96 * s_fit))
-            std[n] = float(estimate[n] * s_log)
+        ci95[n], fit_ci95[n], std[n] = _intervals(estimate[n], s_fit, model_err.get(n, 0.0), n not in ADDITIVE)
     unident = sorted({n for d in report["directions"] if d["std"] > UNIDENTIFIABLE_SPREAD for n in d["names"]},
                      key=free.index)
     derived: dict[str, tuple[float, float, float]] = {}
@@ -1128,9 +1138,8 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
             grad[zn.index("R")] = -1.0
         v = float(fit_all[names.index("k_t")] / fit_all[names.index("R")])
         s = math.sqrt(max(float(grad @ cov_all @ grad), 0.0))
-        fit_ci95["k_t/R"] = (v * math.exp(-1.96 * s), v * math.exp(1.96 * s))
-        s = math.hypot(s, form.get("k_t/R", 0.0))
-        derived["k_t/R"] = (v, v * math.exp(-1.96 * s), v * math.exp(1.96 * s))
+        ci, fit_ci95["k_t/R"], _ = _intervals(v, s, model_err.get("k_t/R", 0.0), True)
+        derived["k_t/R"] = (v, *ci)
     if any(n in free for n in DERIVED["yaw_inertia"]):
         # the robot's yaw inertia about G (what turning the robot sees, SkidSteerParams.yaw_inertia):
         # with d free the log fixes it and not I_c alone, which is about 1 % of it
@@ -1140,9 +1149,9 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
         v_yaw = yaw(fit_all)
         grad = np.array([(yaw(fit_all + 1e-6 * Dz) - yaw(fit_all - 1e-6 * Dz)) / 2e-6 for Dz in D.T])
         s = math.sqrt(max(float(grad @ cov_all @ grad), 0.0))
-        fit_ci95["yaw_inertia"] = (v_yaw - 1.96 * s, v_yaw + 1.96 * s)
-        s = math.hypot(s, form.get("yaw_inertia", 0.0) * v_yaw)
-        derived["yaw_inertia"] = (v_yaw, v_yaw - 1.96 * s, v_yaw + 1.96 * s)
+        # its interval is symmetric (as the fit's): the model's error as a fraction of its value
+        ci, fit_ci95["yaw_inertia"], _ = _intervals(v_yaw, s, model_err.get("yaw_inertia", 0.0) * v_yaw, False)
+        derived["yaw_inertia"] = (v_yaw, *ci)
     # the fitted parameter objects (the tie of k_e to k_t is in fit_all already)
     try:
         new_params = SkidSteerParams.from_vector(p_fit)
@@ -1160,7 +1169,19 @@ def _identify(log: RobotLog, model: str, free: Sequence[str] | str, params: Skid
                           res_arrays, correlation_time=corr_time,
                           interval_method="fisher+sandwich" if robust else "fisher",
                           at_limit=[n for n, v in zip(free, z) if abs(v) >= Z_MAX * (1 - 1e-9)],
-                          measured_std=measured, model_std=form, fit_ci95=fit_ci95)
+                          measured_std=measured, model_std=model_err, fit_ci95=fit_ci95)
+
+
+def _intervals(v: float, s_fit: float, s_model: float, log: bool) -> tuple[tuple[float, float], tuple[float, float],
+                                                                          float]:
+    """A figure's 95 % interval with the model's own error, without it, and its standard deviation
+    with it: ``v`` with the fit's standard deviation ``s_fit`` and the model's ``s_model``, in
+    quadrature, on the figure's log scale (``log``: both relative) or in its own unit."""
+    s = math.hypot(s_fit, s_model)
+    if log:
+        return (v * math.exp(-1.96 * s), v * math.exp(1.96 * s)), \
+            (v * math.exp(-1.96 * s_fit), v * math.exp(1.96 * s_fit)), v * s
+    return (v - 1.96 * s, v + 1.96 * s), (v - 1.96 * s_fit, v + 1.96 * s_fit), s
 
 
 def _multi_start(log: RobotLog, starts: Any, kw: dict[str, Any]) -> Identification:

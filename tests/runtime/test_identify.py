@@ -209,8 +209,10 @@ def test_of_several_starts_the_most_likely_fit_is_kept(robot, model_log):
     p0, d0 = measured(robot, ("mu",))
     short = model_log.rows(slice(0, 300))
     est = identify(short, free=("mu",), params=p0, drive=d0, max_iter=2,
-                   starts=[{"mu": 0.4 * truth}, {"mu": 1.001 * truth}])
+                   starts=[{"mu": 0.4 * truth}, {"mu": 1.001 * truth}], model_std={"mu": 0.01})
     assert [st["mu"] for st, _ in est.starts] == [1.001 * truth, 0.4 * truth]
+    assert est.model_std == {"mu": 0.01}  # the kept fit carries the model's error and both its intervals
+    assert est.ci95["mu"][0] < est.fit_ci95["mu"][0] < est.estimate["mu"] < est.fit_ci95["mu"][1] < est.ci95["mu"][1]
     assert est.starts[0][1] < est.starts[1][1]
     assert est.estimate["mu"] == pytest.approx(truth, rel=0.01) and est.start["mu"] == 1.001 * truth
     assert est.misfit() == est.starts[0][1]
@@ -265,23 +267,26 @@ def _cli(*args, cwd=None):
 def test_cli_identify_and_excite(model_log, tmp_path):
     write_csv(model_log.rows(slice(0, 300)), tmp_path / "run.csv")
     res = _cli("identify", "--log", str(tmp_path / "run.csv"), "--free", "mu", "--measured-std", "r=0.0005,L=0.003",
-               "--model-std", "mujoco", "--out", str(tmp_path / "id"))
+               "--model-std", "mu=0.02", "--out", str(tmp_path / "id"))
     assert res.returncode == 0, res.stderr
     for name in ("identification.md", "identification.json", "params.toml", "residuals.png"):
         assert (tmp_path / "id" / name).stat().st_size > 0
     import json
 
-    from a4wd1_codegen.identify import MUJOCO_MODEL_STD
-
     doc = json.loads((tmp_path / "id" / "identification.json").read_text())
     assert doc["measured_std"] == {"r": 0.0005, "L": 0.003} and doc["free"] == ["mu"]
-    assert doc["model_std"] == {"mu": MUJOCO_MODEL_STD["mu"]}  # the figures this fit reports, of those measured on MuJoCo
+    assert doc["model_std"] == {"mu": 0.02}
     lo, hi = doc["ci95"]["mu"]
     flo, fhi = doc["fit_ci95"]["mu"]
     assert lo < flo < doc["estimate"]["mu"] < fhi < hi
     res = _cli("identify", "--log", str(tmp_path / "run.csv"), "--free", "mu", "--model-std", "yaw_inertia=0.02",
                "--out", str(tmp_path / "id5"))
     assert res.returncode == 2 and "model_std: 'yaw_inertia' is not a figure this fit reports" in res.stderr
+    for form, words in (("mujoco", "model_std = 'mujoco': measured for the fit of the default free parameters"),
+                        ("mujoco,d=0.01", "either 'mujoco' or figures name=value[,name=value], not both")):
+        res = _cli("identify", "--log", str(tmp_path / "run.csv"), "--free", "mu", "--model-std", form,
+                   "--out", str(tmp_path / "id6"))
+        assert res.returncode == 2 and words in res.stderr, res.stderr
     res = _cli("identify", "--log", str(tmp_path / "run.csv"), "--free", "mu", "--measured-std", "r:0.0005",
                "--out", str(tmp_path / "id4"))
     assert res.returncode == 2 and "--measured-std 'r:0.0005': expected name=value" in res.stderr
@@ -342,9 +347,10 @@ def test_the_study_sums_up_against_the_acceptance_figures():
             row(2, -0.2, -0.02, False, {"identified": 7.0, "true": 5.0, "preset": 6.0,
                                         "identified_rms": 2.0, "true_rms": 2.1, "preset_rms": 2.5})]
     rows[0].fit_covered = {"mu": False, "d": False, "yaw_inertia": True, "k_t/R": False}
+    rows[1].fit_covered = {"mu": False, "d": True, "yaw_inertia": True, "k_t/R": False}
     text = "\n".join(acceptance_markdown(rows))
     rms_mu = 100 * math.sqrt((math.log1p(0.05) ** 2 + math.log1p(-0.2) ** 2) / 2)  # 15.84 %, in log
-    assert f"| mu | 10 % | 1 of 2 | -20.00 % | {rms_mu:.2f} % | 1 of 2 | 0 of 2 |" in text
+    assert f"| mu | 10 % | 1 of 2 | -20.00 % | {rms_mu:.3g} % | 1 of 2 | 0 of 2 |" in text
     assert "| d | 1 cm | 1 of 2 | -2.00 cm | 1.44 cm | 2 of 2 | 1 of 2 |" in text
     assert "hold the truth in 5 of 8 (robot, figure) pairs (62 %); without the model's own error in them, in 3 (38 %)" \
         in text
@@ -522,10 +528,21 @@ def test_the_models_own_error_widens_the_named_intervals_in_quadrature(robot, mo
     ({"mu": 0.0}, "model_std\\['mu'\\] = 0: must be in \\(0, 5\\]"),
     ([("mu", 0.1)], "model_std = .*expected a mapping"),
     ("drake", "model_std = 'drake': expected 'mujoco' or a mapping"),
+    ("mujoco", "model_std = 'mujoco': measured for the fit of the default free parameters \\(mu, v_s, I_c, d, k_t, "
+               "R\\) with the regularized friction law, not of mu, R with the regularized law"),
 ])
 def test_bad_model_errors_are_refused(model_log, form, message):
     with pytest.raises(InputError, match=message):
         identify(model_log, free=("mu", "R"), model_std=form)
+
+
+def test_the_models_own_error_measured_on_mujoco_is_for_the_default_fit():
+    from a4wd1_codegen.identify import DEFAULT_FREE, MUJOCO_MODEL_STD, _check_model_std
+
+    assert _check_model_std("mujoco", DEFAULT_FREE, "regularized", False) == MUJOCO_MODEL_STD
+    assert set(MUJOCO_MODEL_STD) == {*DEFAULT_FREE, "k_t/R", "yaw_inertia"} - {"v_s"}
+    with pytest.raises(InputError, match="not of mu, v_s, I_c, d, k_t, R with the bristle law"):
+        _check_model_std("mujoco", DEFAULT_FREE, "bristle", False)
 
 
 def test_the_models_own_error_is_not_at_the_truth(model_log):

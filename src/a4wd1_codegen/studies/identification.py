@@ -424,6 +424,8 @@ class StudyRow:
     unidentifiable: list[str]
     #: whether each figure's interval without the model's own error holds the truth
     fit_covered: dict[str, bool] = field(default_factory=dict)
+    #: each figure's 95 % interval without the model's own error (``Identification.fit_ci95``)
+    fit_ci95: dict[str, tuple[float, float]] = field(default_factory=dict)
 
 
 def study_robot(seed: int, plan: Plan, free: Sequence[str] = DEFAULT_FREE, track: bool = True,
@@ -436,8 +438,9 @@ def study_robot(seed: int, plan: Plan, free: Sequence[str] = DEFAULT_FREE, track
     least?); ``friction``, ``bristle`` and ``starts``: as :func:`identify` takes them.
     ``measurement_error``: the given parameters are measured with :func:`measurement_std`'s
     errors, and the fit is told their spread (``identify(measured_std=...)``); else exact.
-    ``model_std``: the model's own error the fit is given (default ``"mujoco"``,
-    :data:`~a4wd1_codegen.identify.MUJOCO_MODEL_STD`; ``{}``: none)."""
+    ``model_std``: the model's own error the fit is given: by default ``"mujoco"``
+    (:data:`~a4wd1_codegen.identify.MUJOCO_MODEL_STD`) where it was measured for this fit (the
+    default free parameters and friction law, a robot of an engine's contact), else none."""
     if start not in ("presets", "truth"):
         raise InputError(f"start = {start!r}: expected 'presets' or 'truth'")
     robot = draw_truth(seed)
@@ -445,6 +448,8 @@ def study_robot(seed: int, plan: Plan, free: Sequence[str] = DEFAULT_FREE, track
     p0, d0 = measured(robot, free, measurement_error) if start == "presets" else (robot.params, robot.drive)
     spread = {n: v for n, v in measurement_std(robot.params).items() if n not in free} \
         if measurement_error and start == "presets" else None
+    if model_std == "mujoco" and (set(free) != set(DEFAULT_FREE) or friction != "regularized" or plant == "model"):
+        model_std = {}
     est = identify(log, free=tuple(free), params=p0, drive=d0, friction=friction, bristle=bristle, starts=starts,
                    measured_std=spread, model_std=model_std or None)
     truth_all = {**robot.params.as_dict(), **robot.drive.as_dict()}
@@ -476,7 +481,7 @@ def study_robot(seed: int, plan: Plan, free: Sequence[str] = DEFAULT_FREE, track
             tracking[label] = 1e3 * run.metrics["max_e_after_3s"]
             tracking[f"{label}_rms"] = 1e3 * run.metrics["rms_e_after_3s"]
     return StudyRow(seed, truth, est.estimate, est.ci95, errors, covered, est.seconds, tracking, est.unidentifiable,
-                    fit_covered)
+                    fit_covered, est.fit_ci95)
 
 
 def study_markdown(rows: list[StudyRow], free: Sequence[str], plan: Plan, naive: dict | None = None) -> str:
@@ -512,7 +517,7 @@ def model_error(rows: list[StudyRow]) -> dict[str, float]:
     """Each figure's RMS error over the robots, as :func:`~a4wd1_codegen.identify.identify`'s
     ``model_std`` takes it: in log for a positive figure, in metres for an offset. Of a study
     given exact values, the model's own error (:data:`~a4wd1_codegen.identify.MUJOCO_MODEL_STD`)."""
-    names = dict.fromkeys(n for r in rows for n in r.errors)
+    names = sorted({n for r in rows for n in r.errors})
     return {n: math.sqrt(float(np.mean([(r.errors[n] if n in ADDITIVE else math.log1p(r.errors[n])) ** 2
                                         for r in rows if n in r.errors]))) for n in names}
 
@@ -529,7 +534,7 @@ def acceptance_markdown(rows: list[StudyRow]) -> list[str]:
     for n, bound in ACCEPTANCE.items():
         errs = [r.errors[n] for r in rows if n in r.errors]
         cov = [r.covered[n] for r in rows if n in r.covered]
-        fit_cov = [r.fit_covered.get(n, r.covered[n]) for r in rows if n in r.covered]
+        fit_cov = [r.fit_covered[n] for r in rows if n in r.covered]
         if not errs:
             continue
         pairs, held, fit_held = pairs + len(cov), held + sum(cov), fit_held + sum(fit_cov)
@@ -537,7 +542,7 @@ def acceptance_markdown(rows: list[StudyRow]) -> list[str]:
         scale = 1e2
         worst = max(errs, key=abs)
         out.append(f"| {n} | {scale * bound:g} {unit} | {sum(abs(e) <= bound for e in errs)} of {len(errs)} | "
-                   f"{scale * worst:+.2f} {unit} | {scale * rms[n]:.2f} {unit} | {sum(cov)} of {len(cov)} | "
+                   f"{scale * worst:+.2f} {unit} | {scale * rms[n]:.3g} {unit} | {sum(cov)} of {len(cov)} | "
                    f"{sum(fit_cov)} of {len(cov)} |")
     if pairs:
         out += ["", f"The 95 % intervals of these figures hold the truth in {held} of {pairs} (robot, figure) "
