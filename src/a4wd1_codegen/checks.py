@@ -138,16 +138,20 @@ def frictions(text: str, name: str = "--mu") -> tuple[float, ...]:
 
 def name_values(text: str, name: str, expected: str = "name=value[,name=value]") -> dict[str, float]:
     """Comma-separated assignments (``"r=0.0005,L=0.003"``) as names to numbers, or an
-    :class:`InputError` naming the option ``name``, the text and the piece that is not one."""
+    :class:`InputError` naming the option ``name``, the text and the piece that is not one (or
+    the name given twice)."""
     out = {}
     for item in str(text).split(","):
         key, eq, value = item.partition("=")
         try:
             if not eq or not key.strip():
                 raise ValueError
-            out[key.strip()] = float(value)
+            number = float(value)
         except ValueError:
             raise InputError(f"{name} {text!r}: expected {expected}, got {item!r}") from None
+        if key.strip() in out:
+            raise InputError(f"{name} {text!r}: {key.strip()} given twice")
+        out[key.strip()] = number
     return out
 
 

@@ -588,6 +588,8 @@ def test_name_value_options_parse_or_name_the_piece_that_is_not_one():
     for bad, piece in (("r:1", "'r:1'"), ("r=a", "'r=a'"), ("=1", "'=1'"), ("r=1,", "''")):
         with pytest.raises(InputError, match=f"--starts '{bad}': expected name=value.*, got {piece}"):
             name_values(bad, "--starts")
+    with pytest.raises(InputError, match="--model-std 'mu=0.01, mu=0.02': mu given twice"):
+        name_values("mu=0.01, mu=0.02", "--model-std")
 
 
 def test_the_fit_ends_once_the_parameters_stop_moving_where_it_would_have_ended(monkeypatch):
