@@ -305,10 +305,21 @@ def _parent_gone(pid: int) -> bool:
     return False
 
 
-def _worker_start(parent: int) -> None:
-    """The initializer of a worker process: the default SIGTERM and SIGINT (a fork inherits the
-    command line's handlers, under which a worker outlives a signal meant to end it), and an end
-    when the study's process ``parent`` ends, however it ends.
+#: the study a worker process runs its batches of (set once, by :func:`_worker_start`)
+_WORKER_STUDY: list[Study] = []
+
+
+def _worker_run(batch: range) -> dict[str, np.ndarray]:
+    """A batch of the study this worker process was started with."""
+    return _WORKER_STUDY[0].run(batch)
+
+
+def _worker_start(parent: int, study: Study | None = None) -> None:
+    """The initializer of a worker process: the ``study`` it runs batches of (sent once, when
+    the worker starts, so that each batch sent to it is a range of a few bytes), the default
+    SIGTERM and SIGINT (a fork inherits the command line's handlers, under which a worker
+    outlives a signal meant to end it), and an end when the study's process ``parent`` ends,
+    however it ends.
 
     A worker forked by ``parent`` itself asks the kernel (Linux: PR_SET_PDEATHSIG) for SIGTERM
     when its parent dies. A worker of a fork server (whose parent is the server, which lives
@@ -317,6 +328,8 @@ def _worker_start(parent: int) -> None:
     import signal
     import threading
 
+    if study is not None:
+        _WORKER_STUDY[:] = [study]
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, signal.SIG_DFL)
     if os.getppid() == parent and sys.platform.startswith("linux"):
@@ -354,10 +367,25 @@ def _worker_start(parent: int) -> None:
     threading.Thread(target=watch, name="a4wd1-parent-watch", daemon=True).start()
 
 
+#: how long an abandoned study's process pool may take to end its running batches before its
+#: workers are ended by force [s]
+STOP_GRACE = 10.0
+
+
 def _stop_processes(pool) -> None:
-    """End a process pool's workers now (the study is abandoned: an interrupt, a failure), not
-    after the batches still queued for them."""
+    """End a process pool's workers (the study is abandoned: an interrupt, a failure) without
+    the batches still queued for them: no other batch starts, the running ones may finish
+    within :data:`STOP_GRACE` s, and a worker still running then is ended by force. Ending a
+    worker while it writes its batch's rows (seven runs of Test 4 for 20 s: 112 kB) leaves a part of a
+    message in the pool's result pipe, which its manager thread then waits on for good, and the
+    pool's shutdown with it."""
+    manager = getattr(pool, "_executor_manager_thread", None)  # (shutdown forgets them)
     procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    if manager is not None:
+        manager.join(STOP_GRACE)
+        if not manager.is_alive():
+            return
     for p in procs:
         if p.is_alive():
             p.terminate()
@@ -366,7 +394,6 @@ def _stop_processes(pool) -> None:
         if p.is_alive():
             p.kill()
             p.join()
-    pool.shutdown(wait=True, cancel_futures=True)
 
 
 def execute(study: Study, engine: str, workers: int, dask: str | None = None, progress: bool = False
@@ -401,10 +428,14 @@ def execute(study: Study, engine: str, workers: int, dask: str | None = None, pr
                 from concurrent.futures import ProcessPoolExecutor, as_completed
                 from concurrent.futures.process import BrokenProcessPool
 
+                # the study goes to each worker once, at its start: a batch sent as the study's
+                # bound method (34 kB for Test 4) filled the pipe to the workers, and once they
+                # were ended on an interrupt, the pool's feeder thread could block writing to it
+                # for good, and the pool's shutdown with it (seen twice on a loaded two-core machine)
                 pool = ProcessPoolExecutor(max_workers=workers, mp_context=_process_context(),
-                                           initializer=_worker_start, initargs=(os.getpid(),))
+                                           initializer=_worker_start, initargs=(os.getpid(), study))
                 try:
-                    futs = {pool.submit(study.run, b): b for b in parts}
+                    futs = {pool.submit(_worker_run, b): b for b in parts}
                     for fut in as_completed(futs):
                         collect(futs[fut], fut.result())
                 except BrokenProcessPool:
