@@ -189,7 +189,9 @@ DERIVED = {"k_t/R": ("k_t", "R"), "yaw_inertia": YAW_INERTIA_NAMES}
 #: what ``model_std="mujoco"`` gives: the RMS error of the default free parameters' fit given
 #: every other parameter exactly, over twenty robots that the identification study does not use
 #: (seeds 101-120: ``python -m a4wd1_codegen.studies.identification --seeds $(seq -s, 101 120)
-#: --exact-measurements --no-track``, its summary's "RMS" column; docs/identification.md)
+#: --exact-measurements --no-track --no-model-std``, its summary's "RMS" column and the line under
+#: it; docs/identification.md). It holds for that fit only (:func:`mujoco_model_std_holds`)
+
 MUJOCO_MODEL_STD = {"mu": 0.0117, "I_c": 1.46, "d": 0.0037, "k_t": 0.00236, "R": 0.0053, "k_t/R": 0.00544,
                     "yaw_inertia": 0.0225}
 
@@ -603,6 +605,12 @@ def _check_measured(measured_std: Any, free: tuple[str, ...], base: np.ndarray, 
     return out
 
 
+def mujoco_model_std_holds(free: Sequence[str], friction: str) -> bool:
+    """Whether :data:`MUJOCO_MODEL_STD` was measured for a fit of ``free`` with ``friction``:
+    the default free parameters (in any order) and the regularized law."""
+    return set(free) == set(DEFAULT_FREE) and friction == "regularized"
+
+
 def _check_model_std(model_std: Any, free: tuple[str, ...], friction: str, at_truth: bool) -> dict[str, float]:
     """``model_std`` checked: reported figures by name (free parameters, or a derived figure one
     of them brings), each a positive standard deviation (relative, in log, for a positive figure,
@@ -616,7 +624,7 @@ def _check_model_std(model_std: Any, free: tuple[str, ...], friction: str, at_tr
         if model_std != "mujoco":
             raise InputError(f"model_std = {model_std!r}: expected 'mujoco' or a mapping of figure names to "
                              "standard deviations")
-        if set(free) != set(DEFAULT_FREE) or friction != "regularized":
+        if not mujoco_model_std_holds(free, friction):
             raise InputError(f"model_std = 'mujoco': measured for the fit of the default free parameters "
                              f"({', '.join(DEFAULT_FREE)}) with the regularized friction law, not of "
                              f"{', '.join(free)} with the {friction} law: give the model's error as figures")

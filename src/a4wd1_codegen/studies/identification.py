@@ -44,7 +44,7 @@ from ..checks import in_range, name_values, positive
 from ..drake_plant import DrakeRobot
 from ..drive import DriveParams
 from ..errors import InputError
-from ..identify import ADDITIVE, CHANNELS, DEFAULT_FREE, Identification, identify
+from ..identify import ADDITIVE, CHANNELS, DEFAULT_FREE, Identification, identify, mujoco_model_std_holds
 from ..iohelpers import ReportFolder, atomic_write_text, show
 from ..logs import RobotLog, from_samples, read_log
 from ..mujoco_plant import ModelRobot, MujocoRobot
@@ -448,7 +448,7 @@ def study_robot(seed: int, plan: Plan, free: Sequence[str] = DEFAULT_FREE, track
     p0, d0 = measured(robot, free, measurement_error) if start == "presets" else (robot.params, robot.drive)
     spread = {n: v for n, v in measurement_std(robot.params).items() if n not in free} \
         if measurement_error and start == "presets" else None
-    if model_std == "mujoco" and (set(free) != set(DEFAULT_FREE) or friction != "regularized" or plant == "model"):
+    if model_std == "mujoco" and (not mujoco_model_std_holds(free, friction) or plant == "model"):
         model_std = {}
     est = identify(log, free=tuple(free), params=p0, drive=d0, friction=friction, bristle=bristle, starts=starts,
                    measured_std=spread, model_std=model_std or None)
@@ -463,15 +463,12 @@ def study_robot(seed: int, plan: Plan, free: Sequence[str] = DEFAULT_FREE, track
         covered[n] = bool(est.ci95[n][0] <= t <= est.ci95[n][1])
         fit_covered[n] = bool(est.fit_ci95[n][0] <= t <= est.fit_ci95[n][1])
     errors["yaw_inertia"] = (est.params.yaw_inertia - robot.params.yaw_inertia) / robot.params.yaw_inertia
-    if "yaw_inertia" in est.derived:
-        truth["yaw_inertia"] = robot.params.yaw_inertia
-    if "k_t/R" in est.derived:
-        truth["k_t/R"] = robot.drive.k_t / robot.drive.R
-        errors["k_t/R"] = (est.derived["k_t/R"][0] - truth["k_t/R"]) / truth["k_t/R"]
-    for n in ("yaw_inertia", "k_t/R"):
+    for n, t in (("yaw_inertia", robot.params.yaw_inertia), ("k_t/R", robot.drive.k_t / robot.drive.R)):
         if n in est.derived:
-            t = truth[n]
-            covered[n] = bool(est.derived[n][1] <= t <= est.derived[n][2])
+            v, lo, hi = est.derived[n]
+            truth[n] = t
+            errors.setdefault(n, (v - t) / t)  # the yaw inertia's: of the fitted parameters, above
+            covered[n] = bool(lo <= t <= hi)
             fit_covered[n] = bool(est.fit_ci95[n][0] <= t <= est.fit_ci95[n][1])
     tracking: dict[str, float] = {}
     if track:
